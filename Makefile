@@ -1,0 +1,57 @@
+# EH tracking stack. Every target creates what it needs (.venv, editable
+# installs) from nothing. ROS traffic stays on this machine by default:
+# override ROS_AUTOMATIC_DISCOVERY_RANGE / ROS_DOMAIN_ID on a real robot.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PACKAGES := eh_msgs_py eh_plant_sim eh_reference eh_controller eh_bag eh_bringup
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+# A domain of this make's own (tests and bringup allocate their own too).
+export ROS_DOMAIN_ID ?= $(shell echo $$(( 100 + $$$$ % 100 )))
+export PYTHONDONTWRITEBYTECODE := 1
+export MPLBACKEND := Agg
+
+.PHONY: all venv demo test lint typecheck pytest bench colcon clean help
+
+help:
+	@echo "make demo   - closed loop on the simulator, recorded, with its report"
+	@echo "make test   - ruff, mypy and the test suite"
+	@echo "make bench  - benchmarks (print figures, assert nothing)"
+	@echo "make colcon - colcon build of the workspace into build/ install/"
+	@echo "make clean  - remove build products (keeps .venv)"
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+	    $(foreach p,$(PACKAGES),-e src/$(p))
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/eh-bringup demo
+
+test: lint typecheck pytest
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests
+	$(VENV)/bin/ruff format --check src tests
+
+typecheck: $(STAMP)
+	$(VENV)/bin/mypy
+
+pytest: $(STAMP)
+	$(VENV)/bin/pytest
+
+bench: $(STAMP)
+	$(PY) -m eh_bringup.bench
+
+colcon: $(STAMP)
+	source $(VENV)/bin/activate && colcon build --symlink-install
+
+clean:
+	rm -rf build install log .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>eh_bringup</name>
+  <version>0.1.0</version>
+  <description>Bringup of the EH tracking loop: offline closed loop (eh-sim), multi-process bringup, launch files, presets, benchmarks.</description>
+  <maintainer email="dev@eh-harvester.example">EH tracking stack developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>eh_msgs_py</exec_depend>
+  <exec_depend>eh_plant_sim</exec_depend>
+  <exec_depend>eh_reference</exec_depend>
+  <exec_depend>eh_controller</exec_depend>
+  <exec_depend>eh_bag</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Contract of the EH tracking stack: topics, message types, units, QoS, rates, conversions and validation."""
