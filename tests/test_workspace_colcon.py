@@ -93,9 +93,14 @@ def built_workspace(request: pytest.FixtureRequest, tmp_path_factory: pytest.Tem
 def _in_sourced_workspace(install: Path, code: str) -> subprocess.CompletedProcess[str]:
     """Run Python code after `source install/setup.bash`, as a user's shell would."""
     venv_bin = Path(sys.executable).parent
-    script = f'export PATH="{venv_bin}:$PATH"; source "{install}/setup.bash"; exec python - <<"PYEOF"\n{code}\nPYEOF\n'
+    script = (
+        f'export PATH="{venv_bin}:$PATH"; source "{install}/setup.bash"; '
+        f'exec python - <<"PYEOF"\n{code}\nPYEOF\n'
+    )
     env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
-    return subprocess.run(["bash", "-c", script], env=env, capture_output=True, text=True, timeout=120, check=False)
+    return subprocess.run(
+        ["bash", "-c", script], env=env, capture_output=True, text=True, timeout=120, check=False
+    )
 
 
 def test_every_executable_resolves_like_ros2_run(built_workspace: Path) -> None:

@@ -113,8 +113,8 @@ def validate_fields(obj: Any, prefix: str = "") -> None:
         value = getattr(obj, field.name)
         sp = field_spec(field)
         hint = hints.get(field.name)
-        if dataclasses.is_dataclass(hint):
-            if not isinstance(value, hint):  # type: ignore[arg-type]
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            if not isinstance(value, hint):
                 raise ParameterError(f"{name}: expected a {hint.__name__} section")
             continue
         if hint is bool:
@@ -156,9 +156,7 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, prefix: str = "", par
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise ParameterError(
-            f"{prefix}{unknown[0]}: unknown parameter; known: {', '.join(sorted(fields))}"
-        )
+        raise ParameterError(f"{prefix}{unknown[0]}: unknown parameter; known: {', '.join(sorted(fields))}")
     if not partial:
         missing = sorted(set(fields) - set(data))
         if missing:
