@@ -24,9 +24,6 @@ setup(
     description='Recording of EH runs to rosbag2 MCAP bags, and offline analysis, recovery and replay (eh-bag).',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'recorder_node = eh_bag.recorder_node:main',
-            'eh-bag = eh_bag.cli:main'
-        ],
+        'console_scripts': ['recorder_node = eh_bag.recorder_node:main', 'eh-bag = eh_bag.cli:main'],
     },
 )

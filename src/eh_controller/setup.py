@@ -24,8 +24,6 @@ setup(
     description='Integral block control + H-infinity + sliding-mode controller (Loukianov et al. 2009, Sec. III) on a 1 kHz timer, with baselines.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'controller_node = eh_controller.node:main'
-        ],
+        'console_scripts': ['controller_node = eh_controller.node:main'],
     },
 )

@@ -24,8 +24,6 @@ setup(
     description='Contract of the EH tracking stack: topics, message types, units, QoS, rates, conversions and validation.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-
-        ],
+        'console_scripts': [],
     },
 )

@@ -24,8 +24,6 @@ setup(
     description='Electrohydraulic actuator simulator (Loukianov et al. 2009, Sec. II and IV): pure plant core and a thin rclpy node.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'plant_sim_node = eh_plant_sim.node:main'
-        ],
+        'console_scripts': ['plant_sim_node = eh_plant_sim.node:main'],
     },
 )

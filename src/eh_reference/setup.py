@@ -24,8 +24,6 @@ setup(
     description='Chen-attractor reference publisher (eq. 10) with exact derivatives to fourth order, smooth engagement and test profiles.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'reference_node = eh_reference.node:main'
-        ],
+        'console_scripts': ['reference_node = eh_reference.node:main'],
     },
 )

@@ -67,7 +67,9 @@ def lease_domain(preferred: int | None = None) -> DomainLease:
     raise RuntimeError(f"no free ROS domain in {_LEASE_RANGE.start}..{_LEASE_RANGE.stop - 1}")
 
 
-def local_ros_env(domain_id: int, base: Mapping[str, str] | None = None, *, force: bool = False) -> dict[str, str]:
+def local_ros_env(
+    domain_id: int, base: Mapping[str, str] | None = None, *, force: bool = False
+) -> dict[str, str]:
     """An environment for a child ROS process kept on loopback in ``domain_id``.
 
     Values already in ``base`` (default: ``os.environ``) win unless ``force``.
