@@ -9,8 +9,9 @@ STAMP := $(VENV)/.installed
 PACKAGES := eh_msgs_py eh_plant_sim eh_reference eh_controller eh_bag eh_bringup
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
-# A domain of this make's own (tests and bringup allocate their own too).
-export ROS_DOMAIN_ID ?= $(shell echo $$(( 100 + $$$$ % 100 )))
+# ROS_DOMAIN_ID is not fixed here: every test, the bringup and each
+# benchmark lease a free domain of their own (eh_msgs_py.rosenv), so
+# concurrent runs never see each other. Set it to pin one on a robot.
 export PYTHONDONTWRITEBYTECODE := 1
 export MPLBACKEND := Agg
 
