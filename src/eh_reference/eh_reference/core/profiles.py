@@ -1,0 +1,107 @@
+"""Closed-form test profiles with exact derivatives: hold, smoothed step, sine, multisine.
+
+Each profile is a function of ``tau = t - start_time`` [s] and returns a
+:class:`~eh_msgs_py.samples.ReferenceSample` with r [m] and r_d1..r_d4
+[m/s^k] computed analytically, the same outputs as the Chen reference, so
+that the controller can be tuned on simple signals.
+"""
+
+from __future__ import annotations
+
+import math
+
+from eh_msgs_py.samples import ReferenceSample
+
+from .smooth import smoothstep9
+from .timebase import check_time
+
+
+class HoldProfile:
+    """Constant position ``offset`` [m]; all derivatives zero."""
+
+    def __init__(self, offset: float, start_time: float = 0.0) -> None:
+        self.start_time = start_time
+        self._offset = offset
+
+    def sample(self, t: float) -> ReferenceSample:
+        """Reference at time ``t`` [s] (``t >= start_time``)."""
+        check_time(t, self.start_time)
+        return ReferenceSample(t, self._offset, 0.0, 0.0, 0.0, 0.0)
+
+
+class StepProfile:
+    """``offset + size * S((tau - step_time) / rise_time)`` with S the degree-9 smoothstep.
+
+    A step of ``size`` [m] that starts rising at ``tau = step_time`` [s] and
+    settles ``rise_time`` [s] later, continuous up to the fourth derivative.
+    """
+
+    def __init__(
+        self, offset: float, size: float, step_time: float, rise_time: float, start_time: float = 0.0
+    ) -> None:
+        if not rise_time > 0.0:
+            raise ValueError(f"rise_time must be > 0 s, got {rise_time!r}")
+        self.start_time = start_time
+        self._offset = offset
+        self._size = size
+        self._step_time = step_time
+        self._rise_time = rise_time
+
+    def sample(self, t: float) -> ReferenceSample:
+        """Reference at time ``t`` [s] (``t >= start_time``)."""
+        tau = check_time(t, self.start_time)
+        s0, s1, s2, s3, s4 = smoothstep9((tau - self._step_time) / self._rise_time)
+        size = self._size
+        inv = 1.0 / self._rise_time
+        return ReferenceSample(
+            t,
+            self._offset + size * s0,
+            size * s1 * inv,
+            size * s2 * inv * inv,
+            size * s3 * inv * inv * inv,
+            size * s4 * inv * inv * inv * inv,
+        )
+
+
+class MultisineProfile:
+    """``offset + sum_i A_i sin(2 pi f_i tau + phi_i)``; a sine is the one-component case.
+
+    amplitudes A_i [m], frequencies f_i [Hz], phases phi_i [rad].
+    """
+
+    def __init__(
+        self,
+        offset: float,
+        amplitudes: tuple[float, ...],
+        frequencies: tuple[float, ...],
+        phases: tuple[float, ...],
+        start_time: float = 0.0,
+    ) -> None:
+        if not len(amplitudes) == len(frequencies) == len(phases):
+            raise ValueError("amplitudes, frequencies and phases must have the same length")
+        self.start_time = start_time
+        self._offset = offset
+        self._components = tuple(
+            (amp, 2.0 * math.pi * freq, ph)
+            for amp, freq, ph in zip(amplitudes, frequencies, phases, strict=True)
+        )
+
+    def sample(self, t: float) -> ReferenceSample:
+        """Reference at time ``t`` [s] (``t >= start_time``)."""
+        tau = check_time(t, self.start_time)
+        r = self._offset
+        d1 = d2 = d3 = d4 = 0.0
+        for amp, omega, ph in self._components:
+            angle = omega * tau + ph
+            s = amp * math.sin(angle)
+            c = amp * math.cos(angle)
+            w2 = omega * omega
+            r += s
+            d1 += omega * c
+            d2 -= w2 * s
+            d3 -= w2 * omega * c
+            d4 += w2 * w2 * s
+        return ReferenceSample(t, r, d1, d2, d3, d4)
+
+
+__all__ = ["HoldProfile", "MultisineProfile", "StepProfile"]
