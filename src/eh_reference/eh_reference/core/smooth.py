@@ -27,7 +27,11 @@ def smoothstep9(u: float) -> tuple[float, float, float, float, float]:
         return 1.0, 0.0, 0.0, 0.0, 0.0
     w = u * (1.0 - u)
     dw = 1.0 - 2.0 * u
-    value = u * u * u * u * u * (126.0 + u * (-420.0 + u * (540.0 + u * (-315.0 + 70.0 * u))))
+    # S(u) = 1 - S(1 - u): evaluating the polynomial on the nearer end keeps
+    # the rounding error relative to the distance from that end.
+    v = u if u <= 0.5 else 1.0 - u
+    near = v * v * v * v * v * (126.0 + v * (-420.0 + v * (540.0 + v * (-315.0 + 70.0 * v))))
+    value = near if u <= 0.5 else 1.0 - near
     w2 = w * w
     d1 = 630.0 * w2 * w2
     d2 = 2520.0 * w2 * w * dw
