@@ -139,17 +139,15 @@ def _derivatives(
 
 @_jit
 def _advance_and_sample(
-    state: npt.NDArray[np.float64],
-    steps: int,
-    fraction: float,
-    h: float,
-    a: float,
-    b: float,
-    c: float,
-    scale: float,
-    offset: float,
+    state: npt.NDArray[np.float64], params: npt.NDArray[np.float64], steps: int, fraction: float
 ) -> tuple[float, float, float, float, float]:
-    """Advance the grid state by ``steps`` steps, then r..r'''' [m, m/s^k] ``fraction`` [s] past it."""
+    """Advance the grid state by ``steps`` steps, then r..r'''' [m, m/s^k] ``fraction`` [s] past it.
+
+    ``params`` is (h [s], a, b, c, scale [m], offset [m]): one array rather
+    than six arguments because numba's per-call dispatch cost grows with the
+    number of arguments.
+    """
+    h, a, b, c, scale, offset = params[0], params[1], params[2], params[3], params[4], params[5]
     _advance(state, steps, h, a, b, c)
     x, y, z = _rk4_step(state[0], state[1], state[2], fraction, a, b, c)
     r, r1, r2, r3, r4 = _derivatives(x, y, z, a, b, c)
@@ -169,8 +167,7 @@ class ChenReference:
         self.start_time = start_time
         self._h = config.chen_step
         self._params = (config.chen_a, config.chen_b, config.chen_c)
-        self._scale = config.chen_scale
-        self._offset = config.offset
+        self._kernel_params = np.array([self._h, *self._params, config.chen_scale, config.offset])
         state = np.array(config.chen_seed, dtype=np.float64)
         _advance(state, round(config.chen_warm_up_time / self._h), self._h, *self._params)
         self.initial_state: tuple[float, float, float] = (float(state[0]), float(state[1]), float(state[2]))
@@ -188,10 +185,7 @@ class ChenReference:
             self._restore(k)
         if k >= len(self._checkpoints) * self._interval:
             self._advance_checkpoints(k)
-        a, b, c = self._params
-        r, r1, r2, r3, r4 = _advance_and_sample(
-            self._state, k - self._k, tau - k * h, h, a, b, c, self._scale, self._offset
-        )
+        r, r1, r2, r3, r4 = _advance_and_sample(self._state, self._kernel_params, k - self._k, tau - k * h)
         self._k = k
         return ReferenceSample(t, r, r1, r2, r3, r4)
 
