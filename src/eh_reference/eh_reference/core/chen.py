@@ -24,16 +24,17 @@ Integration. Classical fourth-order Runge-Kutta at the fixed internal step
 start time; a sample between grid points takes one RK4 step of the
 fraction ``tau - tau_k`` from the grid state, so every sample time is
 served without interpolation and consecutive 1 ms samples advance the
-integrator incrementally (about ten steps per call). Step halving (same
-on-attractor start state, h = 1e-4 s against h = 5e-5 s, 1 ms samples)
-changes r by at most 1e-13 m over the first 1 s and 1.4e-7 m over 10 s
-(the fourth derivative by 8e-8 and 0.11 m/s^4); h = 2e-4 s gives 16 times
-more over 1 s, as fourth order predicts. The growth with the horizon is
-the attractor's own sensitivity (largest Lyapunov exponent about 2 1/s; the
-two runs part ways completely after about 30 s), not a property of the
-method: any two integrations of a chaotic system
-part ways eventually, and what matters for tracking is that r and its
-derivatives are a consistent, smooth solution of eq. (10).
+integrator incrementally (about ten steps per call).
+
+Measured with ``.venv/bin/python -m eh_reference.core.measure``: halving
+the step (same on-attractor start state, h = 1e-4 s against 5e-5 s, 1 ms
+samples) changes r by at most 1e-13 m over the first 1 s and 1.4e-7 m over
+10 s (the fourth derivative by 8e-8 and 0.11 m/s^4); h = 2e-4 s changes
+it 16 times more over 1 s, as fourth order predicts. The growth with the horizon is the
+attractor's own sensitivity (largest Lyapunov exponent about 2 1/s; two
+runs part ways completely after about 30 s), not a property of the method:
+what matters for tracking is that r and its derivatives are a consistent,
+smooth solution of eq. (10). One 1 ms sample costs about 4 us.
 
 The kernels are compiled with numba (cached on disk; no fastmath, so the
 result is bitwise reproducible run to run).

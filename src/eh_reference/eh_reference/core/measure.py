@@ -20,6 +20,7 @@ import numpy.typing as npt
 
 from .chen import ChenReference
 from .config import ReferenceConfig
+from .factory import make_reference
 
 SAMPLE_PERIOD = 1e-3
 """Control period [s] at which the reference is sampled here (the controller's 1 kHz)."""
@@ -108,13 +109,15 @@ def step_halving_error(config: ReferenceConfig, horizon: float) -> tuple[float, 
 
 
 def sample_cost(config: ReferenceConfig, samples: int = 20000, repeats: int = 5) -> float:
-    """Median wall time [s] of one ``sample`` call at 1 ms steps (after warm-up and compilation)."""
+    """Median wall time [s] of one ``sample`` call at 1 ms steps of ``make_reference(config)``.
+
+    Each repeat starts a fresh generator (after its warm-up and the
+    compilation), so the engagement blend is included.
+    """
     costs = []
-    for repeat in range(repeats):
-        reference = ChenReference(config)
-        offset = repeat * samples * SAMPLE_PERIOD
-        times = [offset + i * SAMPLE_PERIOD for i in range(samples)]
-        reference.sample(offset)
+    for _ in range(repeats):
+        reference = make_reference(config)
+        times = [i * SAMPLE_PERIOD for i in range(samples)]
         begin = time.perf_counter()
         for t in times:
             reference.sample(t)
@@ -131,7 +134,8 @@ def main() -> None:
         print(
             f"  step halving over {horizon:g} s: max |dr| = {err_r:.2e} m, max |dr''''| = {err_d4:.2e} m/s^4"
         )
-    print(f"  sample cost: {sample_cost(config) * 1e6:.2f} us median per 1 ms sample")
+    cost = sample_cost(config) * 1e6
+    print(f"  sample cost: {cost:.2f} us median per 1 ms sample (blend {config.blend_time:g} s included)")
     stats = attractor_statistics(config, 300.0)
     names = ("|r| [m]", "|r'| [m/s]", "|r''| [m/s^2]", "|r'''| [m/s^3]", "|r''''| [m/s^4]")
     frequency = stats.power_99_frequency
