@@ -32,34 +32,47 @@ def check_times(config: ReferenceConfig) -> list[float]:
 
 
 @pytest.mark.parametrize("kind", KINDS)
-@pytest.mark.parametrize(("delta", "rtol"), [(1e-5, 1e-6), (1e-4, 1e-4)])
-def test_derivatives_match_central_differences(kind: str, delta: float, rtol: float) -> None:
-    # The central difference errs by delta^2/6 times the third derivative of
-    # the differenced signal: about 1e-8 (delta = 1e-5) and 1e-6 (1e-4)
-    # relative to the peak of the compared derivative for these profiles.
+@pytest.mark.parametrize("delta", [1e-5, 3e-5, 1e-4])
+def test_derivatives_match_central_differences(kind: str, delta: float) -> None:
+    # A central difference over +-delta errs by delta^2/6 times the third
+    # derivative of the differenced signal; combining the differences over
+    # delta and 2 delta (Richardson) cancels that term, leaving an error of
+    # order delta^4 (below 1e-8 of each derivative's peak here) so that the
+    # tolerance can be tight for every profile, including the 50 ms step.
     config = ReferenceConfig(kind=kind)
     reference = make_reference(config, START_POSITION, START_TIME)
     times = check_times(config)
     exact = np.array([values(reference.sample(t)) for t in times])
-    lower = np.array([values(reference.sample(t - delta)) for t in times])
-    upper = np.array([values(reference.sample(t + delta)) for t in times])
-    differences = (upper - lower)[:, :4] / (2.0 * delta)
+
+    def central(d: float) -> np.ndarray:
+        lower = np.array([values(reference.sample(t - d)) for t in times])
+        upper = np.array([values(reference.sample(t + d)) for t in times])
+        difference: np.ndarray = (upper - lower)[:, :4] / (2.0 * d)
+        return difference
+
+    differences = (4.0 * central(delta) - central(2.0 * delta)) / 3.0
     scale = np.maximum(np.abs(exact[:, 1:]).max(axis=0), 1e-9)
     error = np.abs(differences - exact[:, 1:]).max(axis=0) / scale
-    assert np.all(error < rtol), f"{kind}: relative errors of r_d1..r_d4 {error}"
+    assert np.all(error < 1e-7), f"{kind}: relative errors of r_d1..r_d4 {error}"
 
 
 def test_chen_derivatives_match_across_internal_grid_points() -> None:
-    # Differences that straddle an internal RK4 grid point, and grid points themselves.
+    # Differences that straddle an internal RK4 grid point, centred on grid
+    # points themselves and just off them (Richardson, as above).
     config = ReferenceConfig(blend_time=0.0)
     reference = make_reference(config)
+    peaks = np.array([0.88, 23.0, 680.0, 3.7e4])  # NOTES.md, m/s^k
     delta = 1e-5
     for k in (12345, 20000, 31416):
         for t in (k * config.chen_step, k * config.chen_step + 0.3 * delta):
-            lower, mid, upper = (values(reference.sample(t + d)) for d in (-delta, 0.0, delta))
-            for order in range(4):
-                fd = (upper[order] - lower[order]) / (2.0 * delta)
-                assert fd == pytest.approx(mid[order + 1], rel=1e-6, abs=1e-6 * abs(mid[order + 1]) + 1e-9)
+            exact = values(reference.sample(t))
+            central = [
+                (np.array(values(reference.sample(t + d))) - np.array(values(reference.sample(t - d))))[:4]
+                / (2 * d)
+                for d in (delta, 2 * delta)
+            ]
+            differences = (4.0 * central[0] - central[1]) / 3.0
+            assert np.all(np.abs(differences - np.array(exact[1:])) < 1e-8 * peaks), (k, t)
 
 
 def test_smoothstep_derivatives_and_ends() -> None:
