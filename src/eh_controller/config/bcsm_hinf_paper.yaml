@@ -1,0 +1,49 @@
+# bcsm-hinf, preset 'paper': the published gains and law of Loukianov et al. 2009, Sec. IV, as read in
+# shared/paper/NOTES.md ("sequential" reading of the interleaved table, the most plausible one):
+#   m01+k01 = 133.33, k1 = 490.83, k2 = 38, m03+k03 = 0.423, k3+m3 = 420.91, u0 = 6.5e+7, l1 = 10,
+#   gamma1 = 0.1 (or 1), gamma3 = 119.22 or 7.63 (the gammas are not needed: the gains are given).
+# The other plausible reading (adjacent pairs: k1 = 38, k3+m3 = 6.5e+7, u0 = 1, ...) gives |u| near 1e-10,
+# physically meaningless, so it is not shipped. The law is the published one, u = -u0/b4(x) sign(z^4),
+# eq. (32), evaluated once per 1 ms period: it does not track at 1 kHz (docs/controller.md measures it);
+# override law.kind=discrete to run the published gains with the 1 kHz law.
+u_max: 0.02             # [-] bound |u| <= u_max (not published: the paper bounds u by u0/b4(x) < u0)
+integral: true
+gain_source: explicit
+model:                 # the controller's nominal design model, eq. (8): its belief, not the plant
+  m: 24.0               # [kg]
+  ks: 16010.0           # [N/m]  the paper prints "16 010" (one public model file has 1610)
+  bd: 310.0             # [N/(m/s)]
+  La: 3.26e-4           # [m^2]
+  alpha: 1.51e+10        # [N/m^3]
+  beta: 1.0             # [1/s]  digit lost in the extracted text; 1 as in the public model files
+  gamma: 7.28e+8         # [sqrt(kg)/(m s^2 sqrt(m))]
+  Ps: 1.03e+7            # [Pa]
+  Ka: 0.947             # [-]
+  tau: 0.0017           # [s]
+block1:                 # unused with gain_source explicit
+  m01: 0.0
+  eps1: 1.0
+  gamma1: 0.1
+  q01: 0.0
+  q1: 0.0
+  q2: 0.0
+block3:                 # unused with gain_source explicit
+  m03: 0.0
+  m3: 0.0
+  eps3: 1.0
+  gamma3: 119.22
+  q03: 0.0
+  q3: 0.0
+gains:
+  K01: 133.33           # [1/s^3] m01 + k01
+  k1: 490.83            # [1/s^2]
+  k2: 38.0              # [1/s]
+  K03: 0.423            # [1/s^2] m03 + k03
+  K3: 420.91            # [1/s]   k3 + m3
+law:
+  kind: sampled-sign    # eq. (32) as published, sampled at 1 kHz
+  u0: 6.5e+7
+  observer_gain: 10.0   # [1/s] l1
+  contraction: 0.0
+  spool_lead: 0.0
+  pressure_floor: 1.0e+5

@@ -1,0 +1,48 @@
+# bcsm-ref13, preset 'tuned': the block-control sliding-mode design of the paper's ref. [13]
+# (Avila, Loukianov, Sanchez, ACC 2004): the same block transformation without the integral blocks
+# z01, z03 and without H-infinity, high gains by pole placement, the same 1 kHz law on z4 as bcsm-hinf
+# (so the comparison isolates the integral blocks and the Riccati gains).
+# Tuning: grid over block 1 double pole w1 (k1 = w1^2 - ks/m, k2 = 2 w1 - bd/m) and block 3 pole w3
+# (K3 = w3), best RMS error on the 20 s Chen run with the paper's disturbance:
+# python -m eh_bringup.bench.controller --tune (docs/controller.md).
+u_max: 0.02
+integral: false
+gain_source: explicit
+model:                 # the controller's nominal design model, eq. (8): its belief, not the plant
+  m: 24.0               # [kg]
+  ks: 16010.0           # [N/m]  the paper prints "16 010" (one public model file has 1610)
+  bd: 310.0             # [N/(m/s)]
+  La: 3.26e-4           # [m^2]
+  alpha: 1.51e+10        # [N/m^3]
+  beta: 1.0             # [1/s]  digit lost in the extracted text; 1 as in the public model files
+  gamma: 7.28e+8         # [sqrt(kg)/(m s^2 sqrt(m))]
+  Ps: 1.03e+7            # [Pa]
+  Ka: 0.947             # [-]
+  tau: 0.0017           # [s]
+block1:
+  m01: 0.0
+  eps1: 1.0
+  gamma1: 0.1
+  q01: 0.0
+  q1: 0.0
+  q2: 0.0
+block3:
+  m03: 0.0
+  m3: 0.0
+  eps3: 1.0
+  gamma3: 1.0
+  q03: 0.0
+  q3: 0.0
+gains:
+  K01: 0.0
+  k1: 201833.0          # w1 = 450 rad/s
+  k2: 887.1
+  K03: 0.0
+  K3: 300.0             # w3 = 300 rad/s
+law:
+  kind: discrete
+  u0: 6.5e+7
+  observer_gain: 10.0
+  contraction: 0.0
+  spool_lead: 0.0
+  pressure_floor: 1.0e+5

@@ -1,0 +1,115 @@
+"""Build controllers by kind and preset: the one entry point of the node and the offline loop.
+
+Presets are YAML files in ``src/eh_controller/config`` named
+``<kind with '-' as '_'>_<preset>.yaml`` (found with
+:func:`eh_msgs_py.config.config_file`). Overrides are dotted parameter
+paths, e.g. ``{"block1.gamma1": 0.2, "u_max": 0.015}``. The node validates a
+change with :func:`load_controller_config` and :func:`build_controller`
+(both raise :class:`~eh_msgs_py.params.ParameterError` with the reason)
+before it swaps the running law.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+import yaml
+
+from eh_controller.core.base import Controller
+from eh_controller.core.bcsm import BcsmController
+from eh_controller.core.config import BcsmConfig, ControllerConfig, PidConfig
+from eh_controller.core.pid import PidController
+from eh_msgs_py.config import config_file
+from eh_msgs_py.params import ParameterError, from_mapping
+
+CONTROLLER_KINDS = ("bcsm-hinf", "bcsm-ref13", "pid")
+"""The proposed controller (Sec. III), the ref. [13] block-control SM baseline, the PID baseline."""
+
+DEFAULT_PRESETS: dict[str, str] = {"bcsm-hinf": "tuned", "bcsm-ref13": "tuned", "pid": "tuned"}
+"""Preset used when none is named."""
+
+PRESETS: dict[str, tuple[str, ...]] = {
+    "bcsm-hinf": ("tuned", "paper"),
+    "bcsm-ref13": ("tuned",),
+    "pid": ("tuned",),
+}
+"""Presets shipped for each kind."""
+
+_CONFIG_TYPES: dict[str, type[BcsmConfig] | type[PidConfig]] = {
+    "bcsm-hinf": BcsmConfig,
+    "bcsm-ref13": BcsmConfig,
+    "pid": PidConfig,
+}
+
+
+def preset_file_name(kind: str, preset: str) -> str:
+    """File name of a preset, e.g. ``bcsm_hinf_tuned.yaml``."""
+    return f"{kind.replace('-', '_')}_{preset}.yaml"
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in CONTROLLER_KINDS:
+        raise ParameterError(
+            f"controller: unknown kind {kind!r}; accepted one of {', '.join(CONTROLLER_KINDS)}"
+        )
+
+
+def _apply_override(data: dict[str, Any], path: str, value: Any) -> None:
+    keys = path.split(".")
+    node: Any = data
+    for depth, key in enumerate(keys):
+        if not isinstance(node, dict) or key not in node:
+            where = ".".join(keys[: depth + 1])
+            raise ParameterError(f"{where}: unknown parameter (override {path!r})")
+        if depth == len(keys) - 1:
+            if isinstance(node[key], dict):
+                raise ParameterError(f"{path}: is a section, override its parameters one by one")
+            node[key] = value
+        else:
+            node = node[key]
+
+
+def load_controller_config(
+    kind: str, preset: str | None = None, overrides: Mapping[str, Any] | None = None
+) -> ControllerConfig:
+    """The validated configuration of ``kind`` from its preset with ``overrides`` applied."""
+    _check_kind(kind)
+    name = DEFAULT_PRESETS[kind] if preset is None else preset
+    try:
+        path = config_file("eh_controller", preset_file_name(kind, name))
+    except FileNotFoundError:
+        raise ParameterError(
+            f"preset: {kind} has no preset {name!r}; accepted one of {', '.join(PRESETS[kind])}"
+        ) from None
+    try:
+        loaded = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as err:
+        raise ParameterError(f"{path}: cannot load ({err})") from None
+    if not isinstance(loaded, dict):
+        raise ParameterError(f"{path}: expected a mapping of parameters")
+    data = copy.deepcopy(loaded)
+    for key, value in (overrides or {}).items():
+        _apply_override(data, key, value)
+    try:
+        return from_mapping(_CONFIG_TYPES[kind], data)
+    except ParameterError as err:
+        raise ParameterError(f"{kind} preset {name!r}: {err}") from None
+
+
+def build_controller(config: ControllerConfig, sample_time: float = 1e-3) -> Controller:
+    """The controller for a configuration; raises ParameterError (SynthesisError) when (17)/(26) fail."""
+    if isinstance(config, PidConfig):
+        return PidController(config, sample_time)
+    return BcsmController(config, sample_time)
+
+
+def make_controller(
+    kind: str,
+    preset: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    sample_time: float = 1e-3,
+) -> Controller:
+    """Load, validate and build the controller ``kind`` (one of :data:`CONTROLLER_KINDS`)."""
+    return build_controller(load_controller_config(kind, preset, overrides), sample_time)
