@@ -14,6 +14,7 @@ import time
 
 BENCHMARKS: dict[str, str] = {
     "plant": "one 1 ms plant step: cost per variant (issue 2)",
+    "reference": "Chen reference: integration error, cost per sample, statistics (issue 2)",
     "controller": "tracking per controller and the naive sampled law; step cost (issue 3)",
     "closed_loop": "20 s offline closed loop: speed against real time (issue 3)",
     "robustness": "200 perturbed plants per controller: median/worst RMS (issue 3)",
