@@ -3,25 +3,33 @@
 Both advance one control period at a time with the input held (zero-order
 hold) and integrate internally with fixed RK4 sub-steps.
 
-Integrator, chosen by measurement (``python -m eh_bringup.bench.plant``):
-the same RK4 kernel interpreted by CPython costs about 1 ms of wall time per
-1 ms of plant time, which no rearrangement of pure Python brings near the
-30 us goal; compiled with numba (``cache=True``) it costs a few microseconds,
-most of it the Python call. Exact discretisation of the linear servovalve
-would remove only the smallest part of that cost (two of five states) and
-none of the nonlinear integration, so the compiled fixed-step RK4 is the
-choice. With the default sub-step h = 0.1 ms the fastest mode of the plant
-(servovalve, 507 rad/s) has |lambda h| = 0.05, well inside RK4's stability
-region; ``tests/test_plant_accuracy.py`` checks the step-halving error.
+Integrator, chosen by measurement (``python -m eh_bringup.bench.plant``,
+medians per 1 ms step on the project machine): the fixed-step RK4 kernel
+interpreted by CPython costs about 300 us, ten times the 30 us goal; a
+general adaptive integrator (scipy ``solve_ivp``) about 660 us. The same
+kernel compiled with numba (``cache=True``) costs about 7 us per step: 2 us
+is the bare call into numba, 3.5 us the ten RK4 sub-steps, the rest the
+Python wrapper. Exact discretisation of the linear servovalve could only
+trim part of those 3.5 us (two of five states, none of the nonlinear
+integration), so the compiled fixed-step RK4 is the choice. With the default
+sub-step h = 0.1 ms the fastest mode of the plant (servovalve, 507 rad/s) has
+|lambda h| = 0.05, well inside RK4's stability region;
+``tests/test_plant_accuracy.py`` checks the step-halving change (measured:
+1e-8 relative in position without load and friction, 2e-4 with them).
 
 Friction (eq. 46) is a discrete-time element: its stick branch uses the sign
 of the velocity increment x2(t_k) - x2(t_k - delta) over the friction sample
 time delta = 0.1 ms, latched at each t_k and held until t_k + delta. The
 sub-step divides delta exactly (checked by :class:`SimulationConfig`), so the
 latching instants lie on the integration grid and do not move when the
-sub-step is refined. After :meth:`reset` the first increment is 0 (the
-velocity history is the reset velocity), so the stick branch gives 0 N until
-the velocity first changes.
+sub-step is refined. The branches themselves are evaluated at the
+continuous x2 of every RK4 stage. After :meth:`reset` the first increment is
+0 (the velocity history is the reset velocity), so the stick branch gives
+0 N until the velocity first changes. The model is discontinuous (the stick
+force flips by 2 x 225 N when x2 enters the band while slowing down) and its
+Stribeck branch is a negative damping, so motions that dwell in the stick
+band are sensitive to tiny perturbations: a +-17 mm multisine measured a
+1.2e-3 step-halving change in position, against 2e-4 for +-40 mm.
 
 Physical limits: the orifice term uses sqrt(max(0, Ps - sgn(x4) x3)), so no
 flow enters a chamber whose pressure has reached the supply pressure, and
