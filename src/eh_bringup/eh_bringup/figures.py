@@ -78,8 +78,8 @@ def plot_comparison(traces: Mapping[str, Trace], path: str | Path, title: str = 
         _tracking(ax, traces[name], name)
         ax.set_title(f"output tracking with {name}", fontsize="medium")
     error = axes[len(names)]
-    for name in names:
-        error.plot(traces[name].t, traces[name].error() * _MM, lw=0.8, label=name)
+    for order, name in enumerate(names):  # the first controller drawn on top
+        error.plot(traces[name].t, traces[name].error() * _MM, lw=0.8, label=name, zorder=len(names) - order)
     error.set_ylabel("error x1 - r [mm]")
     error.legend(loc="upper right", fontsize="small")
     error.grid(True, alpha=0.3)
