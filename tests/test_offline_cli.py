@@ -115,3 +115,25 @@ def test_missing_file_and_bad_values_are_user_errors(tmp_path: Path) -> None:
     preset = run_cli("--controller", "open-loop", "--set", "k1=3")
     assert preset.returncode == 2
     assert "apply to a controller" in preset.stderr
+
+
+def test_controller_comparison_writes_metrics_per_controller_and_a_figure(tmp_path: Path) -> None:
+    report, figure = tmp_path / "compare.json", tmp_path / "compare.png"
+    args = ["--controller", "bcsm-hinf", "--compare", "pid", "--duration", "2.5", "--quiet"]
+    assert main([*args, "--json", str(report), "--plot", str(figure)]) == 0
+    document = json.loads(report.read_text(encoding="utf-8"))
+    assert document["controller"] == "bcsm-hinf"
+    assert set(document["compare"]) == {"pid"}
+    for metrics in (document["metrics"], document["compare"]["pid"]):
+        assert metrics["samples"] == 500
+        assert 0.0 < metrics["rms_error_m"] <= metrics["max_error_m"]
+        assert 0.0 <= metrics["saturated_fraction"] <= 1.0
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_unknown_controller_parameter_is_a_user_error() -> None:
+    result = run_cli("--controller", "pid", "--set", "no_such_gain=1", "--duration", "1")
+    assert result.returncode == 2
+    assert result.stderr.startswith("eh-sim: error: pid")
+    assert "no_such_gain" in result.stderr
+    assert "Traceback" not in result.stderr

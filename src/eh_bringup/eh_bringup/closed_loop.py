@@ -37,6 +37,8 @@ x3 [Pa], x4 [m], x5 [m/s] (NaN for the four-state design model), u [-]."""
 
 _PROGRESS_CHUNK = 1000
 """Periods between progress-bar updates (keeps the bar's cost out of the loop)."""
+_PROGRESS_MIN_PERIODS = 10_000
+"""Runs shorter than this (10 s at 1 kHz, well under a second of wall time) show no bar."""
 
 
 class Plant(Protocol):
@@ -134,7 +136,7 @@ def run(
     :class:`eh_controller.core.base.Controller` protocol, stepped once per
     period) or a function u(t). The number of rows is round(duration / T).
     ``progress`` shows a tqdm bar on stderr when it is a terminal and the run
-    takes more than half a second.
+    has at least 10 000 periods.
     """
     period = plant.control_period
     if not (math.isfinite(duration) and duration > 0.0):
@@ -179,11 +181,11 @@ def run(
 
 
 def _progress_bar(periods: int, progress: bool) -> _Bar | None:
-    if not progress or not sys.stderr.isatty():
+    if not progress or periods < _PROGRESS_MIN_PERIODS or not sys.stderr.isatty():
         return None
     from tqdm import tqdm  # noqa: PLC0415 - only needed on a terminal
 
-    bar: _Bar = tqdm(total=periods, unit="period", unit_scale=True, delay=0.5, leave=False)
+    bar: _Bar = tqdm(total=periods, unit="period", unit_scale=True, leave=False)
     return bar
 
 
