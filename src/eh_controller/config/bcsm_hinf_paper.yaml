@@ -46,4 +46,5 @@ law:
   observer_gain: 10.0   # [1/s] l1
   contraction: 0.0
   spool_lead: 0.0
+  pressure_observer_bandwidth: 0.0  # [rad/s] off
   pressure_floor: 1.0e+5

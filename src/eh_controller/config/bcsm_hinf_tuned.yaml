@@ -27,8 +27,8 @@ block3:                 # (26): Q3 = C3'C3 + eps3 I + diag(q03, q3), xi3 = (z03,
   m3: 0.0               # [1/s]
   eps3: 1.0
   gamma3: 50.0          # attainable level is k2/m (about 24 with block 1 above)
-  q03: 1.0e+8            # ~ w3^4 with w3 = 100 rad/s
-  q3: 1.0e+4             # ~ w3^2
+  q03: 5.0625e+8         # ~ w3^4 with w3 = 150 rad/s
+  q3: 22500.0           # ~ w3^2
 gains:                  # unused with gain_source riccati
   K01: 0.0
   k1: 0.0
@@ -41,4 +41,5 @@ law:
   observer_gain: 10.0   # [1/s] l1 of the Sec. IV observer (the paper's value)
   contraction: 0.0      # z4[k+1] = contraction z4[k] on the observer (deadbeat)
   spool_lead: 0.0       # [s]
+  pressure_observer_bandwidth: 500.0  # [rad/s] estimate of the pressure-equation error (departure)
   pressure_floor: 1.0e+5 # [Pa]

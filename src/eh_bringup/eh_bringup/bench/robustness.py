@@ -150,6 +150,7 @@ def simulate(
     state = np.zeros(state_size)
     if law_id == LAW_BCSM:
         state[law.S_SPOOL] = math.nan
+        state[law.S_LAST_X3] = math.nan
     x = np.asarray(config.initial_state, dtype=float).copy()
     memory = np.array([x[1], 0.0])
     n = references.shape[0]

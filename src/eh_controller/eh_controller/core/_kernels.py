@@ -54,13 +54,17 @@ C_SIGN_LAW = 20
 C_U0 = 21
 C_INTEGRAL = 22
 C_DT = 23
-C_SIZE = 24
+C_DOB_GAIN = 24
+C_SIZE = 25
 
 # Block-control law states.
 S_Z01 = 0
 S_Z03 = 1
 S_SPOOL = 2
-S_SIZE = 3
+S_LAST_X3 = 3
+S_LAST_X3_RATE = 4
+S_PRESSURE_DISTURBANCE = 5
+S_SIZE = 6
 
 # PID constants and state.
 Q_KP = 0
@@ -128,10 +132,19 @@ def bcsm_step(
     # Nominal derivatives of the measured state: model (8) with w = 0.
     x2_d = b2 * x3 - a21 * x1 - a22 * x2
     root = math.sqrt(max(ps - x3 if x4 >= 0.0 else ps + x3, floor))
-    x3_d = -alpha * x2 - beta * x3 + gamma * root * x4
+    x3_model = -alpha * x2 - beta * x3 + gamma * root * x4
+    # Pressure-equation disturbance estimate (docs/controller.md): the measured x3 increment over the
+    # last period minus the model's (trapezoidal) prediction, low-pass filtered. It lumps the errors of
+    # alpha, beta, gamma and Ps, which the exact cancellation would otherwise feed back.
+    delta3 = s[S_PRESSURE_DISTURBANCE]
+    dob_gain = c[C_DOB_GAIN]
+    if dob_gain > 0.0 and not math.isnan(s[S_LAST_X3]):
+        raw = (x3 - s[S_LAST_X3]) / c[C_DT] - 0.5 * (s[S_LAST_X3_RATE] + x3_model)
+        delta3 += dob_gain * (raw - delta3)
+    x3_d = x3_model + delta3
     z2_d = x2_d - r2
-    # (21): F3 = f3 + d3, the nominal z3' = F3 + b3(x) x4.
-    f3 = b2 * (-alpha * x2 - beta * x3) - a21 * r1 - a22 * r2 - r3 + K01 * z1 + k1 * z2 + k2 * z2_d
+    # (21): F3 = f3 + d3, the nominal z3' = F3 + b3(x) x4 (plus b2 delta3, the estimated pressure error).
+    f3 = b2 * (-alpha * x2 - beta * x3 + delta3) - a21 * r1 - a22 * r2 - r3 + K01 * z1 + k1 * z2 + k2 * z2_d
     g = f3 + K03 * z03 + K3 * z3
     # (28): z4 = b3 (x4 - x4d); b3 on the branch of the desired spool's sign, sgn(x4d) = sgn(-g).
     towards_positive = g <= 0.0
@@ -172,6 +185,9 @@ def bcsm_step(
         status = SATURATED
     # Sec. IV observer, discretised exactly for u and x4 held over the period.
     s[S_SPOOL] = decay * x4_hat + gain_u * u + gain_y * x4
+    s[S_LAST_X3] = x3
+    s[S_LAST_X3_RATE] = x3_model
+    s[S_PRESSURE_DISTURBANCE] = delta3
     if c[C_INTEGRAL] != 0.0 and status == OK:
         # Anti-windup: conditional integration, the integrals stop while the bound is active.
         s[S_Z01] = z01 + c[C_DT] * z1

@@ -129,6 +129,8 @@ class BcsmController:
         c[k.C_U0] = law.u0
         c[k.C_INTEGRAL] = 1.0 if config.integral else 0.0
         c[k.C_DT] = sample_time
+        bandwidth = law.pressure_observer_bandwidth
+        c[k.C_DOB_GAIN] = 1.0 - math.exp(-bandwidth * sample_time) if bandwidth > 0.0 else 0.0
         self._c = c
         self._s = np.zeros(k.S_SIZE)
         self._step = k.bcsm_step
@@ -163,6 +165,7 @@ class BcsmController:
         """Clear the integrals; the observer restarts from the next measured spool position."""
         self._s[:] = 0.0
         self._s[self._k.S_SPOOL] = math.nan
+        self._s[self._k.S_LAST_X3] = math.nan
 
     def hold(self) -> None:
         """A period without data: integrals frozen, the observer follows the safe command."""

@@ -105,6 +105,13 @@ class SlidingModeLaw:
         high=0.01,
         description="discrete law: extra prediction of the desired spool for the lag the design model omits",
     )
+    pressure_observer_bandwidth: float = spec(
+        0.0,
+        unit="rad/s",
+        low=0.0,
+        description="bandwidth of the estimate of the pressure-equation error (alpha, gamma, beta "
+        "mismatch) added to the cancellation; 0: off (the paper)",
+    )
     pressure_floor: float = spec(
         1.0e5,
         unit="Pa",

@@ -1,0 +1,248 @@
+"""Tracking per controller, the naive sampled law beside the 1 kHz design, and step cost (issue 3).
+
+``python -m eh_bringup.bench.controller [--duration S] [--tune]``
+
+Tracking table: each controller on the simulation plant (second-order
+servovalve), the paper's disturbance, the Chen reference (reference.yaml),
+1 kHz zero-order hold, run through the offline loop ``eh_bringup.closed_loop``
+(the same path as ``eh-sim``); metrics from ``eh_bag.metrics`` over t >= 2 s.
+Rows beside the proposed design: the continuous-time law (32) sampled
+naively, the published gains, the observer bypassed, the baselines.
+
+Step cost: median wall time of one ``Controller.step`` call (Python call
+path the node uses), over a recorded closed-loop trajectory.
+
+``--tune`` reruns the honest tuning of the baselines and the weight choice
+of the tuned preset (a grid on compiled 20 s runs; the score is the worse of
+the RMS error on the nominal plant and on the hardest corner of the
+robustness box, so no design is tuned onto a stability edge), and prints
+the ranking; the presets in ``src/eh_controller/config`` hold its winners.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import statistics
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from eh_bag.metrics import tracking_metrics
+from eh_bringup.bench.robustness import controller_arrays, perturbed, reference_table, rms_after, simulate
+from eh_bringup.closed_loop import run
+from eh_controller.core.base import Controller
+from eh_controller.core.model import DesignModel
+from eh_controller.core.registry import make_controller
+from eh_msgs_py.config import config_file
+from eh_msgs_py.params import load_yaml
+from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
+from eh_plant_sim.core.plant import SimulationPlant
+from eh_reference.core import ReferenceConfig, make_reference
+
+HARD_CORNER = (1.2, 0.7, 1.3, 2.0, 2.0)
+"""Mass, alpha, gamma, friction, load factors of the hardest corner of the robustness box
+(highest flow gain gamma/alpha, lowest hydraulic resonance sqrt(alpha/m), most friction and load)."""
+
+ROWS: tuple[tuple[str, str, str | None, dict[str, Any]], ...] = (
+    ("bcsm-hinf tuned (1 kHz discrete law)", "bcsm-hinf", "tuned", {}),
+    (
+        "bcsm-hinf tuned, naive sampled sign (32), u0 6.5e7",
+        "bcsm-hinf",
+        "tuned",
+        {"law.kind": "sampled-sign"},
+    ),
+    (
+        "bcsm-hinf tuned, naive sampled sign (32), u0 2e8",
+        "bcsm-hinf",
+        "tuned",
+        {"law.kind": "sampled-sign", "law.u0": 2e8},
+    ),
+    ("bcsm-hinf tuned, observer bypassed (l1 = 5000/s)", "bcsm-hinf", "tuned", {"law.observer_gain": 5000.0}),
+    ("bcsm-hinf paper (published gains and law)", "bcsm-hinf", "paper", {}),
+    ("bcsm-hinf paper gains, 1 kHz discrete law", "bcsm-hinf", "paper", {"law.kind": "discrete"}),
+    ("bcsm-ref13 tuned (baseline)", "bcsm-ref13", "tuned", {}),
+    (
+        "bcsm-ref13 tuned + pressure-error estimate",
+        "bcsm-ref13",
+        "tuned",
+        {"law.pressure_observer_bandwidth": 500.0},
+    ),
+    (
+        "bcsm-hinf tuned without pressure-error estimate",
+        "bcsm-hinf",
+        "tuned",
+        {"law.pressure_observer_bandwidth": 0.0},
+    ),
+    ("pid tuned (baseline)", "pid", "tuned", {}),
+)
+"""(label, kind, preset, overrides) of the tracking table."""
+
+
+def track(
+    controller: Controller, duration: float, config: SimulationConfig | None = None
+) -> dict[str, float]:
+    """Metrics of one closed loop through the offline runner (the eh-sim path)."""
+    plant_config = load_simulation_config() if config is None else config
+    plant = SimulationPlant(plant_config)
+    reference_config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
+    reference = make_reference(reference_config, start_position=float(plant.state[0]), start_time=plant.time)
+    try:
+        trace = run(plant, reference, controller, duration, progress=False)
+    except ValueError:
+        return {"rms_error_m": math.inf, "max_error_m": math.inf}
+    u_max = float(getattr(getattr(controller, "config", None), "u_max", math.inf))
+    return tracking_metrics(trace.t, trace.r, trace.x1, trace.u, trace.control_period, u_max=u_max)
+
+
+def step_cost(controller: Controller, duration: float = 5.0) -> float:
+    """Median wall time [s] of one step over the inputs of a recorded closed loop."""
+    from eh_msgs_py.samples import Measurement, ReferenceSample  # noqa: PLC0415
+
+    plant = SimulationPlant(load_simulation_config())
+    reference_config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
+    reference = make_reference(reference_config, start_position=float(plant.state[0]), start_time=plant.time)
+    trace = run(plant, reference, make_controller("bcsm-hinf"), duration, progress=False)
+    inputs = [
+        (
+            Measurement(t, x1, x2, x3, x4),
+            ReferenceSample(t, r, r1, r2, r3, r4),
+        )
+        for t, x1, x2, x3, x4, r, r1, r2, r3, r4 in zip(
+            trace.t,
+            trace.x1,
+            trace.x2,
+            trace.x3,
+            trace.x4,
+            trace.r,
+            trace.r_d1,
+            trace.r_d2,
+            trace.r_d3,
+            trace.r_d4,
+            strict=True,
+        )
+    ]
+    controller.reset()
+    clock = time.perf_counter_ns
+    samples = []
+    for measurement, ref in inputs:
+        begin = clock()
+        controller.step(measurement, ref)
+        samples.append(clock() - begin)
+    return statistics.median(samples) * 1e-9
+
+
+def _score(
+    kind: str, overrides: dict[str, Any], references: np.ndarray, config: SimulationConfig
+) -> tuple[float, float]:
+    """(nominal RMS, hard-corner RMS) [m] on compiled runs."""
+    law_id, constants, size = controller_arrays(kind, None, overrides)
+    out = []
+    for plant in (config, perturbed(config, HARD_CORNER)):
+        errors, _, done = simulate(law_id, constants, size, plant, references)
+        out.append(rms_after(errors, done, plant.control_period))
+    return out[0], out[1]
+
+
+def tune(duration: float) -> None:
+    """Grid searches behind the presets (see the module docstring); prints the best of each."""
+    config = load_simulation_config()
+    references = reference_table(config, duration)
+    model = DesignModel()
+    candidates: dict[str, list[dict[str, Any]]] = {"pid": [], "bcsm-ref13": [], "bcsm-hinf": []}
+    for kff, kp, ki, kd in itertools.product(
+        (0.006, 0.008, 0.010), (0.3, 0.6, 1.0, 1.5), (0.0, 30.0, 100.0, 300.0), (0.0, 0.001, 0.003)
+    ):
+        candidates["pid"].append({"kff": kff, "kp": kp, "ki": ki, "kd": kd})
+    for w1, w3 in itertools.product((150.0, 250.0, 350.0, 450.0, 600.0), (100.0, 200.0, 300.0, 450.0, 600.0)):
+        candidates["bcsm-ref13"].append(
+            {"gains.k1": w1 * w1 - model.a21, "gains.k2": 2.0 * w1 - model.a22, "gains.K3": w3}
+        )
+    for w1, w3 in itertools.product((150.0, 200.0, 250.0, 300.0, 400.0), (50.0, 100.0, 150.0, 200.0, 300.0)):
+        candidates["bcsm-hinf"].append(
+            {
+                "block1.q01": w1**6,
+                "block1.q1": 0.1 * w1**4,
+                "block1.q2": 0.01 * w1**2,
+                "block3.q03": w3**4,
+                "block3.q3": w3**2,
+                "law.pressure_observer_bandwidth": 500.0,
+            }
+        )
+    for kind, grid in candidates.items():
+        ranked = []
+        for overrides in grid:
+            nominal, corner = _score(kind, overrides, references, config)
+            ranked.append((max(nominal, corner), nominal, corner, overrides))
+        ranked.sort(key=lambda row: row[0])
+        print(f"\ntuning {kind}: {len(grid)} candidates, score = max(nominal, hard corner) RMS; best five:")
+        for score, nominal, corner, overrides in ranked[:5]:
+            shown = {key: float(f"{value:.4g}") for key, value in overrides.items()}
+            print(
+                f"  score {score * 1e3:8.4f} mm  nominal {nominal * 1e3:8.4f}  "
+                f"corner {corner * 1e3:8.4f}  {shown}"
+            )
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Print the tracking table and the step cost (or, with --tune, the tuning ranking)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m eh_bringup.bench.controller", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
+    parser.add_argument("--tune", action="store_true", help="rerun the tuning grids instead of the table")
+    args = parser.parse_args(argv)
+    if args.tune:
+        tune(args.duration)
+        return
+    print(
+        f"tracking: {args.duration:g} s Chen reference, paper disturbance, simulation plant "
+        "(2nd-order valve), 1 kHz ZOH; errors over t >= 2 s"
+    )
+    header = f"{'controller':<52} {'rms mm':>8} {'max mm':>8} {'u_peak':>8} {'sat %':>6} {'du/s':>8}"
+    print(header)
+    results: dict[str, dict[str, float]] = {}
+    for label, kind, preset, overrides in ROWS:
+        metrics = track(make_controller(kind, preset, overrides or None), args.duration)
+        results[label] = metrics
+        print(
+            f"{label:<52} {metrics['rms_error_m'] * 1e3:8.3f} {metrics['max_error_m'] * 1e3:8.3f} "
+            f"{metrics.get('u_peak', math.nan):8.4f} "
+            f"{metrics.get('saturated_fraction', math.nan) * 100:6.1f} "
+            f"{metrics.get('control_variation', math.nan):8.3f}"
+        )
+    proposed = results[ROWS[0][0]]["rms_error_m"]
+    for label in ("bcsm-ref13 tuned (baseline)", "pid tuned (baseline)"):
+        print(
+            f"RMS ratio {label} / bcsm-hinf tuned: "
+            f"{results[label]['rms_error_m'] / proposed:.1f}x (goal >= 3x)"
+        )
+    print(
+        f"goals: rms {proposed * 1e3:.3f} mm (<= 0.5), "
+        f"max {results[ROWS[0][0]]['max_error_m'] * 1e3:.3f} mm (<= 2)"
+    )
+    config = load_simulation_config()
+    references = reference_table(config, args.duration)
+    law_id, constants, size = controller_arrays("bcsm-hinf")
+    errors, _, done = simulate(law_id, constants, size, config, references)
+    compiled = rms_after(errors, done, config.control_period)
+    print(
+        f"compiled loop (robustness sweep) vs offline runner, bcsm-hinf rms: {compiled * 1e3:.6f} mm vs "
+        f"{proposed * 1e3:.6f} mm"
+    )
+    print("\nstep cost (median of one Controller.step over a recorded 5 s trajectory; goal <= 20 us):")
+    for kind, preset in (
+        ("bcsm-hinf", "tuned"),
+        ("bcsm-hinf", "paper"),
+        ("bcsm-ref13", "tuned"),
+        ("pid", "tuned"),
+    ):
+        cost = step_cost(make_controller(kind, preset))
+        print(f"  {kind + ' ' + preset:<20} {cost * 1e6:6.2f} us")
+
+
+if __name__ == "__main__":
+    main()
