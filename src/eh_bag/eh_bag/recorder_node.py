@@ -1,0 +1,292 @@
+"""Recorder node: every contract topic + /diagnostics (+ /clock) into a rosbag2 MCAP bag.
+
+Run it as its own process (``recorder_node`` / ``ros2 run eh_bag
+recorder_node``), never inside the control loop's process. Subscriptions
+are raw (``raw=True``): the CDR bytes DDS delivers go to the bag untouched,
+nothing is decoded or re-encoded. DDS callbacks only put the bytes and
+their receive time (``received_timestamp`` of the message info, ns since
+the epoch) on a queue; one writer thread drains it into
+:class:`eh_bag.storage.BagWriter`, so a slow disk never blocks the
+callbacks. The publishers' offered QoS of each topic is read from the ROS
+graph (``get_publishers_info_by_topic``) when its first message arrives,
+and refreshed every second for metadata.yaml.
+
+Parameters (all read once at start):
+
+- ``namespace`` (str, default ``/eh``): namespace of the contract topics.
+- ``output`` (str, default ``bags/<YYYYmmdd-HHMMSS>``): bag folder; must not
+  exist (the recorder never overwrites a bag and exits with an error).
+- ``record_clock`` (bool, default false): also record /clock (lockstep mode).
+- ``split_duration_s`` (float [s], default 0 = never): start a new part after this long.
+- ``split_size_bytes`` (int [B], default 0 = never): start a new part at this size.
+- ``compression`` (str, default ``zstd``): chunk compression, none, zstd or lz4.
+- ``flush_period_s`` (float [s], default 0.5): at most this much is lost on SIGKILL.
+
+SIGINT or SIGTERM finish the bag cleanly (summaries, metadata.yaml); after
+SIGKILL run ``eh-bag recover BAG``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import queue
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import (  # type: ignore[import-untyped]
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.utilities import ok as rclpy_ok
+from rclpy.utilities import try_shutdown
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
+from eh_msgs_py import qos as contract_qos
+from eh_msgs_py import topics as contract
+
+RECORDER_DEPTH = 1000
+"""Subscription history depth: the DDS reader cache absorbs bursts while the callbacks catch up."""
+
+_STOP = object()
+
+
+def default_output(now: datetime | None = None) -> str:
+    """``bags/<YYYYmmdd-HHMMSS>`` (relative to the working directory), one folder per run."""
+    return str(Path("bags") / (now or datetime.now()).strftime("%Y%m%d-%H%M%S"))
+
+
+def contract_qos_for(topic: contract.Topic) -> QoSProfile:
+    """The contract's QoS for ``topic`` with a deep history, so the recorder drops nothing."""
+    base = {
+        contract.DIAGNOSTICS.name: contract_qos.DIAGNOSTICS_QOS,
+        contract.CLOCK.name: contract_qos.CLOCK_QOS,
+    }.get(topic.name, contract_qos.CONTROL_QOS)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=RECORDER_DEPTH,
+        reliability=base.reliability,
+        durability=base.durability,
+    )
+
+
+def _duration(ns: int) -> QosTime:
+    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def to_bag_qos(profile: QoSProfile) -> Qos:
+    """An rclpy QoS profile as the rosbags ``Qos`` stored in the bag (same rmw enum values)."""
+    return Qos(
+        QosHistory(int(profile.history)),
+        int(profile.depth),
+        QosReliability(int(profile.reliability)),
+        QosDurability(int(profile.durability)),
+        _duration(profile.deadline.nanoseconds),
+        _duration(profile.lifespan.nanoseconds),
+        QosLiveliness(int(profile.liveliness)),
+        _duration(profile.liveliness_lease_duration.nanoseconds),
+        bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+def message_class(type_name: str) -> Any:
+    """The rosidl Python class of ``pkg/msg/Type``."""
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+class Recorder(Node):
+    """Subscribes raw to the contract topics and feeds the writer thread."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        self.declare_parameter(
+            "namespace", contract.DEFAULT_NAMESPACE, _desc("namespace of the contract topics")
+        )
+        self.declare_parameter(
+            "output", "", _desc("bag folder to create (default bags/<YYYYmmdd-HHMMSS>); never overwritten")
+        )
+        self.declare_parameter("record_clock", False, _desc("also record /clock (lockstep simulation)"))
+        self.declare_parameter(
+            "split_duration_s",
+            0.0,
+            _desc("start a new bag part after this many seconds [s]; 0 = never", float_range=(0.0, 1e9)),
+        )
+        self.declare_parameter(
+            "split_size_bytes",
+            0,
+            _desc("start a new bag part at this size [B]; 0 = never", int_range=(0, 2**62)),
+        )
+        self.declare_parameter(
+            "compression", "zstd", _desc(f"chunk compression, one of {sorted(COMPRESSIONS)}")
+        )
+        self.declare_parameter(
+            "flush_period_s",
+            0.5,
+            _desc("close a chunk at least this often [s]: the most a SIGKILL loses", float_range=(0.01, 1.0)),
+        )
+        namespace = str(self.get_parameter("namespace").value)
+        output = str(self.get_parameter("output").value) or default_output()
+        options = WriterOptions(
+            split_duration_s=float(self.get_parameter("split_duration_s").value),
+            split_size_bytes=int(self.get_parameter("split_size_bytes").value),
+            compression=str(self.get_parameter("compression").value),
+            flush_period_s=float(self.get_parameter("flush_period_s").value),
+            custom_data={"namespace": namespace, "recorder": "eh_bag.recorder_node"},
+        )
+        wanted = [
+            t
+            for t in contract.ALL_TOPICS
+            if t is not contract.CLOCK or self.get_parameter("record_clock").value
+        ]
+        self.writer = BagWriter(output, options)
+        self.topic_names = [t.resolve(namespace) for t in wanted]
+        for topic, name in zip(wanted, self.topic_names, strict=True):
+            self.writer.add_topic(
+                TopicInfo(name, topic.type_name, (), message_definition(topic.type_name)[1])
+            )
+        self.received = [0] * len(wanted)
+        self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._publishers_seen: list[tuple[Qos, ...]] = [()] * len(wanted)
+        self.failure: BaseException | None = None
+        self._thread = threading.Thread(target=self._write_loop, name="bag-writer", daemon=True)
+        self._thread.start()
+        for index, topic in enumerate(wanted):
+            self.create_subscription(
+                message_class(topic.type_name),
+                self.topic_names[index],
+                self._make_callback(index),
+                contract_qos_for(topic),
+                raw=True,
+            )
+        self.create_timer(1.0, self._refresh_qos)
+        self.get_logger().info(f"recording {len(wanted)} topics into {self.writer.folder}")
+
+    def _make_callback(self, index: int) -> Any:
+        """A raw callback taking (bytes, message info): rclpy passes the info to two-argument callbacks."""
+        put = self._queue.put
+        received = self.received
+
+        def on_message(data: bytes, info: Any) -> None:
+            if received[index] == 0:
+                self._update_qos(index)
+            received[index] += 1
+            put((index, info["received_timestamp"] or time.time_ns(), data, info["source_timestamp"]))
+
+        return on_message
+
+    def _offered_qos(self, index: int) -> tuple[Qos, ...]:
+        return tuple(
+            to_bag_qos(p.qos_profile) for p in self.get_publishers_info_by_topic(self.topic_names[index])
+        )
+
+    def _update_qos(self, index: int) -> None:
+        offered = self._offered_qos(index)
+        if offered != self._publishers_seen[index]:
+            self._publishers_seen[index] = offered
+            self._queue.put(("qos", index, offered))
+
+    def _refresh_qos(self) -> None:
+        for index in range(len(self.topic_names)):
+            if self.received[index]:
+                self._update_qos(index)
+
+    def _write_loop(self) -> None:
+        writer = self.writer
+        get = self._queue.get
+        timeout = writer.options.flush_period_s / 2
+        try:
+            while True:
+                try:
+                    item = get(timeout=timeout)
+                except queue.Empty:
+                    writer.tick()
+                    continue
+                if item is _STOP:
+                    break
+                if item[0] == "qos":
+                    writer.set_offered_qos(item[1], item[2])
+                else:
+                    writer.write(*item)
+                writer.tick()
+        except Exception as err:  # a disk error must end the run loudly, not lose data silently
+            self.failure = err
+            self.context.try_shutdown()
+        finally:
+            try:
+                writer.close()
+            except Exception as err:
+                self.failure = self.failure or err
+
+    def finish(self) -> None:
+        """Stop the writer thread after it wrote everything queued; close the bag."""
+        self._queue.put(_STOP)
+        self._thread.join()
+
+    def summary(self) -> str:
+        """One line per topic: messages received and written."""
+        return "\n".join(
+            f"  {name}: {self.received[i]} received, {self.writer.topic_counts[i]} written"
+            for i, name in enumerate(self.topic_names)
+        )
+
+
+def _desc(
+    text: str, *, float_range: tuple[float, float] | None = None, int_range: tuple[int, int] | None = None
+) -> ParameterDescriptor:
+    descriptor = ParameterDescriptor(description=text, read_only=True)
+    if float_range is not None:
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=float_range[0], to_value=float_range[1])
+        ]
+    if int_range is not None:
+        descriptor.integer_range = [IntegerRange(from_value=int_range[0], to_value=int_range[1], step=1)]
+    return descriptor
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``recorder_node``; ROS arguments (``--ros-args -p output:=...``) as usual."""
+    rclpy.init(args=list(argv) if argv is not None else sys.argv)
+    recorder: Recorder | None = None
+    code = 0
+    try:
+        recorder = Recorder()
+        # rclpy's experimental EventsExecutor hung with raw subscriptions here (rclpy 7.1.6).
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (BagError, ValueError) as err:
+        print(f"recorder_node: {err}", file=sys.stderr)
+        code = 1
+    finally:
+        if recorder is not None:
+            recorder.finish()
+            if recorder.failure is not None:
+                print(
+                    f"recorder_node: writing {recorder.writer.folder} failed: {recorder.failure}",
+                    file=sys.stderr,
+                )
+                code = 1
+            print(
+                f"recorder_node: bag {recorder.writer.folder} closed\n{recorder.summary()}", file=sys.stderr
+            )
+            recorder.destroy_node()
+        if rclpy_ok():
+            try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
