@@ -76,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=(
             "examples:\n"
             "  eh-sim --duration 20 --csv run.csv --json run.json --plot run.png\n"
-            "  eh-sim --controller pid --set kp=200 --no-disturbance\n"
+            "  eh-sim --controller pid --set kp=0.8 --set ki=40 --no-disturbance\n"
             "  eh-sim --controller bcsm-hinf --compare bcsm-ref13 --compare pid --plot compare.png\n"
             "  eh-sim --controller open-loop --reference hold --duration 5 --csv plant.csv\n"
             f"The open-loop input is a small multisine valve command (amplitudes {OPEN_LOOP_AMPLITUDES}, "
