@@ -1,1 +1,3 @@
-"""Bringup of the EH tracking loop: offline closed loop (eh-sim), multi-process bringup, launch files, presets, benchmarks."""
+"""Bringup of the EH tracking loop: offline closed loop (eh-sim), multi-process bringup, launch files,
+presets, benchmarks.
+"""

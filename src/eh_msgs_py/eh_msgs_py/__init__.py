@@ -1,1 +1,3 @@
-"""Contract of the EH tracking stack: topics, message types, units, QoS, rates, conversions and validation."""
+"""Contract of the EH tracking stack: topics, message types, units, QoS, rates, conversions and
+validation.
+"""

@@ -1,1 +1,3 @@
-"""Chen-attractor reference publisher (eq. 10) with exact derivatives to fourth order, smooth engagement and test profiles."""
+"""Chen-attractor reference publisher (eq. 10) with exact derivatives to fourth order, smooth
+engagement and test profiles.
+"""
