@@ -1,0 +1,47 @@
+# Real-time preset of the EH loop (ROS 2 params file; eh_bringup/launch/eh_loop.launch.xml and
+# `eh-bringup run --mode realtime` load it). SI units. Steady-clock timers, independent nodes, as
+# with hardware: with a hardware driver instead of plant_sim_node, its section is simply unused.
+plant_sim_node:
+  ros__parameters:
+    mode: realtime
+    namespace: /eh
+    config_file: ""                  # empty: eh_plant_sim/config/plant.yaml
+    command_timeout_s: 0.1           # [s] valve centred (u = 0) after this long without command
+    diagnostics_period_s: 0.1        # [s]
+    publish_spool_velocity: true
+    load_enabled: true               # external load M(t) = 1500 + 240 sin(12 t) N (Sec. IV)
+    friction_enabled: true           # Fr(x2) of eq. (46)
+    load_scale: 1.0
+    friction_scale: 1.0
+    executor: events
+reference_node:
+  ros__parameters:
+    mode: realtime
+    namespace: /eh
+    config_file: ""                  # empty: eh_reference/config/reference.yaml
+    kind: ""                         # empty: the file's (chen)
+    rate_hz: 1000.0                  # [Hz]
+    reengage_after_s: 0.02           # [s] re-engage from the current position after a data gap
+    diagnostics_period_s: 0.1
+    executor: events
+controller_node:
+  ros__parameters:
+    mode: realtime
+    namespace: /eh
+    controller_kind: bcsm-hinf
+    controller_preset: ""            # empty: the kind's default preset
+    controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
+    control_rate_hz: 1000.0          # [Hz]
+    stale_timeout_s: 0.005           # [s] watchdog: 5 control periods
+    recovery_ticks: 20               # good ticks before re-engaging after a fault
+    max_stamp_lead_s: 0.002          # [s]
+    max_stamp_age_s: 1.0             # [s]
+    diagnostics_period_s: 0.1        # [s]
+    timing: loop                     # dedicated deadline loop (see make bench: realtime)
+    executor: events
+    gc_mode: freeze
+    fifo_priority: 0                 # SCHED_FIFO priority when permitted (0: off)
+recorder_node:
+  ros__parameters:
+    namespace: /eh
+    record_clock: false

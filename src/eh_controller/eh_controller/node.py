@@ -1,0 +1,530 @@
+"""rclpy node of the tracking controller: the law on a 1 kHz tick, a watchdog, loop statistics.
+
+Subscribes to ``joint_states``, ``load_pressure``, ``spool`` and
+``reference``; publishes ``servovalve_command`` and /diagnostics. Every
+message goes through :mod:`eh_msgs_py.conversions`; a rejected one is
+counted per reason, logged (throttled) and marks its topic invalid until
+the next valid message.
+
+One code path, :meth:`ControllerNode.control_step`, computes a command;
+what calls it depends on the mode:
+
+- ``lockstep``: event-driven. When the piston, pressure, spool and reference
+  samples all carry the same stamp t_k (newer than the last command), the
+  step runs for t_k and the command is stamped t_k. A repeated sample for an
+  already answered t_k (the simulator re-sending during discovery) gets the
+  same command again; the law is not stepped twice.
+- ``realtime``: a steady-clock tick at ``control_rate_hz`` uses the newest
+  samples. ``timing = timer`` uses an rclpy timer; ``timing = loop`` runs
+  a dedicated deadline loop (executor work until shortly before the
+  deadline, then a short busy wait), see :func:`run_deadline_loop`.
+
+Watchdog: a missing, invalid or stale (older than ``stale_timeout_s``)
+sample, or a law that reports a non-finite step, makes the tick publish the
+safe command (u = 0, spool centred) with the law's integrators held, and
+/diagnostics report ERROR with the reason. When the data is good again for
+``recovery_ticks`` consecutive ticks the law is reset and re-engaged (the
+reference node re-engages from the current position when the piston data
+resumes, so the error starts small).
+
+Parameters are declared with descriptions and ranges and validated when
+set: an invalid value (or a controller kind/preset/override the core
+refuses) is rejected with the reason and the running law stays untouched.
+No mathematics here: the law is :mod:`eh_controller.core`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import rclpy.utilities
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult  # type: ignore[import-untyped]
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import FluidPressure, JointState
+
+from eh_controller.core.base import SAFE_COMMAND, Controller
+from eh_controller.core.registry import CONTROLLER_KINDS, build_controller, load_controller_config
+from eh_msgs_py import conversions as conv
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics
+from eh_msgs_py.executors import (
+    EXECUTORS,
+    GC_MODES,
+    apply_process_tuning,
+    make_executor,
+    spin_until,
+    steady_clock,
+    steady_now,
+)
+from eh_msgs_py.params import ParameterError
+from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.samples import Command, Measurement, ReferenceSample
+from eh_msgs_py.validation import (
+    RejectionCounter,
+    dataclass_from_parameters,
+    declare_dataclass,
+    descriptor,
+)
+
+MODES = ("lockstep", "realtime")
+TIMINGS = ("timer", "loop")
+LOG_COLUMNS = ("t", "r", "x1", "x2", "x3", "x4", "u", "ok")
+"""Columns of the per-tick CSV log (``log_path``): time [s], r [m], x1..x4 (SI), u [-], ok (1/0)."""
+
+_INPUTS = ("joint_states", "load_pressure", "spool", "reference")
+
+
+def _stamp_ns(seconds: float) -> int:
+    return round(seconds * 1e9)
+
+
+def _parse_overrides(text: str) -> dict[str, Any]:
+    """The ``controller_overrides`` parameter: a YAML mapping (empty string: none)."""
+    if not text.strip():
+        return {}
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ParameterError(f"controller_overrides: invalid YAML ({err})") from None
+    if not isinstance(data, Mapping):
+        raise ParameterError("controller_overrides: expected a YAML mapping, e.g. '{u_max: 0.008}'")
+    return dict(data)
+
+
+def build_law(kind: str, preset: str, overrides_text: str, sample_time: float) -> tuple[Controller, float]:
+    """(controller, u_max) from the core's registry; ParameterError with the reason if refused."""
+    overrides = _parse_overrides(overrides_text)
+    try:
+        config = load_controller_config(kind, preset or None, overrides)
+        controller = build_controller(config, sample_time)
+    except (ValueError, KeyError, FileNotFoundError) as err:
+        raise ParameterError(str(err).strip("'\"")) from None
+    return controller, float(config.u_max)
+
+
+class ControllerNode(Node):
+    """The controller process; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("controller_node")
+        p = self._declare()
+        self.mode: str = p["mode"]
+        self.timing: str = p["timing"]
+        self.period = 1.0 / float(p["control_rate_hz"])
+        self._kind: str = p["controller_kind"]
+        self._preset: str = p["controller_preset"]
+        self._law, self._u_max = build_law(self._kind, self._preset, p["controller_overrides"], self.period)
+        self._stale_timeout: float = p["stale_timeout_s"]
+        self._recovery_ticks: int = p["recovery_ticks"]
+        self._max_lead: float = p["max_stamp_lead_s"]
+        self._max_age: float = p["max_stamp_age_s"]
+        self._log_path: str = p["log_path"]
+
+        self._piston: conv.PistonSample | None = None
+        self._pressure: conv.PressureSample | None = None
+        self._spool: conv.SpoolSample | None = None
+        self._reference: ReferenceSample | None = None
+        self._invalid: dict[str, conv.Rejection] = {}
+        self._arrival = dict.fromkeys(_INPUTS, 0.0)
+        self._rejections = RejectionCounter()
+        self.stats = diag.LoopStats(self.period)
+
+        # Watchdog state: "init" until the first good tick, "running", or "fault".
+        self._state = "init"
+        self._fault = "waiting for data"
+        self._good_streak = 0
+        self._faults_total = 0
+        self._safe_ticks = 0
+        self._last_command_ns = -1
+        self._last_command: Command | None = None
+        self._log: list[tuple[float, ...]] = []
+
+        ns = p["namespace"]
+        self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.resolve(ns), CONTROL_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        self.create_subscription(JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS)
+        self.create_subscription(
+            FluidPressure, topics.LOAD_PRESSURE.resolve(ns), self._on_pressure, CONTROL_QOS
+        )
+        self.create_subscription(JointState, topics.SPOOL.resolve(ns), self._on_spool, CONTROL_QOS)
+        self.create_subscription(JointState, topics.REFERENCE.resolve(ns), self._on_reference, CONTROL_QOS)
+        clock = steady_clock()
+        self.create_timer(p["diagnostics_period_s"], self.publish_diagnostics, clock=clock)
+        if self.mode == "realtime" and self.timing == "timer":
+            self.create_timer(self.period, self.realtime_tick, clock=clock)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        notes = apply_process_tuning(p["gc_mode"], p["fifo_priority"])
+        self.get_logger().info(
+            f"mode={self.mode} timing={self.timing} law={self._kind}/{self._preset} "
+            f"rate={1.0 / self.period:g} Hz stale_timeout={self._stale_timeout:g} s "
+            + (", ".join(notes) if notes else "")
+        )
+
+    # --- parameters ---------------------------------------------------------------------------
+
+    def _declare(self) -> dict[str, Any]:
+        specs: dict[str, tuple[Any, Any]] = {
+            "mode": ("lockstep", descriptor("time mode", choices=MODES, read_only=True)),
+            "namespace": (
+                topics.DEFAULT_NAMESPACE,
+                descriptor("namespace of the loop topics", read_only=True),
+            ),
+            "controller_kind": ("bcsm-hinf", descriptor("controller type", choices=CONTROLLER_KINDS)),
+            "controller_preset": (
+                "",
+                descriptor("preset of the type (YAML in eh_controller/config; empty: default)"),
+            ),
+            "controller_overrides": (
+                "",
+                descriptor("YAML mapping of dotted config paths over the preset, e.g. '{u_max: 0.008}'"),
+            ),
+            "control_rate_hz": (
+                topics.CONTROL_RATE_HZ,
+                descriptor("control rate [Hz]", low=10.0, high=10000.0, read_only=True),
+            ),
+            "stale_timeout_s": (
+                0.005,
+                descriptor("watchdog: a sample older than this is stale [s]", low=1e-4, high=1.0),
+            ),
+            "recovery_ticks": (
+                20,
+                descriptor(
+                    "watchdog: good ticks before re-engaging after a fault", low=0, high=100000, integer=True
+                ),
+            ),
+            "max_stamp_lead_s": (
+                0.002,
+                descriptor(
+                    "reject samples stamped further ahead of the clock than this [s]", low=0.0, high=10.0
+                ),
+            ),
+            "max_stamp_age_s": (
+                1.0,
+                descriptor("reject samples stamped further in the past than this [s]", low=1e-3, high=1e6),
+            ),
+            "diagnostics_period_s": (
+                0.1,
+                descriptor("period of /diagnostics [s]", low=0.01, high=10.0, read_only=True),
+            ),
+            "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
+            "timing": ("timer", descriptor("realtime tick source", choices=TIMINGS, read_only=True)),
+            "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+            "gc_mode": ("freeze", descriptor("Python GC during the run", choices=GC_MODES, read_only=True)),
+            "fifo_priority": (
+                0,
+                descriptor(
+                    "SCHED_FIFO priority if permitted (0: off)", low=0, high=99, integer=True, read_only=True
+                ),
+            ),
+        }
+        values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
+        self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())
+        for name, choices in (
+            ("mode", MODES),
+            ("timing", TIMINGS),
+            ("executor", EXECUTORS),
+            ("gc_mode", GC_MODES),
+        ):
+            if values[name] not in choices:
+                raise ParameterError(f"{name}: {values[name]!r} is not one of {', '.join(choices)}")
+        if values["stale_timeout_s"] >= values["max_stamp_age_s"]:
+            raise ParameterError("stale_timeout_s: must be below max_stamp_age_s")
+        return values
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Validate a run-time change as a whole; apply it only if every part is accepted."""
+        changes = {param.name: param.value for param in params}
+        try:
+            limits = dataclass_from_parameters(conv.SensorLimits, "limits.", self._limits, changes)
+            stale = float(changes.get("stale_timeout_s", self._stale_timeout))
+            age = float(changes.get("max_stamp_age_s", self._max_age))
+            if stale >= age:
+                raise ParameterError(f"stale_timeout_s: {stale:g} s must be below max_stamp_age_s {age:g} s")
+            law = None
+            if {"controller_kind", "controller_preset", "controller_overrides"} & changes.keys():
+                kind = str(changes.get("controller_kind", self._kind))
+                preset = str(changes.get("controller_preset", self._preset))
+                overrides = str(
+                    changes.get("controller_overrides", self.get_parameter("controller_overrides").value)
+                )
+                law = (*build_law(kind, preset, overrides, self.period), kind, preset)
+        except ParameterError as err:
+            self.get_logger().warning(f"parameter change rejected: {err}")
+            return SetParametersResult(successful=False, reason=str(err))
+        self._limits = limits
+        self._stale_timeout = stale
+        self._max_age = age
+        self._max_lead = float(changes.get("max_stamp_lead_s", self._max_lead))
+        self._recovery_ticks = int(changes.get("recovery_ticks", self._recovery_ticks))
+        if law is not None:
+            # A new law starts from a reset state; the next tick uses it.
+            self._law, self._u_max, self._kind, self._preset = law
+            self._law.reset()
+            self.get_logger().info(f"controller switched to {self._kind}/{self._preset}")
+        return SetParametersResult(successful=True)
+
+    # --- inputs -------------------------------------------------------------------------------
+
+    def _window(self) -> conv.StampWindow | None:
+        # In lockstep the sim time is whatever the simulator says; only real time has a clock to check.
+        if self.mode == "lockstep":
+            return None
+        return conv.StampWindow(steady_now(), self._max_age, self._max_lead)
+
+    def _accept(self, topic: str, parsed: Any) -> bool:
+        if isinstance(parsed, conv.Rejection):
+            self._rejections.add(topic, parsed)
+            self._invalid[topic] = parsed
+            self.get_logger().warning(f"{topic} rejected: {parsed}", throttle_duration_sec=1.0)
+            return False
+        self._invalid.pop(topic, None)
+        self._arrival[topic] = time.monotonic()
+        return True
+
+    def _on_piston(self, msg: JointState) -> None:
+        parsed = conv.parse_piston(msg, self._limits, self._window())
+        if self._accept("joint_states", parsed):
+            assert isinstance(parsed, conv.PistonSample)
+            self._piston = parsed
+            self._lockstep_try(repeat_of=_stamp_ns(parsed.stamp))
+
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        parsed = conv.parse_load_pressure(msg, self._limits, self._window())
+        if self._accept("load_pressure", parsed):
+            assert isinstance(parsed, conv.PressureSample)
+            self._pressure = parsed
+            self._lockstep_try()
+
+    def _on_spool(self, msg: JointState) -> None:
+        parsed = conv.parse_spool(msg, self._limits, self._window())
+        if self._accept("spool", parsed):
+            assert isinstance(parsed, conv.SpoolSample)
+            self._spool = parsed
+            self._lockstep_try()
+
+    def _on_reference(self, msg: JointState) -> None:
+        parsed = conv.parse_reference(msg, self._limits, self._window())
+        if self._accept("reference", parsed):
+            assert isinstance(parsed, ReferenceSample)
+            self._reference = parsed
+            self._lockstep_try()
+
+    def _lockstep_try(self, repeat_of: int | None = None) -> None:
+        if self.mode != "lockstep":
+            return
+        if repeat_of is not None and repeat_of == self._last_command_ns and self._last_command is not None:
+            self._pub_cmd.publish(conv.command_msg(self._last_command))
+            return
+        if self._piston is None or self._pressure is None or self._spool is None or self._reference is None:
+            return
+        assert self._piston is not None
+        assert self._pressure is not None
+        assert self._spool is not None
+        assert self._reference is not None
+        t_ns = _stamp_ns(self._piston.stamp)
+        same = (
+            _stamp_ns(self._pressure.stamp) == t_ns
+            and _stamp_ns(self._spool.stamp) == t_ns
+            and _stamp_ns(self._reference.stamp) == t_ns
+        )
+        if same and t_ns > self._last_command_ns:
+            self.control_step(self._piston.stamp)
+
+    # --- the control step ---------------------------------------------------------------------
+
+    def realtime_tick(self) -> None:
+        """One real-time tick on the steady clock."""
+        self.control_step(steady_now())
+
+    def _check(self, now: float) -> str:
+        """Why the data cannot be used at ``now`` (empty string: it can)."""
+        if self._invalid:
+            topic, rejection = next(iter(self._invalid.items()))
+            return f"invalid {topic}: {rejection}"
+        samples = {
+            "joint_states": self._piston,
+            "load_pressure": self._pressure,
+            "spool": self._spool,
+            "reference": self._reference,
+        }
+        for topic, sample in samples.items():
+            if sample is None:
+                return f"no {topic} yet"
+            age = now - sample.stamp
+            if age > self._stale_timeout:
+                return f"{topic} stale: {age * 1e3:.1f} ms old > {self._stale_timeout * 1e3:.1f} ms"
+        return ""
+
+    def control_step(self, now: float) -> None:
+        """Compute and publish the command for ``now`` [s] (sim or steady time); never raises on data."""
+        start = time.perf_counter()
+        fault = self._check(now)
+        measurement: Measurement | None = None
+        u, ok, stepped = SAFE_COMMAND, False, False
+        if not fault:
+            assert self._piston is not None
+            assert self._pressure is not None
+            assert self._spool is not None
+            assert self._reference is not None
+            measurement = conv.combine_measurement(self._piston, self._pressure, self._spool)
+            if self._state == "fault" and self._good_streak + 1 < self._recovery_ticks:
+                self._good_streak += 1
+                fault = f"recovering ({self._good_streak}/{self._recovery_ticks} good ticks)"
+            else:
+                if self._state == "fault":
+                    self._law.reset()
+                    self.get_logger().info(
+                        f"data good for {self._recovery_ticks} ticks: law reset, re-engaged"
+                    )
+                out = self._law.step(measurement, self._reference)
+                stepped = True
+                if out.ok and math.isfinite(out.u):
+                    u, ok = out.u, True
+                    self._state, self._fault, self._good_streak = "running", "", 0
+                else:
+                    fault = f"law fell back: {out.reason or 'non-finite command'}"
+        if fault:
+            self._enter_fault(fault, stepped)
+        stamp = now if self.mode == "lockstep" or measurement is None else measurement.stamp
+        command = Command(stamp, u)
+        self._pub_cmd.publish(conv.command_msg(command))
+        done = time.perf_counter()
+        self._last_command = command
+        self._last_command_ns = _stamp_ns(now)
+        self.stats.tick(start, done - start)
+        newest = max(self._arrival["joint_states"], self._arrival["load_pressure"], self._arrival["spool"])
+        if ok and newest > 0.0:
+            self.stats.latency(time.monotonic() - newest)
+        if self._log_path:
+            self._log_row(now, u, ok, measurement)
+
+    def _enter_fault(self, fault: str, stepped: bool) -> None:
+        """A safe-command tick: integrators held (unless the law already held them), reason kept."""
+        recovering = fault.startswith("recovering")
+        if not recovering:
+            self._good_streak = 0
+            if self._state == "running":
+                self._faults_total += 1
+                self.get_logger().error(f"safe command: {fault}")
+            if self._state != "init":
+                self._state = "fault"
+        if self._state == "fault" and not stepped:
+            self._law.hold()
+        self._fault = fault
+        self._safe_ticks += 1
+
+    def _log_row(self, now: float, u: float, ok: bool, measurement: Measurement | None) -> None:
+        r = self._reference.r if self._reference is not None else math.nan
+        if measurement is None:
+            self._log.append((now, r, math.nan, math.nan, math.nan, math.nan, u, float(ok)))
+            return
+        m = measurement
+        self._log.append(
+            (now, r, m.piston_position, m.piston_velocity, m.load_pressure, m.spool_position, u, float(ok))
+        )
+
+    def write_log(self) -> None:
+        """Write the per-tick log (``log_path``), if asked for."""
+        if not self._log_path:
+            return
+        path = Path(self._log_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(LOG_COLUMNS)
+            writer.writerows([repr(v) for v in row[:-1]] + [int(row[-1])] for row in self._log)
+
+    # --- diagnostics --------------------------------------------------------------------------
+
+    def publish_diagnostics(self) -> None:
+        """One /diagnostics report: watchdog state and the loop statistics of the window."""
+        recent, rejected = self._rejections.window()
+        if self._state == "fault":
+            level, message = diag.ERROR, f"safe command: {self._fault}"
+        elif self._state == "init":
+            level, message = diag.WARN, f"safe command: {self._fault}"
+        elif recent:
+            level, message = diag.WARN, f"{recent} rejected messages"
+        else:
+            level, message = diag.OK, "tracking"
+        values: dict[str, object] = {
+            diag.KEY_MODE: self.mode,
+            "controller": f"{self._kind}/{self._preset}",
+            "u_max": self._u_max,
+            diag.KEY_FAULT: self._fault,
+            "faults_total": self._faults_total,
+            diag.KEY_SAFE_TICKS_TOTAL: self._safe_ticks,
+            **self.stats.window(),
+            **rejected,
+        }
+        status = diag.make_status(diag.CONTROLLER_STATUS, level, message, values)
+        stamp = self._last_command.stamp if self._last_command is not None else steady_now()
+        self._pub_diag.publish(diag.make_array(stamp, [status]))
+
+
+def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float = 2e-4) -> None:
+    """Tick ``node`` on absolute steady-clock deadlines, doing executor work in between.
+
+    Until ``busy_tail`` [s] before the deadline the executor handles incoming
+    messages (blocking with a timeout, no CPU spent idle); the tail is a busy
+    wait, which absorbs the wake-up latency of the OS. A deadline missed by
+    more than a period is skipped, not caught up (a burst of late commands is
+    worse than one missing one).
+    """
+    period_ns = round(node.period * 1e9)
+    tail_ns = round(busy_tail * 1e9)
+    deadline = time.monotonic_ns() + period_ns
+    executor.add_node(node)
+    try:
+        while rclpy.utilities.ok():
+            now = time.monotonic_ns()
+            while now < deadline - tail_ns:
+                executor.spin_once(timeout_sec=(deadline - tail_ns - now) * 1e-9)
+                now = time.monotonic_ns()
+            while now < deadline:
+                now = time.monotonic_ns()
+            node.realtime_tick()
+            deadline += period_ns
+            if now - deadline > period_ns:
+                node.stats.restart_period()
+                deadline = now + period_ns
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``controller_node`` (``ros2 run eh_controller controller_node``)."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        node = ControllerNode()
+    except ParameterError as err:
+        print(f"controller_node: {err}", file=sys.stderr)
+        rclpy.utilities.try_shutdown()
+        sys.exit(2)
+    executor = make_executor(str(node.get_parameter("executor").value))
+    try:
+        if node.mode == "realtime" and node.timing == "loop":
+            run_deadline_loop(node, executor)
+            node.destroy_node()
+            rclpy.utilities.try_shutdown()
+        else:
+            spin_until(node, executor, lambda: False)
+    finally:
+        node.write_log()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,209 @@
+"""What the nodes report on /diagnostics, and how to read it back.
+
+Each node publishes one diagnostic_msgs/DiagnosticStatus per report
+(default 10 Hz, on the steady clock) named after its role
+(:data:`CONTROLLER_STATUS`, :data:`PLANT_STATUS`, :data:`REFERENCE_STATUS`).
+``level`` is OK, WARN (for example rejected messages in the window) or ERROR
+(the watchdog holds the safe command; ``message`` says why). ``values``
+carry the loop statistics under the keys below, in SI units (seconds),
+formatted with ``repr`` so a reader gets the exact float back.
+
+:class:`LoopStats` accumulates the statistics of a periodic loop: the period
+between tick starts, its jitter, the compute time of a tick, missed
+deadlines and the sensor-to-command latency. The bag tools parse the same
+keys with :func:`parse_diagnostics` (attribute access only, so rosbags'
+message objects work too).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from eh_msgs_py.conversions import seconds_to_stamp
+
+CONTROLLER_STATUS = "eh_controller"
+PLANT_STATUS = "eh_plant_sim"
+REFERENCE_STATUS = "eh_reference"
+
+OK = 0
+WARN = 1
+ERROR = 2
+LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
+
+# Keys of the loop statistics (window = since the previous report).
+KEY_TICKS = "ticks"
+KEY_PERIOD_MEAN = "period_mean_s"
+KEY_PERIOD_STD = "period_std_s"
+KEY_JITTER_P99 = "jitter_p99_s"
+KEY_JITTER_MAX = "jitter_max_s"
+KEY_COMPUTE_MEAN = "compute_mean_s"
+KEY_COMPUTE_MAX = "compute_max_s"
+KEY_LATENCY_P50 = "latency_p50_s"
+KEY_LATENCY_P99 = "latency_p99_s"
+KEY_MISSED = "missed_deadlines"
+KEY_MISSED_TOTAL = "missed_deadlines_total"
+KEY_TICKS_TOTAL = "ticks_total"
+KEY_REJECTED_TOTAL = "rejected_total"
+KEY_REJECTED_PREFIX = "rejected."
+KEY_SAFE_TICKS_TOTAL = "safe_ticks_total"
+KEY_FAULT = "fault"
+KEY_MODE = "mode"
+
+
+def _percentile(values: list[float], q: float) -> float:
+    """Nearest-rank percentile (q in [0, 100]) of a non-empty list."""
+    ordered = sorted(values)
+    index = min(len(ordered) - 1, max(0, math.ceil(q / 100.0 * len(ordered)) - 1))
+    return ordered[index]
+
+
+class LoopStats:
+    """Timing of a periodic loop with nominal ``period`` [s], reported per window.
+
+    Call :meth:`tick` once per tick with the steady-clock start time and the
+    compute time; :meth:`latency` for each command with the time from the
+    newest sensor arrival to its publication. A tick whose compute ends after
+    the next tick's nominal start, or that starts more than half a period late
+    (relative to the previous start), counts as a missed deadline.
+    """
+
+    def __init__(self, period: float) -> None:
+        self.period = period
+        self.ticks_total = 0
+        self.missed_total = 0
+        self._last_start: float | None = None
+        self._periods: list[float] = []
+        self._computes: list[float] = []
+        self._latencies: list[float] = []
+        self._missed = 0
+
+    def tick(self, start: float, compute: float) -> None:
+        """Record one tick that started at ``start`` [s, steady] and took ``compute`` [s]."""
+        self.ticks_total += 1
+        missed = compute > self.period
+        if self._last_start is not None:
+            interval = start - self._last_start
+            self._periods.append(interval)
+            missed = missed or interval > 1.5 * self.period
+        self._last_start = start
+        self._computes.append(compute)
+        if missed:
+            self._missed += 1
+            self.missed_total += 1
+
+    def latency(self, seconds: float) -> None:
+        """Record a sensor-to-command latency [s]."""
+        self._latencies.append(seconds)
+
+    def restart_period(self) -> None:
+        """Forget the previous tick start (after a pause the next interval is not a period)."""
+        self._last_start = None
+
+    def window(self) -> dict[str, float | int]:
+        """Statistics since the previous call (then cleared), with the running totals."""
+        out: dict[str, float | int] = {
+            KEY_TICKS: len(self._computes),
+            KEY_MISSED: self._missed,
+            KEY_TICKS_TOTAL: self.ticks_total,
+            KEY_MISSED_TOTAL: self.missed_total,
+        }
+        if self._periods:
+            mean = sum(self._periods) / len(self._periods)
+            out[KEY_PERIOD_MEAN] = mean
+            out[KEY_PERIOD_STD] = math.sqrt(sum((p - mean) ** 2 for p in self._periods) / len(self._periods))
+            jitter = [abs(p - self.period) for p in self._periods]
+            out[KEY_JITTER_P99] = _percentile(jitter, 99.0)
+            out[KEY_JITTER_MAX] = max(jitter)
+        if self._computes:
+            out[KEY_COMPUTE_MEAN] = sum(self._computes) / len(self._computes)
+            out[KEY_COMPUTE_MAX] = max(self._computes)
+        if self._latencies:
+            out[KEY_LATENCY_P50] = _percentile(self._latencies, 50.0)
+            out[KEY_LATENCY_P99] = _percentile(self._latencies, 99.0)
+        self._periods.clear()
+        self._computes.clear()
+        self._latencies.clear()
+        self._missed = 0
+        return out
+
+
+def _format(value: object) -> str:
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def make_status(
+    name: str, level: int, message: str, values: Mapping[str, object], hardware_id: str = ""
+) -> DiagnosticStatus:
+    """A DiagnosticStatus with ``values`` as key/value strings (floats exact via repr)."""
+    status = DiagnosticStatus()
+    status.level = bytes([level])
+    status.name = name
+    status.message = message
+    status.hardware_id = hardware_id
+    status.values = [KeyValue(key=key, value=_format(value)) for key, value in values.items()]
+    return status
+
+
+def make_array(stamp: float, statuses: Iterable[DiagnosticStatus]) -> DiagnosticArray:
+    """A DiagnosticArray stamped ``stamp`` [s] holding ``statuses``."""
+    array = DiagnosticArray()
+    array.header.stamp = seconds_to_stamp(stamp)
+    array.status = list(statuses)
+    return array
+
+
+@dataclass(frozen=True)
+class StatusReport:
+    """One parsed DiagnosticStatus: name, level (0 OK, 1 WARN, 2 ERROR, 3 STALE), message, values."""
+
+    name: str
+    level: int
+    message: str
+    values: dict[str, str]
+
+    def number(self, key: str) -> float | None:
+        """``values[key]`` as a float, None when absent or not a number."""
+        try:
+            return float(self.values[key])
+        except (KeyError, ValueError):
+            return None
+
+
+def _level(raw: Any) -> int:
+    if isinstance(raw, (bytes, bytearray)):
+        return raw[0] if raw else 0
+    return int(raw)
+
+
+def parse_diagnostics(msg: Any) -> list[StatusReport]:
+    """The statuses of a DiagnosticArray (rclpy or rosbags message object)."""
+    return [
+        StatusReport(
+            name=str(status.name),
+            level=_level(status.level),
+            message=str(status.message),
+            values={str(kv.key): str(kv.value) for kv in status.values},
+        )
+        for status in msg.status
+    ]
+
+
+__all__ = [
+    "CONTROLLER_STATUS",
+    "ERROR",
+    "LEVEL_NAMES",
+    "OK",
+    "PLANT_STATUS",
+    "REFERENCE_STATUS",
+    "WARN",
+    "LoopStats",
+    "StatusReport",
+    "make_array",
+    "make_status",
+    "parse_diagnostics",
+]

@@ -1,0 +1,105 @@
+"""How the stack's nodes are spun: executor choice, steady clock, GC and scheduling control.
+
+Shared by the three nodes (which never import each other) and the
+benchmarks, so that the options a benchmark measures are exactly the ones a
+node offers as parameters:
+
+- ``executor``: ``events`` (rclpy.experimental.EventsExecutor, the C++
+  event queue: far less Python work per callback) or ``single``
+  (SingleThreadedExecutor, rclpy's default);
+- ``gc_mode``: ``default``, ``freeze`` (gc.freeze() after start-up so the
+  collector never rescans the long-lived objects) or ``disable``;
+- ``fifo_priority``: SCHED_FIFO priority (0 = leave the scheduler alone);
+  applied only when the process is permitted, otherwise logged and skipped.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import time
+from collections.abc import Callable
+
+import rclpy
+import rclpy.utilities
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+EXECUTORS = ("events", "single")
+GC_MODES = ("default", "freeze", "disable")
+
+
+def steady_clock() -> Clock:
+    """A ROS clock on the steady (monotonic) time base, for timers immune to system-time jumps."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def steady_now() -> float:
+    """Steady-clock time [s]; the same base (CLOCK_MONOTONIC) as :func:`steady_clock`."""
+    return time.monotonic_ns() * 1e-9
+
+
+def make_executor(kind: str) -> Executor:
+    """The executor named ``kind`` (one of EXECUTORS)."""
+    if kind == "events":
+        from rclpy.experimental.events_executor import (  # noqa: PLC0415 - experimental, load on demand
+            EventsExecutor,
+        )
+
+        return EventsExecutor()
+    if kind == "single":
+        return SingleThreadedExecutor()
+    raise ValueError(f"executor: {kind!r} is not one of {', '.join(EXECUTORS)}")
+
+
+def apply_process_tuning(gc_mode: str, fifo_priority: int) -> list[str]:
+    """Apply the GC mode and the SCHED_FIFO priority; return what was done (for the log)."""
+    notes: list[str] = []
+    if gc_mode == "freeze":
+        gc.collect()
+        gc.freeze()
+        notes.append("gc frozen")
+    elif gc_mode == "disable":
+        gc.collect()
+        gc.disable()
+        notes.append("gc disabled")
+    elif gc_mode != "default":
+        raise ValueError(f"gc_mode: {gc_mode!r} is not one of {', '.join(GC_MODES)}")
+    if fifo_priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
+            notes.append(f"SCHED_FIFO priority {fifo_priority}")
+        except PermissionError:
+            notes.append(f"SCHED_FIFO priority {fifo_priority} not permitted, normal scheduling kept")
+    return notes
+
+
+def spin_until(node: Node, executor: Executor, done: Callable[[], bool], poll: float = 0.1) -> None:
+    """Spin ``node`` until ``done()`` or shutdown (SIGINT); always destroys the node.
+
+    Shuts the default context down when this call initialised nothing else.
+    """
+    executor.add_node(node)
+    try:
+        while rclpy.utilities.ok() and not done():
+            executor.spin_once(timeout_sec=poll)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        if rclpy.utilities.ok():
+            rclpy.utilities.try_shutdown()
+
+
+__all__ = [
+    "EXECUTORS",
+    "GC_MODES",
+    "apply_process_tuning",
+    "make_executor",
+    "spin_until",
+    "steady_clock",
+    "steady_now",
+]

@@ -1,0 +1,148 @@
+"""Run-time validation shared by the nodes: rejection counting and ROS parameter declaration.
+
+- :class:`RejectionCounter` counts the rejections of :mod:`eh_msgs_py.conversions`
+  per topic and reason, for /diagnostics and throttled logging.
+- :func:`descriptor` and :func:`declare_dataclass` turn the :func:`eh_msgs_py.params.spec`
+  of a parameter dataclass into ROS parameter descriptors (description with
+  the unit, numeric range), so a node's parameters carry the same ranges as
+  the core's dataclass and rclpy rejects an out-of-range set with a reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections import Counter
+from typing import Any, TypeVar
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor  # type: ignore[import-untyped]
+
+from eh_msgs_py.conversions import Rejection
+from eh_msgs_py.diagnostics import KEY_REJECTED_PREFIX, KEY_REJECTED_TOTAL
+from eh_msgs_py.params import Spec, field_spec, from_mapping
+
+T = TypeVar("T")
+
+_FLOAT_BIG = 1.0e300
+_INT_BIG = 2**62
+
+
+class RejectionCounter:
+    """Counts rejected messages per ``topic.reason``; totals survive :meth:`window`."""
+
+    def __init__(self) -> None:
+        self.totals: Counter[str] = Counter()
+        self._window: Counter[str] = Counter()
+        self.last: Rejection | None = None
+        self.last_topic = ""
+
+    def add(self, topic: str, rejection: Rejection) -> None:
+        """Count one rejected message on ``topic``."""
+        key = f"{topic}.{rejection.reason}"
+        self.totals[key] += 1
+        self._window[key] += 1
+        self.last = rejection
+        self.last_topic = topic
+
+    @property
+    def total(self) -> int:
+        """Rejected messages since start."""
+        return sum(self.totals.values())
+
+    def window(self) -> tuple[int, dict[str, int]]:
+        """(rejections since the previous call, diagnostics values of the running totals)."""
+        recent = sum(self._window.values())
+        self._window.clear()
+        values = {KEY_REJECTED_PREFIX + key: count for key, count in sorted(self.totals.items())}
+        values[KEY_REJECTED_TOTAL] = self.total
+        return recent, values
+
+
+def descriptor(
+    description: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    integer: bool = False,
+    read_only: bool = False,
+    choices: tuple[str, ...] | None = None,
+) -> ParameterDescriptor:
+    """A ROS parameter descriptor with a description and an inclusive numeric range."""
+    text = description if choices is None else f"{description} (one of: {', '.join(choices)})"
+    desc = ParameterDescriptor(description=text, read_only=read_only)
+    if low is not None or high is not None:
+        if integer:
+            desc.integer_range = [
+                IntegerRange(
+                    from_value=int(-_INT_BIG if low is None else low),
+                    to_value=int(_INT_BIG if high is None else high),
+                    step=1,
+                )
+            ]
+        else:
+            desc.floating_point_range = [
+                FloatingPointRange(
+                    from_value=float(-_FLOAT_BIG if low is None else low),
+                    to_value=float(_FLOAT_BIG if high is None else high),
+                    step=0.0,
+                )
+            ]
+    return desc
+
+
+def spec_descriptor(sp: Spec, hint: Any, read_only: bool = False) -> ParameterDescriptor:
+    """Descriptor of one dataclass field: its description, unit and range.
+
+    Open interval ends are declared as closed ones (ROS ranges are inclusive);
+    the dataclass check at construction still rejects the boundary itself.
+    """
+    unit = "" if sp.unit == "-" else f" [{sp.unit}]"
+    numeric = hint in (int, float)
+    return descriptor(
+        f"{sp.description}{unit}; accepted {sp.range_text()}",
+        low=sp.low if numeric else None,
+        high=sp.high if numeric else None,
+        integer=hint is int,
+        read_only=read_only,
+        choices=sp.choices,
+    )
+
+
+def declare_dataclass(node: Any, prefix: str, default: T, *, read_only: bool = False) -> T:
+    """Declare one ROS parameter per field of the flat parameter dataclass ``default``.
+
+    Names are ``prefix + field``; values come from the node's parameter
+    overrides (YAML params file) or the defaults. Returns the validated
+    dataclass (raises ParameterError naming the parameter when invalid).
+    """
+    cls = type(default)
+    hints = typing.get_type_hints(cls)
+    values: dict[str, Any] = {}
+    for field in dataclasses.fields(default):  # type: ignore[arg-type]
+        value = getattr(default, field.name)
+        if isinstance(value, tuple):
+            value = list(value)
+        desc = spec_descriptor(field_spec(field), hints[field.name], read_only=read_only)
+        param = node.declare_parameter(prefix + field.name, value, desc)
+        got = param.value
+        values[field.name] = tuple(got) if isinstance(value, list) else got
+    return from_mapping(cls, values, prefix=prefix)
+
+
+def dataclass_from_parameters(cls: type[T], prefix: str, current: T, changes: dict[str, Any]) -> T:
+    """``current`` with the changed ``prefix``-ed parameters applied, validated (raises ParameterError)."""
+    values = dataclasses.asdict(current)  # type: ignore[call-overload]
+    for name, value in changes.items():
+        if name.startswith(prefix):
+            field = name[len(prefix) :]
+            values[field] = tuple(value) if isinstance(value, list) else value
+    return from_mapping(cls, values, prefix=prefix)
+
+
+__all__ = [
+    "RejectionCounter",
+    "dataclass_from_parameters",
+    "declare_dataclass",
+    "descriptor",
+    "spec_descriptor",
+]

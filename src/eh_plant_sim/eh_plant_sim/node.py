@@ -1,0 +1,273 @@
+"""rclpy node of the actuator simulator: integrates the plant core, speaks the contract's topics.
+
+Subscribes to ``servovalve_command``; publishes ``joint_states``,
+``load_pressure``, ``spool`` (and ``/clock`` in lockstep mode) and
+``/diagnostics``. Two time modes (parameter ``mode``):
+
+- ``lockstep``: the simulator owns time. It publishes the sensors and
+  /clock stamped t_k and advances one control period only when the command
+  stamped t_k has arrived, so the loop is deterministic and runs as fast as
+  the three processes allow. Until the first command arrives (peers still
+  discovering each other) it re-sends the sample every ``resend_period_s``;
+  duplicates are harmless (every node answers the stamp t_k, not the message).
+  With ``duration_s`` > 0 the process exits when that sim time is reached.
+- ``realtime``: a steady-clock timer advances the plant by the elapsed time
+  in whole control periods and publishes the newest state, holding the
+  latest valid command (the valve centres, u = 0, when no command arrived
+  for ``command_timeout_s``), as a rig would.
+
+Time is kept in integer nanoseconds so that stamps round-trip exactly.
+No mathematics here: the plant is :class:`eh_plant_sim.core.SimulationPlant`.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import rclpy
+import rclpy.utilities
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, JointState
+
+from eh_msgs_py import conversions as conv
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics
+from eh_msgs_py.executors import EXECUTORS, make_executor, spin_until, steady_clock
+from eh_msgs_py.params import ParameterError, replace
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.validation import RejectionCounter, declare_dataclass, descriptor
+from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
+from eh_plant_sim.sensors import SensorModel, Sensors
+
+MODES = ("lockstep", "realtime")
+
+
+class PlantSimNode(Node):
+    """The simulated rig: see the module docstring for the two time modes."""
+
+    def __init__(self) -> None:
+        super().__init__("plant_sim_node")
+        p = self._declare()
+        self.mode: str = p["mode"]
+        self._ns: str = p["namespace"]
+        config = load_simulation_config(p["config_file"] or None)
+        config = replace(
+            config,
+            disturbance=replace(
+                config.disturbance,
+                load_enabled=p["load_enabled"],
+                friction_enabled=p["friction_enabled"],
+                load_scale=p["load_scale"],
+                friction_scale=p["friction_scale"],
+            ),
+        )
+        self._config: SimulationConfig = config
+        self._plant = SimulationPlant(config)
+        self._sensors = Sensors(declare_dataclass(self, "sensors.", SensorModel(), read_only=True))
+        self._limits = conv.SensorLimits()
+        self._period_ns = round(config.control_period * 1e9)
+        self._duration_ns = round(p["duration_s"] * 1e9)
+        self._command_timeout = p["command_timeout_s"]
+        self._publish_spool_velocity: bool = p["publish_spool_velocity"]
+        self._rejections = RejectionCounter()
+        self.done = False
+
+        self._u = 0.0
+        self._last_command_wall = -1.0
+        self._steps = 0
+        self._resends = 0
+        self._stale_commands = 0
+        self._wall_start = time.monotonic()
+        self._start_ns = 0
+
+        ns = self._ns
+        self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.resolve(ns), CONTROL_QOS)
+        self._pub_pressure = self.create_publisher(
+            FluidPressure, topics.LOAD_PRESSURE.resolve(ns), CONTROL_QOS
+        )
+        self._pub_spool = self.create_publisher(JointState, topics.SPOOL.resolve(ns), CONTROL_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        self.create_subscription(
+            JointState, topics.SERVOVALVE_COMMAND.resolve(ns), self._on_command, CONTROL_QOS
+        )
+        clock = steady_clock()
+        self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
+        if self.mode == "lockstep":
+            self._pub_clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
+            self._progress_at_check = -1
+            self.create_timer(p["resend_period_s"], self._resend_if_stuck, clock=clock)
+            self._publish_sample()
+        else:
+            # Plant time stays 0-based (the load M(t) starts at 0); stamps are steady-clock.
+            self._start_ns = time.monotonic_ns()
+            self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
+        self.get_logger().info(
+            f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
+            f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled}"
+        )
+
+    def _declare(self) -> dict[str, Any]:
+        specs: dict[str, tuple[Any, Any]] = {
+            "mode": ("lockstep", descriptor("time mode", choices=MODES, read_only=True)),
+            "namespace": (
+                topics.DEFAULT_NAMESPACE,
+                descriptor("namespace of the loop topics", read_only=True),
+            ),
+            "config_file": (
+                "",
+                descriptor("plant YAML (empty: eh_plant_sim/config/plant.yaml)", read_only=True),
+            ),
+            "duration_s": (
+                0.0,
+                descriptor("lockstep: stop at this sim time [s] (0: run until SIGINT)", low=0.0),
+            ),
+            "resend_period_s": (
+                0.05,
+                descriptor("lockstep: re-send the sample when no command came for this long [s]", low=0.001),
+            ),
+            "command_timeout_s": (
+                0.1,
+                descriptor("realtime: centre the valve (u = 0) after this long without command [s]", low=0.0),
+            ),
+            "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
+            "publish_spool_velocity": (True, descriptor("publish x5 in spool velocity[]")),
+            "load_enabled": (True, descriptor("apply the external load M(t) of Sec. IV")),
+            "friction_enabled": (True, descriptor("apply the friction Fr(x2) of eq. (46)")),
+            "load_scale": (
+                1.0,
+                descriptor("factor on the sinusoidal load amplitude [-]", low=0.0, high=100.0),
+            ),
+            "friction_scale": (1.0, descriptor("factor on the friction force [-]", low=0.0, high=100.0)),
+            "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+        }
+        values: dict[str, Any] = {}
+        for name, (default, desc) in specs.items():
+            values[name] = self.declare_parameter(name, default, desc).value
+        if values["mode"] not in MODES:
+            raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(MODES)}")
+        return values
+
+    # --- publishing ---------------------------------------------------------------------------
+
+    def _now_ns(self) -> int:
+        return self._start_ns + self._steps * self._period_ns
+
+    def _publish_sample(self) -> None:
+        stamp = self._now_ns() * 1e-9
+        x1, x2, x3, x4, x5 = self._plant.state.tolist()
+        m1, m2, m3, m4 = self._sensors.measure(x1, x2, x3, x4)
+        self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, m2)))
+        self._pub_pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, m3)))
+        spool_velocity = x5 if self._publish_spool_velocity else None
+        self._pub_spool.publish(conv.spool_msg(conv.SpoolSample(stamp, m4, spool_velocity)))
+        if self.mode == "lockstep":
+            self._pub_clock.publish(conv.clock_msg(stamp))
+
+    def _step(self, u: float) -> None:
+        try:
+            self._plant.step(u)
+        except ValueError as err:
+            # The plant core refuses inputs that leave the floating-point range; hold the valve
+            # centred instead of dying, so the recorder and the controller see what happened.
+            self._rejections.add("plant", conv.Rejection("out_of_range", str(err)))
+            self._plant.step(0.0)
+        self._steps += 1
+
+    # --- lockstep -----------------------------------------------------------------------------
+
+    def _on_command(self, msg: JointState) -> None:
+        parsed = conv.parse_command(msg, self._limits)
+        if isinstance(parsed, conv.Rejection):
+            self._rejections.add("servovalve_command", parsed)
+            self.get_logger().warning(f"command rejected: {parsed}", throttle_duration_sec=1.0)
+            if self.mode == "lockstep" and self._stamp_ns(msg) == self._now_ns():
+                # The step must not stall on a bad command: advance with the valve centred.
+                self._advance_lockstep(0.0)
+            return
+        if self.mode == "realtime":
+            self._u = parsed.u
+            self._last_command_wall = time.monotonic()
+            return
+        if round(parsed.stamp * 1e9) != self._now_ns():
+            self._stale_commands += 1
+            return
+        self._advance_lockstep(parsed.u)
+
+    @staticmethod
+    def _stamp_ns(msg: Any) -> int | None:
+        try:
+            return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        except (AttributeError, TypeError, ValueError):
+            return None
+
+    def _advance_lockstep(self, u: float) -> None:
+        if self.done:
+            return
+        self._step(u)
+        if self._duration_ns and self._now_ns() >= self._duration_ns:
+            self.done = True
+            return
+        self._publish_sample()
+
+    def _resend_if_stuck(self) -> None:
+        if self.done:
+            return
+        if self._steps == self._progress_at_check:
+            self._resends += 1
+            self._publish_sample()
+        self._progress_at_check = self._steps
+
+    # --- real time ----------------------------------------------------------------------------
+
+    def _realtime_tick(self) -> None:
+        due = (time.monotonic_ns() - self._start_ns) // self._period_ns
+        if time.monotonic() - self._last_command_wall > self._command_timeout:
+            self._u = 0.0
+        # Catch up at most 100 periods per tick; beyond that the sim time slips (counted).
+        behind = due - self._steps
+        for _ in range(min(behind, 100)):
+            self._step(self._u)
+        if behind > 100:
+            self._start_ns += (behind - 100) * self._period_ns
+        self._publish_sample()
+
+    # --- diagnostics --------------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        wall = time.monotonic() - self._wall_start
+        sim = self._steps * self._period_ns * 1e-9
+        recent, values = self._rejections.window()
+        status_values: dict[str, object] = {
+            diag.KEY_MODE: self.mode,
+            "sim_time_s": sim,
+            "steps_total": self._steps,
+            "sim_seconds_per_wall_second": sim / wall if wall > 0 else 0.0,
+            "resends_total": self._resends,
+            "stale_commands_total": self._stale_commands,
+            **values,
+        }
+        level = diag.WARN if recent else diag.OK
+        message = f"{recent} rejected messages" if recent else "running"
+        status = diag.make_status(diag.PLANT_STATUS, level, message, status_values)
+        self._pub_diag.publish(diag.make_array(self._now_ns() * 1e-9, [status]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``plant_sim_node`` (``ros2 run eh_plant_sim plant_sim_node``)."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        node = PlantSimNode()
+    except ParameterError as err:
+        print(f"plant_sim_node: {err}", file=sys.stderr)
+        rclpy.utilities.try_shutdown()
+        sys.exit(2)
+    executor = make_executor(str(node.get_parameter("executor").value))
+    spin_until(node, executor, lambda: node.done)
+
+
+if __name__ == "__main__":
+    main()

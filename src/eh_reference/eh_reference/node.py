@@ -1,0 +1,204 @@
+"""rclpy node of the reference generator: publishes r and its four derivatives at the control rate.
+
+Publishes ``reference`` (JointState, names r, r_d1..r_d4) and /diagnostics;
+subscribes to ``joint_states`` for the piston position the reference
+engages from, and in lockstep mode to ``/clock``.
+
+- Engagement: the reference starts at the actuator's position (the first
+  valid ``joint_states`` sample) and blends smoothly into the profile
+  (:func:`eh_reference.core.make_reference`, ``blend_time`` of the config).
+  Nothing is published before that.
+- Re-engagement (real time): when the piston stream stops for longer than
+  ``reengage_after_s`` and then resumes (a driver restarted, a cable
+  re-plugged), the reference engages again from the current position, so
+  the controller resumes with a small error instead of a jump.
+- ``lockstep``: one sample ref(t_k) for every /clock t_k (a repeated /clock
+  gets the same sample again: the generator is a function of t).
+- ``realtime``: a 1 kHz steady-clock timer samples ref(now).
+
+No mathematics here: the generator is :mod:`eh_reference.core`.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import rclpy
+import rclpy.utilities
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from eh_msgs_py import conversions as conv
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics
+from eh_msgs_py.config import config_file
+from eh_msgs_py.executors import EXECUTORS, make_executor, spin_until, steady_clock, steady_now
+from eh_msgs_py.params import ParameterError, load_yaml, replace
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.validation import RejectionCounter, descriptor
+from eh_reference.core import KINDS, ReferenceConfig, ReferenceGenerator, make_reference
+
+MODES = ("lockstep", "realtime")
+
+
+class ReferenceNode(Node):
+    """Reference publisher; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("reference_node")
+        p = self._declare()
+        self.mode: str = p["mode"]
+        path = p["config_file"] or config_file("eh_reference", "reference.yaml")
+        config = load_yaml(ReferenceConfig, path)
+        if p["kind"]:
+            config = replace(config, kind=p["kind"])
+        if p["blend_time_s"] >= 0.0:
+            config = replace(config, blend_time=p["blend_time_s"])
+        self._config = config
+        self._reengage_after = float(p["reengage_after_s"])
+        self._limits = conv.SensorLimits()
+        self._rejections = RejectionCounter()
+        # Build (and JIT-compile) one generator now, so the first engagement costs no time.
+        make_reference(config, 0.0, 0.0).sample(0.0)
+        self._generator: ReferenceGenerator | None = None
+        self._engagements = 0
+        self._published = 0
+        self._latest_position: float | None = None
+        self._latest_stamp = 0.0
+        self._last_piston_wall = -1.0
+        self._pending_engage = True
+        self._pending_clock: float | None = None
+
+        ns = p["namespace"]
+        self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        self.create_subscription(JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS)
+        clock = steady_clock()
+        self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
+        if self.mode == "lockstep":
+            self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, CLOCK_QOS)
+        else:
+            self.create_timer(1.0 / p["rate_hz"], self._on_timer, clock=clock)
+        self.get_logger().info(f"mode={self.mode} kind={config.kind} blend={config.blend_time:g} s")
+
+    def _declare(self) -> dict[str, Any]:
+        specs: dict[str, tuple[Any, Any]] = {
+            "mode": ("lockstep", descriptor("time mode", choices=MODES, read_only=True)),
+            "namespace": (
+                topics.DEFAULT_NAMESPACE,
+                descriptor("namespace of the loop topics", read_only=True),
+            ),
+            "config_file": (
+                "",
+                descriptor("reference YAML (empty: eh_reference/config/reference.yaml)", read_only=True),
+            ),
+            "kind": (
+                "",
+                descriptor("profile override (empty: the file's)", choices=("", *KINDS), read_only=True),
+            ),
+            "blend_time_s": (
+                -1.0,
+                descriptor("engagement blend override [s] (negative: the file's)", low=-1.0, high=60.0),
+            ),
+            "rate_hz": (
+                topics.CONTROL_RATE_HZ,
+                descriptor("realtime: publication rate [Hz]", low=1.0, high=10000.0, read_only=True),
+            ),
+            "reengage_after_s": (
+                0.02,
+                descriptor("realtime: re-engage after a piston data gap longer than this [s]", low=0.001),
+            ),
+            "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
+            "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+        }
+        values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
+        if values["mode"] not in MODES:
+            raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(MODES)}")
+        return values
+
+    def _on_piston(self, msg: JointState) -> None:
+        parsed = conv.parse_piston(msg, self._limits)
+        if isinstance(parsed, conv.Rejection):
+            self._rejections.add("joint_states", parsed)
+            return
+        wall = time.monotonic()
+        if self._last_piston_wall >= 0.0 and wall - self._last_piston_wall > self._reengage_after:
+            self._pending_engage = self.mode == "realtime"
+        self._last_piston_wall = wall
+        self._latest_position = parsed.position
+        self._latest_stamp = parsed.stamp
+        if self.mode == "lockstep" and self._generator is None:
+            self._engage(parsed.stamp)
+            if self._pending_clock is not None:
+                self._publish(self._pending_clock)
+                self._pending_clock = None
+
+    def _engage(self, start_time: float) -> None:
+        assert self._latest_position is not None
+        self._generator = make_reference(self._config, self._latest_position, start_time)
+        self._pending_engage = False
+        self._engagements += 1
+        self.get_logger().info(
+            f"engaged from x1 = {self._latest_position:.6f} m at t = {start_time:.6f} s "
+            f"(engagement {self._engagements})"
+        )
+
+    def _publish(self, t: float) -> None:
+        assert self._generator is not None
+        if t < self._generator.start_time:
+            return
+        self._pub.publish(conv.reference_msg(self._generator.sample(t)))
+        self._published += 1
+
+    def _on_clock(self, msg: Clock) -> None:
+        t = conv.stamp_to_seconds(msg.clock)
+        if self._generator is None:
+            self._pending_clock = t
+            return
+        self._publish(t)
+
+    def _on_timer(self) -> None:
+        if self._latest_position is None:
+            return
+        now = steady_now()
+        if self._pending_engage:
+            self._engage(now)
+        self._publish(now)
+
+    def _publish_diagnostics(self) -> None:
+        recent, values = self._rejections.window()
+        engaged = self._generator is not None
+        level = diag.WARN if recent or not engaged else diag.OK
+        message = "waiting for the piston position" if not engaged else "publishing"
+        if recent:
+            message += f"; {recent} rejected messages"
+        status_values: dict[str, object] = {
+            diag.KEY_MODE: self.mode,
+            "kind": self._config.kind,
+            "engagements_total": self._engagements,
+            "published_total": self._published,
+            **values,
+        }
+        status = diag.make_status(diag.REFERENCE_STATUS, level, message, status_values)
+        stamp = self._latest_stamp if self.mode == "lockstep" else steady_now()
+        self._pub_diag.publish(diag.make_array(stamp, [status]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``reference_node`` (``ros2 run eh_reference reference_node``)."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        node = ReferenceNode()
+    except ParameterError as err:
+        print(f"reference_node: {err}", file=sys.stderr)
+        rclpy.utilities.try_shutdown()
+        sys.exit(2)
+    spin_until(node, make_executor(str(node.get_parameter("executor").value)), lambda: False)
+
+
+if __name__ == "__main__":
+    main()
