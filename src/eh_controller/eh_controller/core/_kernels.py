@@ -86,6 +86,84 @@ def bcsm_hold(c: FloatArray, s: FloatArray) -> None:
 
 
 @njit(cache=True)
+def pressure_rate(c: FloatArray, x2: float, x3: float, x4: float) -> float:
+    """Nominal x3' of (8) [Pa/s] at the measured state.
+
+    -alpha x2 - beta x3 + gamma sqrt(Ps - sgn(x4) x3) x4, the root floored at the pressure floor.
+    """
+    ps = c[C_PS]
+    root = math.sqrt(max(ps - x3 if x4 >= 0.0 else ps + x3, c[C_FLOOR]))
+    return -c[C_ALPHA] * x2 - c[C_BETA] * x3 + c[C_GAMMA] * root * x4
+
+
+@njit(cache=True)
+def transformation(
+    c: FloatArray,
+    z01: float,
+    z03: float,
+    delta3: float,
+    x1: float,
+    x2: float,
+    x3: float,
+    x4: float,
+    r: float,
+    r1: float,
+    r2: float,
+    r3: float,
+    r4: float,
+) -> tuple[float, float, float, float, float, float]:
+    """The Sec. III transformation at one instant: (z1, z3, g, b3, x4d, x4d').
+
+    z4 = b3 x4 + g (28) with b3 = b2 gamma sqrt(Ps - sgn(x4d) x3) (23) on the
+    branch of the desired spool x4d = -g / b3; x4d' is its exact time
+    derivative along the nominal model (8) with w = 0 and the integrals
+    z01' = z1, z03' = z3. ``delta3`` [Pa/s] is the estimated error of the
+    pressure equation, added to the model's x3'.
+    """
+    a21 = c[C_A21]
+    a22 = c[C_A22]
+    b2 = c[C_B2]
+    alpha = c[C_ALPHA]
+    beta = c[C_BETA]
+    gamma = c[C_GAMMA]
+    ps = c[C_PS]
+    K01 = c[C_K01]
+    k1 = c[C_K1]
+    k2 = c[C_K2]
+    K03 = c[C_K03]
+    K3 = c[C_K3]
+    floor = c[C_FLOOR]
+    z1 = x1 - r
+    z2 = x2 - r1
+    # (19): z3 with the known reference terms cancelled.
+    z3 = b2 * x3 - a21 * r - a22 * r1 - r2 + K01 * z01 + k1 * z1 + k2 * z2
+    # Nominal derivatives of the measured state: model (8) with w = 0.
+    x2_d = b2 * x3 - a21 * x1 - a22 * x2
+    x3_d = pressure_rate(c, x2, x3, x4) + delta3
+    z2_d = x2_d - r2
+    # (21): F3 = f3 + d3, so that z3' = F3 + b3(x) x4 - k2 w / m.
+    f3 = b2 * (-alpha * x2 - beta * x3 + delta3) - a21 * r1 - a22 * r2 - r3 + K01 * z1 + k1 * z2 + k2 * z2_d
+    g = f3 + K03 * z03 + K3 * z3
+    towards_positive = g <= 0.0
+    pressure_term = ps - x3 if towards_positive else ps + x3
+    clamped = pressure_term <= floor
+    root_d = math.sqrt(floor if clamped else pressure_term)
+    b3 = b2 * gamma * root_d
+    x4_des = -g / b3
+    # d/dt of F3, g and b3 (needs r3, r4); z3' = b2 x3' + ... = F3 + (the flow term of x3').
+    x2_dd = b2 * x3_d - a21 * x2 - a22 * x2_d
+    f3_d = b2 * (-alpha * x2_d - beta * x3_d) - a21 * r2 - a22 * r3 - r4 + K01 * z2 + k1 * z2_d
+    f3_d += k2 * (x2_dd - r3)
+    z3_d = b2 * x3_d - a21 * r1 - a22 * r2 - r3 + K01 * z1 + k1 * z2 + k2 * z2_d
+    g_d = f3_d + K03 * z3 + K3 * z3_d
+    b3_d = 0.0
+    if not clamped:
+        b3_d = -b2 * gamma * (x3_d if towards_positive else -x3_d) / (2.0 * root_d)
+    x4_des_d = -(g_d + b3_d * x4_des) / b3
+    return z1, z3, g, b3, x4_des, x4_des_d
+
+
+@njit(cache=True)
 def bcsm_step(
     c: FloatArray,
     s: FloatArray,
@@ -103,19 +181,6 @@ def bcsm_step(
     if not math.isfinite(x1 + x2 + x3 + x4 + r + r1 + r2 + r3 + r4):
         bcsm_hold(c, s)
         return 0.0, BAD_INPUT
-    a21 = c[C_A21]
-    a22 = c[C_A22]
-    b2 = c[C_B2]
-    alpha = c[C_ALPHA]
-    beta = c[C_BETA]
-    gamma = c[C_GAMMA]
-    ps = c[C_PS]
-    K01 = c[C_K01]
-    k1 = c[C_K1]
-    k2 = c[C_K2]
-    K03 = c[C_K03]
-    K3 = c[C_K3]
-    floor = c[C_FLOOR]
     u_max = c[C_UMAX]
     decay = c[C_DECAY]
     gain_u = c[C_GAIN_U]
@@ -125,14 +190,7 @@ def bcsm_step(
         x4_hat = x4
     z01 = s[S_Z01]
     z03 = s[S_Z03]
-    z1 = x1 - r
-    z2 = x2 - r1
-    # (19): z3 with the known reference terms cancelled.
-    z3 = b2 * x3 - a21 * r - a22 * r1 - r2 + K01 * z01 + k1 * z1 + k2 * z2
-    # Nominal derivatives of the measured state: model (8) with w = 0.
-    x2_d = b2 * x3 - a21 * x1 - a22 * x2
-    root = math.sqrt(max(ps - x3 if x4 >= 0.0 else ps + x3, floor))
-    x3_model = -alpha * x2 - beta * x3 + gamma * root * x4
+    x3_model = pressure_rate(c, x2, x3, x4)
     # Pressure-equation disturbance estimate (docs/controller.md): the measured x3 increment over the
     # last period minus the model's (trapezoidal) prediction, low-pass filtered. It lumps the errors of
     # alpha, beta, gamma and Ps, which the exact cancellation would otherwise feed back.
@@ -141,35 +199,17 @@ def bcsm_step(
     if dob_gain > 0.0 and not math.isnan(s[S_LAST_X3]):
         raw = (x3 - s[S_LAST_X3]) / c[C_DT] - 0.5 * (s[S_LAST_X3_RATE] + x3_model)
         delta3 += dob_gain * (raw - delta3)
-    x3_d = x3_model + delta3
-    z2_d = x2_d - r2
-    # (21): F3 = f3 + d3, the nominal z3' = F3 + b3(x) x4 (plus b2 delta3, the estimated pressure error).
-    f3 = b2 * (-alpha * x2 - beta * x3 + delta3) - a21 * r1 - a22 * r2 - r3 + K01 * z1 + k1 * z2 + k2 * z2_d
-    g = f3 + K03 * z03 + K3 * z3
-    # (28): z4 = b3 (x4 - x4d); b3 on the branch of the desired spool's sign, sgn(x4d) = sgn(-g).
-    towards_positive = g <= 0.0
-    pressure_term = ps - x3 if towards_positive else ps + x3
-    clamped = pressure_term <= floor
-    root_d = math.sqrt(floor if clamped else pressure_term)
-    b3 = b2 * gamma * root_d
+    z1, z3, g, _, x4_des, x4_des_d = transformation(c, z01, z03, delta3, x1, x2, x3, x4, r, r1, r2, r3, r4)
     if c[C_SIGN_LAW] != 0.0:
         # (30), (32): z^4 from the observer's spool, u = -u0 / b4(x) sign(z^4) on the branch sgn(x^4).
-        root_hat = math.sqrt(max(ps - x3 if x4_hat >= 0.0 else ps + x3, floor))
-        b3_hat = b2 * gamma * root_hat
+        ps = c[C_PS]
+        root_hat = math.sqrt(max(ps - x3 if x4_hat >= 0.0 else ps + x3, c[C_FLOOR]))
+        b3_hat = c[C_B2] * c[C_GAMMA] * root_hat
         amplitude = c[C_U0] / (b3_hat * c[C_KA_TAU])
         u_law = -amplitude if b3_hat * x4_hat + g > 0.0 else amplitude
     else:
-        x4_des = -g / b3
-        # Exact time derivative of x4d along the nominal model (needs r3, r4).
-        x2_dd = b2 * x3_d - a21 * x2 - a22 * x2_d
-        f3_d = b2 * (-alpha * x2_d - beta * x3_d) - a21 * r2 - a22 * r3 - r4 + K01 * z2 + k1 * z2_d
-        f3_d += k2 * (x2_dd - r3)
-        g_d = f3_d + K03 * z3 + K3 * (f3 + b2 * gamma * root * x4)
-        b3_d = 0.0
-        if not clamped:
-            b3_d = -b2 * gamma * (x3_d if towards_positive else -x3_d) / (2.0 * root_d)
-        x4_des_d = -(g_d + b3_d * x4_des) / b3
-        # Discrete-time equivalent control on the observer: x^4[k+1] - x4d[k+1] = rho (x^4[k] - x4d[k]).
+        # Discrete-time equivalent control on the observer: x^4[k+1] - x4d[k+1] = rho (x^4[k] - x4d[k]),
+        # x4d[k+1] predicted to first order over the horizon (one period plus the lead).
         target = x4_des + c[C_HORIZON] * x4_des_d + c[C_CONTRACTION] * (x4_hat - x4_des)
         u_law = (target - decay * x4_hat - gain_y * x4) / gain_u
     if not math.isfinite(u_law):
