@@ -93,7 +93,7 @@ def pressure_rate(c: FloatArray, x2: float, x3: float, x4: float) -> float:
     """
     ps = c[C_PS]
     root = math.sqrt(max(ps - x3 if x4 >= 0.0 else ps + x3, c[C_FLOOR]))
-    return -c[C_ALPHA] * x2 - c[C_BETA] * x3 + c[C_GAMMA] * root * x4
+    return float(-c[C_ALPHA] * x2 - c[C_BETA] * x3 + c[C_GAMMA] * root * x4)
 
 
 @njit(cache=True)
