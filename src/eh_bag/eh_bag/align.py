@@ -1,0 +1,92 @@
+"""Align the recorded streams of a run on the controller's ticks, in ``eh-sim``'s columns.
+
+One row per servovalve command (the first one of each stamp: the lockstep
+controller re-sends a command when the simulator repeats a step). The
+command's ``header.stamp`` is the stamp of the data it answers, so each row
+takes, from every other stream, the newest sample stamped at or before it:
+in lockstep mode that is exactly the sample the controller used (all
+stamped t_k); in real time it is the newest one published by then.
+
+Columns (:data:`CSV_COLUMNS`, those of ``eh-sim --csv``): t [s], r [m],
+r_d1..r_d4 [m/s^k], x1 [m], x2 [m/s], x3 [Pa], x4 [m], x5 [m/s], u [-].
+``t`` is sim time in lockstep bags (as in ``eh-sim``); in real-time bags
+it is the steady-clock stamp minus the first command's. ``x5`` is the
+spool velocity when the spool topic carries one, NaN otherwise (a hardware
+driver that does not measure it); a stream that is missing from the bag
+gives a NaN column.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eh_bag.bagread import FloatArray, RunData, Series
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics as contract
+
+CSV_COLUMNS = ("t", "r", "r_d1", "r_d2", "r_d3", "r_d4", "x1", "x2", "x3", "x4", "x5", "u")
+"""Columns of the CSV export; the same as ``eh_bringup.closed_loop.CSV_COLUMNS`` (tested)."""
+
+_SOURCES = {
+    contract.REFERENCE.name: contract.REFERENCE_NAMES,
+    contract.JOINT_STATES.name: ("x1", "x2"),
+    contract.LOAD_PRESSURE.name: ("x3",),
+    contract.SPOOL.name: ("x4", "x5"),
+}
+
+
+def run_mode(run: RunData) -> str:
+    """``lockstep`` or ``realtime`` as the controller reported it; else guessed from /clock."""
+    mode = run.latest_value(diag.KEY_MODE)
+    if mode:
+        return mode
+    return "lockstep" if run.topic_counts.get(contract.CLOCK.name, 0) else "realtime"
+
+
+def _unique_by_stamp(series: Series) -> tuple[FloatArray, np.ndarray]:
+    """Sorted distinct stamps and, for each, the index of its first sample."""
+    stamps, first = np.unique(series.stamp, return_index=True)
+    return stamps, first
+
+
+def latest_at(series: Series, ticks: FloatArray) -> np.ndarray:
+    """For each tick stamp, the index into ``series`` of its newest sample stamped <= the tick (-1: none)."""
+    stamps, first = _unique_by_stamp(series)
+    position = np.searchsorted(stamps, ticks, side="right") - 1
+    return np.where(position >= 0, first[np.clip(position, 0, None)], -1)
+
+
+def command_ticks(run: RunData) -> tuple[FloatArray, FloatArray]:
+    """(stamps [s], u [-]) of the distinct commands in stamp order (empty when no command was recorded)."""
+    command = run.series.get(contract.SERVOVALVE_COMMAND.name)
+    if command is None or not len(command):
+        return np.empty(0), np.empty(0)
+    stamps, first = _unique_by_stamp(command)
+    return stamps, command.values["u"][first]
+
+
+def align(run: RunData) -> dict[str, FloatArray]:
+    """The aligned trace: :data:`CSV_COLUMNS` plus ``stamp`` (the commands' stamps [s])."""
+    stamps, u = command_ticks(run)
+    origin = 0.0 if run_mode(run) == "lockstep" or not stamps.size else float(stamps[0])
+    columns: dict[str, FloatArray] = {"stamp": stamps, "t": stamps - origin, "u": u}
+    for topic, names in _SOURCES.items():
+        series = run.series.get(topic)
+        if series is None or not len(series) or not stamps.size:
+            for name in names:
+                columns[name] = np.full(stamps.size, math.nan)
+            continue
+        index = latest_at(series, stamps)
+        for name in names:
+            values = series.values[name]
+            columns[name] = np.where(index >= 0, values[np.clip(index, 0, None)], math.nan)
+    return columns
+
+
+def control_period(stamps: FloatArray) -> float:
+    """Median spacing of the command stamps [s] (the contract's period when there are too few)."""
+    if stamps.size < 2:
+        return contract.CONTROL_PERIOD_S
+    return float(np.median(np.diff(stamps)))

@@ -1,0 +1,236 @@
+"""``eh-bag report``: tracking metrics, loop timing, watchdog events, figures and CSV of a bag.
+
+The tracking metrics are :func:`eh_bag.metrics.tracking_metrics`, the
+definition ``eh-sim --json`` uses, over the aligned trace of
+:mod:`eh_bag.align` (one row per controller tick). Loop timing and the
+watchdog come from the controller's /diagnostics statuses: per-window
+figures are summarised by their median and worst window, running totals by
+their last value; every change of the controller's level (OK / WARN /
+ERROR) is a watchdog event. A missing topic is named and whatever does not
+need it is still computed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eh_bag.align import CSV_COLUMNS, align, control_period, run_mode
+from eh_bag.bagread import FloatArray, RunData, load_run
+from eh_bag.metrics import tracking_metrics
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics as contract
+
+WINDOW_KEYS = (
+    diag.KEY_PERIOD_MEAN,
+    diag.KEY_PERIOD_STD,
+    diag.KEY_JITTER_P99,
+    diag.KEY_JITTER_MAX,
+    diag.KEY_COMPUTE_MEAN,
+    diag.KEY_COMPUTE_MAX,
+    diag.KEY_LATENCY_P50,
+    diag.KEY_LATENCY_P99,
+    diag.KEY_MISSED,
+)
+"""Per-report loop statistics (each over the window since the previous report)."""
+
+TOTAL_KEYS = (
+    diag.KEY_TICKS_TOTAL,
+    diag.KEY_MISSED_TOTAL,
+    diag.KEY_REJECTED_TOTAL,
+    diag.KEY_SAFE_TICKS_TOTAL,
+    "faults_total",
+)
+"""Running totals of the controller (the last report holds the run's figure)."""
+
+
+@dataclass
+class Report:
+    """Everything ``eh-bag report`` computes; :meth:`document` is its JSON form."""
+
+    bag: Path
+    mode: str
+    controller: str | None
+    rows: int
+    missing: list[str]
+    problems: list[str]
+    rejected: dict[str, dict[str, int]]
+    metrics: dict[str, float] | None
+    metrics_note: str
+    loop_timing: dict[str, dict[str, float]]
+    totals: dict[str, float]
+    watchdog: list[dict[str, Any]]
+    files: list[Path] = field(default_factory=list)
+
+    def document(self) -> dict[str, Any]:
+        """The report as a JSON-serialisable mapping."""
+        return {
+            "bag": str(self.bag),
+            "mode": self.mode,
+            "controller": self.controller,
+            "rows": self.rows,
+            "missing_topics": self.missing,
+            "problems": self.problems,
+            "rejected": self.rejected,
+            "metrics": self.metrics,
+            "metrics_note": self.metrics_note,
+            "loop_timing": self.loop_timing,
+            "totals": self.totals,
+            "watchdog_events": self.watchdog,
+        }
+
+
+def loop_timing(run: RunData) -> tuple[dict[str, dict[str, float]], dict[str, float]]:
+    """(per-window statistic -> {median, max, reports}, running totals) from the controller's /diagnostics."""
+    records = run.controller_status()
+    timing: dict[str, dict[str, float]] = {}
+    for key in WINDOW_KEYS:
+        values = [v for r in records if (v := r.report.number(key)) is not None and math.isfinite(v)]
+        if values:
+            timing[key] = {
+                "median": float(np.median(values)),
+                "max": float(np.max(values)),
+                "reports": len(values),
+            }
+    totals: dict[str, float] = {}
+    for key in TOTAL_KEYS:
+        for record in reversed(records):
+            value = record.report.number(key)
+            if value is not None:
+                totals[key] = value
+                break
+    return timing, totals
+
+
+def watchdog_events(run: RunData) -> list[dict[str, Any]]:
+    """Every change of the controller's reported level, with its stamp [s], level name and message."""
+    events: list[dict[str, Any]] = []
+    previous: int | None = None
+    for record in run.controller_status():
+        level = record.report.level
+        if level != previous:
+            events.append(
+                {
+                    "stamp_s": record.stamp,
+                    "level": diag.LEVEL_NAMES.get(level, str(level)),
+                    "message": record.report.message,
+                }
+            )
+            previous = level
+    return events
+
+
+def _u_max(run: RunData) -> float:
+    text = run.latest_value("u_max")
+    try:
+        return float(text) if text is not None else math.inf
+    except ValueError:
+        return math.inf
+
+
+def _metrics(
+    trace: dict[str, FloatArray], run: RunData, t_start: float
+) -> tuple[dict[str, float] | None, str]:
+    needed = {"r": contract.REFERENCE, "x1": contract.JOINT_STATES}
+    if not trace["u"].size:
+        return None, f"no tracking metrics: no {contract.SERVOVALVE_COMMAND.resolve(run.namespace)} messages"
+    absent = [topic.resolve(run.namespace) for col, topic in needed.items() if np.isnan(trace[col]).all()]
+    if absent:
+        return None, f"no tracking metrics: {', '.join(absent)} missing"
+    valid = ~(np.isnan(trace["r"]) | np.isnan(trace["x1"]))
+    try:
+        metrics = tracking_metrics(
+            trace["t"][valid],
+            trace["r"][valid],
+            trace["x1"][valid],
+            trace["u"][valid],
+            control_period(trace["stamp"]),
+            u_max=_u_max(run),
+            t_start=t_start,
+        )
+    except ValueError as err:
+        return None, f"no tracking metrics: {err}"
+    skipped = int(np.count_nonzero(~valid))
+    note = f"{skipped} ticks before the first reference/piston sample left out" if skipped else ""
+    return metrics, note
+
+
+def make_report(bag: Path | str, out: Path | None, t_start: float = 2.0, progress: bool = True) -> Report:
+    """Compute the report of ``bag``; with ``out``, write figures, ``trace.csv`` and ``report.json`` there."""
+    run = load_run(bag, progress=progress)
+    trace = align(run)
+    metrics, note = _metrics(trace, run, t_start)
+    timing, totals = loop_timing(run)
+    report = Report(
+        bag=Path(bag),
+        mode=run_mode(run),
+        controller=run.latest_value("controller"),
+        rows=int(trace["t"].size),
+        missing=run.missing,
+        problems=run.problems,
+        rejected=run.rejected,
+        metrics=metrics,
+        metrics_note=note,
+        loop_timing=timing,
+        totals=totals,
+        watchdog=watchdog_events(run),
+    )
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        csv_path = out / "trace.csv"
+        table = np.column_stack([trace[name] for name in CSV_COLUMNS]) if report.rows else np.empty((0, 12))
+        np.savetxt(csv_path, table, fmt="%.12g", delimiter=",", header=",".join(CSV_COLUMNS), comments="")
+        from eh_bag.figures import write_figures  # noqa: PLC0415 - matplotlib only when figures are written
+
+        report.files = [csv_path, *write_figures(trace, out, f"{Path(bag).name} ({report.mode})")]
+        json_path = out / "report.json"
+        json_path.write_text(json.dumps(report.document(), indent=2) + "\n", encoding="utf-8")
+        report.files.append(json_path)
+    return report
+
+
+def _seconds(value: float) -> str:
+    return f"{value * 1e3:.3f} ms" if abs(value) < 1.0 else f"{value:.3f} s"
+
+
+def format_report(report: Report) -> str:
+    """The report as text for the terminal."""
+    lines = [f"bag: {report.bag}  mode: {report.mode}  controller: {report.controller or 'unknown'}"]
+    lines.append(f"ticks (distinct commands): {report.rows}")
+    if report.missing:
+        lines.append(f"missing topics: {', '.join(report.missing)}")
+    lines.extend(f"problem: {p}" for p in report.problems)
+    for topic, reasons in report.rejected.items():
+        lines.append(f"rejected on {topic}: " + ", ".join(f"{n} {reason}" for reason, n in reasons.items()))
+    if report.metrics is not None:
+        m = report.metrics
+        lines.append(
+            f"tracking (t >= {m['t_start']:g} s, {int(m['samples'])} samples): "
+            f"rms error {m['rms_error_m'] * 1e3:.4f} mm, max error {m['max_error_m'] * 1e3:.4f} mm, "
+            f"u_peak {m['u_peak']:.4g}, saturated {m['saturated_fraction'] * 100:.2f} %, "
+            f"control variation {m['control_variation']:.4g} 1/s"
+        )
+    if report.metrics_note:
+        lines.append(report.metrics_note)
+    if report.loop_timing:
+        lines.append("loop timing from /diagnostics (median / worst report window):")
+        for key, stats in report.loop_timing.items():
+            if key == diag.KEY_MISSED:
+                lines.append(f"  {key}: {stats['median']:g} / {stats['max']:g}")
+            else:
+                lines.append(f"  {key}: {_seconds(stats['median'])} / {_seconds(stats['max'])}")
+    else:
+        lines.append("loop timing: no controller status on /diagnostics")
+    if report.totals:
+        lines.append("totals: " + ", ".join(f"{k} {v:g}" for k, v in report.totals.items()))
+    if report.watchdog:
+        lines.append("watchdog (controller level changes):")
+        lines.extend(f"  t={e['stamp_s']:.3f} s {e['level']}: {e['message']}" for e in report.watchdog)
+    for path in report.files:
+        lines.append(f"wrote {path}")
+    return "\n".join(lines)
