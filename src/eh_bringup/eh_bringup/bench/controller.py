@@ -35,6 +35,7 @@ from eh_bag.metrics import tracking_metrics
 from eh_bringup.bench.robustness import controller_arrays, perturbed, reference_table, rms_after, simulate
 from eh_bringup.closed_loop import run
 from eh_controller.core.base import Controller
+from eh_controller.core.bcsm import BcsmController
 from eh_controller.core.model import DesignModel
 from eh_controller.core.registry import make_controller
 from eh_msgs_py.config import config_file
@@ -62,6 +63,8 @@ ROWS: tuple[tuple[str, str, str | None, dict[str, Any]], ...] = (
         {"law.kind": "sampled-sign", "law.u0": 2e8},
     ),
     ("bcsm-hinf tuned, observer bypassed (l1 = 5000/s)", "bcsm-hinf", "tuned", {"law.observer_gain": 5000.0}),
+    ("bcsm-hinf tuned, u_max 0.008 (valve authority)", "bcsm-hinf", "tuned", {"u_max": 0.008}),
+    ("bcsm-hinf tuned, contraction 0.5 (slower reaching)", "bcsm-hinf", "tuned", {"law.contraction": 0.5}),
     ("bcsm-hinf paper (published gains and law)", "bcsm-hinf", "paper", {}),
     ("bcsm-hinf paper gains, 1 kHz discrete law", "bcsm-hinf", "paper", {"law.kind": "discrete"}),
     ("bcsm-ref13 tuned (baseline)", "bcsm-ref13", "tuned", {}),
@@ -198,6 +201,16 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.tune:
         tune(args.duration)
         return
+    design = make_controller("bcsm-hinf")
+    if isinstance(design, BcsmController) and design.block1 is not None and design.block3 is not None:
+        K01, k1, k2, K03, K3 = design.gains
+        print(
+            f"bcsm-hinf tuned gains: m01+k01 {K01:.6g}, k1 {k1:.6g}, k2 {k2:.6g}, m03+k03 {K03:.6g}, "
+            f"k3+m3 {K3:.6g}"
+        )
+        for name, block in (("block 1 (17)", design.block1), ("block 3 (26)", design.block3)):
+            poles = ", ".join(f"{p.real:.1f}{p.imag:+.1f}j" for p in block.poles)
+            print(f"  {name} closed-loop poles [1/s]: {poles}; Riccati residual {block.residual:.1e}")
     print(
         f"tracking: {args.duration:g} s Chen reference, paper disturbance, simulation plant "
         "(2nd-order valve), 1 kHz ZOH; errors over t >= 2 s"
