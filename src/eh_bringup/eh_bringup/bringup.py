@@ -1,0 +1,443 @@
+"""``eh-bringup``: the whole loop as separate processes, for a duration, in one mode; then its metrics.
+
+    eh-bringup demo                       # lockstep, 10 s of sim time, recorded, metrics printed
+    eh-bringup run --mode realtime --duration 5 --no-record
+    eh-bringup run --mode lockstep --controller pid --reference sine --duration 3
+    eh-bringup nodes --no-sim             # the nodes a run starts (same set as the launch file)
+
+Each node (reference, controller, simulator, recorder) runs as its own
+process in its own process group, in a ROS domain leased for the run (or
+the ``ROS_DOMAIN_ID`` of the environment), loopback only unless the
+environment says otherwise (:mod:`eh_msgs_py.rosenv`). Parameters: the
+preset ``eh_bringup/config/<mode>.yaml`` (the file the launch file loads)
+with this run's overrides, written to ``<run dir>/params.yaml``.
+
+- lockstep: the simulator stops itself at ``--duration`` sim seconds; the
+  bringup then stops the others.
+- realtime: the bringup stops everything after ``--duration`` wall seconds.
+
+Stopping is SIGINT, a bounded wait, SIGKILL (:mod:`eh_bringup.processes`);
+nothing outlives the command, also on Ctrl-C or an error. While running,
+the bringup listens to /diagnostics and prints progress. At the end it
+prints the tracking metrics: from ``eh-bag report`` of the bag when
+recording, else from the controller's per-tick log (``controller.csv``),
+computed with :func:`eh_bag.metrics.tracking_metrics` (the definition of
+``eh-sim``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from eh_bag.metrics import tracking_metrics
+from eh_bringup.processes import ProcessGroup, executable, ros_argv, write_params_file
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics
+from eh_msgs_py.config import config_file
+from eh_msgs_py.params import ParameterError
+from eh_msgs_py.rosenv import DomainLease, lease_domain, local_ros_env
+
+PROG = "eh-bringup"
+MODES = ("lockstep", "realtime")
+METRICS_START = 2.0
+"""Start of the metrics window [s] after the first tick (as eh-sim)."""
+
+
+@dataclass(frozen=True)
+class NodeLaunch:
+    """One node of the loop: ROS node name (= params file section), package, executable."""
+
+    name: str
+    package: str
+    executable: str
+
+
+REFERENCE = NodeLaunch("reference_node", "eh_reference", "reference_node")
+CONTROLLER = NodeLaunch("controller_node", "eh_controller", "controller_node")
+SIMULATOR = NodeLaunch("plant_sim_node", "eh_plant_sim", "plant_sim_node")
+RECORDER = NodeLaunch("recorder_node", "eh_bag", "recorder_node")
+
+
+def node_set(*, simulator: bool = True, record: bool = True) -> tuple[NodeLaunch, ...]:
+    """The nodes a run starts, in start order (the recorder first so it misses nothing)."""
+    nodes = [RECORDER] if record else []
+    nodes += [CONTROLLER, REFERENCE]
+    if simulator:
+        nodes.append(SIMULATOR)
+    return tuple(nodes)
+
+
+def preset_file(mode: str) -> Path:
+    """The bringup preset of ``mode`` (``eh_bringup/config/<mode>.yaml``)."""
+    return config_file("eh_bringup", f"{mode}.yaml")
+
+
+@dataclass
+class RunOptions:
+    """What one run does; see ``eh-bringup run --help``."""
+
+    mode: str = "lockstep"
+    duration: float = 10.0
+    record: bool = True
+    simulator: bool = True
+    controller: str | None = None
+    preset: str | None = None
+    overrides: str = ""
+    reference: str | None = None
+    params_file: Path | None = None
+    run_dir: Path | None = None
+    bag_dir: Path | None = None
+    node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    progress: bool = True
+    wall_timeout: float | None = None
+    domain_id: int | None = None
+    """ROS domain of the run (None: ``ROS_DOMAIN_ID`` of the environment, else a leased one)."""
+
+
+@dataclass
+class RunResult:
+    """What a run left behind, and how it ended."""
+
+    run_dir: Path
+    bag_dir: Path | None
+    controller_log: Path
+    exit_codes: dict[str, int]
+    wall_time: float
+    statuses: dict[str, diag.StatusReport]
+    completed: bool
+    domain_id: int
+
+
+def _timestamp() -> str:
+    return datetime.now().strftime("%Y%m%d-%H%M%S")
+
+
+def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> dict[str, dict[str, Any]]:
+    """The per-node parameters of a run: the preset with this run's overrides."""
+    source = options.params_file or preset_file(options.mode)
+    loaded = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
+    params: dict[str, dict[str, Any]] = {
+        name: dict(section.get("ros__parameters", {})) for name, section in loaded.items()
+    }
+    for node in (SIMULATOR, REFERENCE, CONTROLLER):
+        params.setdefault(node.name, {})["mode"] = options.mode
+    params[CONTROLLER.name]["log_path"] = str(run_dir / "controller.csv")
+    if options.mode == "lockstep":
+        params[SIMULATOR.name]["duration_s"] = float(options.duration)
+    if options.controller:
+        params[CONTROLLER.name]["controller_kind"] = options.controller
+    if options.preset is not None:
+        params[CONTROLLER.name]["controller_preset"] = options.preset
+    if options.overrides:
+        params[CONTROLLER.name]["controller_overrides"] = options.overrides
+    if options.reference:
+        params[REFERENCE.name]["kind"] = options.reference
+    if bag_dir is not None:
+        params.setdefault(RECORDER.name, {})["output"] = str(bag_dir)
+        params[RECORDER.name]["record_clock"] = options.mode == "lockstep"
+    for name, extra in options.node_params.items():
+        params.setdefault(name, {}).update(extra)
+    return params
+
+
+class _Monitor:
+    """A small rclpy node in the bringup process that keeps the newest /diagnostics status per name."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy  # noqa: PLC0415 - only a run needs ROS in this process
+        from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+        from rclpy.context import Context  # noqa: PLC0415
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+        from eh_msgs_py.qos import DIAGNOSTICS_QOS  # noqa: PLC0415
+
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        self.statuses: dict[str, diag.StatusReport] = {}
+        self._context = Context()
+        # No rclpy signal handlers: Ctrl-C must raise KeyboardInterrupt here so the finally stops the nodes.
+        rclpy.init(context=self._context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self._node = rclpy.create_node("eh_bringup_monitor", context=self._context)
+        self._node.create_subscription(
+            DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diag, DIAGNOSTICS_QOS
+        )
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+
+    def _on_diag(self, msg: Any) -> None:
+        for status in diag.parse_diagnostics(msg):
+            self.statuses[status.name] = status
+
+    def spin_for(self, seconds: float) -> None:
+        """Handle incoming statuses for about ``seconds`` [s]."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self._executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def close(self) -> None:
+        """Destroy the node and shut its context down."""
+        self._executor.shutdown()
+        self._node.destroy_node()
+        self._context.try_shutdown()
+
+
+def _progress_line(mode: str, statuses: dict[str, diag.StatusReport], elapsed: float, duration: float) -> str:
+    plant = statuses.get(diag.PLANT_STATUS)
+    controller = statuses.get(diag.CONTROLLER_STATUS)
+    parts = []
+    if mode == "lockstep":
+        sim = plant.number("sim_time_s") if plant else None
+        speed = plant.number("sim_seconds_per_wall_second") if plant else None
+        done = f"sim {sim:5.2f}/{duration:g} s" if sim is not None else "sim starting"
+        parts.append(done + (f" ({speed:.2f}x real time)" if speed else ""))
+    else:
+        parts.append(f"wall {elapsed:5.1f}/{duration:g} s")
+    if controller is not None:
+        level = diag.LEVEL_NAMES.get(controller.level, str(controller.level))
+        parts.append(f"controller {level}: {controller.message}")
+    return f"[{PROG}] " + ", ".join(parts)
+
+
+def run_stack(options: RunOptions) -> RunResult:
+    """Start the loop, run it for the duration, stop every process; never leaves one running."""
+    if options.mode not in MODES:
+        raise ParameterError(f"mode: {options.mode!r} is not one of {', '.join(MODES)}")
+    if options.mode == "lockstep" and not options.simulator:
+        raise ParameterError("lockstep mode needs the simulator (it owns time); use --mode realtime")
+    if not (math.isfinite(options.duration) and options.duration > 0.0):
+        raise ParameterError(f"duration: {options.duration!r} must be a positive number of seconds")
+    stamp = _timestamp()
+    run_dir = options.run_dir or Path("out") / "runs" / stamp
+    run_dir.mkdir(parents=True, exist_ok=True)
+    bag_dir = (options.bag_dir or Path("bags") / stamp) if options.record else None
+    params_path = write_params_file(run_dir / "params.yaml", build_params(options, run_dir, bag_dir))
+    lease: DomainLease | None = None
+    if options.domain_id is not None:
+        domain = options.domain_id
+    elif os.environ.get("ROS_DOMAIN_ID"):
+        domain = int(os.environ["ROS_DOMAIN_ID"])
+    else:
+        lease = lease_domain()
+        domain = lease.domain_id
+    env = local_ros_env(domain, force=options.domain_id is not None)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    monitor: _Monitor | None = None
+    begin = time.monotonic()
+    completed = False
+    last_print = 0.0
+    group = ProcessGroup(env, run_dir)
+    try:
+        monitor = _Monitor(domain)
+        for node in node_set(simulator=options.simulator, record=options.record):
+            group.start(node.name, ros_argv(node.executable, [params_path]))
+        begin = time.monotonic()
+        limit = options.wall_timeout or (
+            60.0 + 30.0 * options.duration if options.mode == "lockstep" else options.duration
+        )
+        watched = list(group.processes)
+        while (elapsed := time.monotonic() - begin) < limit:
+            monitor.spin_for(0.1)
+            exited = [name for name in watched if not group[name].running()]
+            if exited:
+                completed = options.mode == "lockstep" and exited == [SIMULATOR.name]
+                if not completed:
+                    print(f"[{PROG}] {', '.join(exited)} exited early; see {run_dir}", file=sys.stderr)
+                break
+            if options.progress and elapsed - last_print >= 1.0:
+                last_print = elapsed
+                print(_progress_line(options.mode, monitor.statuses, elapsed, options.duration), flush=True)
+        else:
+            completed = options.mode == "realtime"
+            if not completed:
+                print(f"[{PROG}] lockstep run did not finish within {limit:g} s wall", file=sys.stderr)
+        if monitor is not None:
+            monitor.spin_for(0.2)
+    finally:
+        wall = time.monotonic() - begin
+        codes = group.stop_all(order=[SIMULATOR.name, REFERENCE.name, CONTROLLER.name, RECORDER.name])
+        statuses = dict(monitor.statuses) if monitor is not None else {}
+        if monitor is not None:
+            monitor.close()
+        if lease is not None:
+            lease.close()
+    return RunResult(run_dir, bag_dir, run_dir / "controller.csv", codes, wall, statuses, completed, domain)
+
+
+def log_metrics(log_path: Path, u_max: float, t_start: float = METRICS_START) -> dict[str, float]:
+    """Tracking metrics of a controller log (time taken from its first tick)."""
+    data = np.genfromtxt(log_path, delimiter=",", names=True)
+    if data.size < 2:
+        raise ValueError(f"{log_path}: fewer than two ticks logged")
+    t = data["t"] - data["t"][0]
+    period = float(np.median(np.diff(t)))
+    valid = np.isfinite(data["x1"]) & np.isfinite(data["r"])
+    return tracking_metrics(
+        t[valid], data["r"][valid], data["x1"][valid], data["u"][valid], period, u_max=u_max, t_start=t_start
+    )
+
+
+def _u_max(statuses: dict[str, diag.StatusReport]) -> float:
+    controller = statuses.get(diag.CONTROLLER_STATUS)
+    value = controller.number("u_max") if controller else None
+    return value if value is not None else math.inf
+
+
+def _format_metrics(metrics: dict[str, float]) -> str:
+    return (
+        f"rms error {metrics['rms_error_m'] * 1e3:.3f} mm, max error {metrics['max_error_m'] * 1e3:.3f} mm, "
+        f"u_peak {metrics['u_peak']:.3g}, saturated {metrics['saturated_fraction'] * 100:.1f} %, "
+        f"control variation {metrics['control_variation']:.3g} 1/s (t >= {METRICS_START:g} s)"
+    )
+
+
+def _bag_report(bag: Path, out: Path) -> bool:
+    """Run ``eh-bag report BAG --out DIR``; True when it succeeded (its output is shown)."""
+    try:
+        command = [executable("eh-bag"), "report", str(bag), "--out", str(out)]
+    except FileNotFoundError:
+        return False
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        print(f"[{PROG}] eh-bag report failed: {(done.stderr or done.stdout).strip()[:300]}", file=sys.stderr)
+        return False
+    print(done.stdout.rstrip())
+    return True
+
+
+def summarise(result: RunResult, duration: float, mode: str) -> int:
+    """Print how the run went and its metrics; exit status 0 when it completed with metrics."""
+    controller = result.statuses.get(diag.CONTROLLER_STATUS)
+    plant = result.statuses.get(diag.PLANT_STATUS)
+    print(f"[{PROG}] run folder {result.run_dir} (node logs, params.yaml, controller.csv)")
+    print(f"[{PROG}] exit codes: " + ", ".join(f"{n}={c}" for n, c in result.exit_codes.items()))
+    if mode == "lockstep":
+        sim = plant.number("sim_time_s") if plant else None
+        sim = duration if result.completed else (sim or 0.0)
+        print(
+            f"[{PROG}] lockstep: {sim:g} s simulated in {result.wall_time:.1f} s wall "
+            f"({sim / result.wall_time:.2f} sim s per wall s, start-up included)"
+        )
+    if controller is not None:
+        values = controller.values
+        keys = (
+            diag.KEY_TICKS_TOTAL,
+            diag.KEY_MISSED_TOTAL,
+            diag.KEY_SAFE_TICKS_TOTAL,
+            diag.KEY_REJECTED_TOTAL,
+        )
+        print(f"[{PROG}] controller: " + ", ".join(f"{k}={values.get(k, '?')}" for k in keys))
+    code = 0 if result.completed else 1
+    reported = False
+    if result.bag_dir is not None and result.bag_dir.exists():
+        print(f"[{PROG}] bag {result.bag_dir}")
+        figures = result.run_dir / "report"
+        reported = _bag_report(result.bag_dir, figures)
+        if reported:
+            print(f"[{PROG}] report and figures in {figures}")
+    if not reported:
+        try:
+            metrics = log_metrics(result.controller_log, _u_max(result.statuses))
+        except (OSError, ValueError) as err:
+            print(f"[{PROG}] no metrics: {err}", file=sys.stderr)
+            return 1
+        print(f"[{PROG}] tracking (controller log {result.controller_log}): {_format_metrics(metrics)}")
+        (result.run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    return code
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Run the EH loop as separate ROS 2 processes: reference, controller, simulator, recorder",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def common(p: argparse.ArgumentParser, duration: float, mode: str) -> None:
+        p.add_argument("--mode", choices=MODES, default=mode, help=f"time mode (default {mode})")
+        p.add_argument(
+            "--duration",
+            type=float,
+            default=duration,
+            help=f"[s] sim (lockstep) or wall (realtime) time (default {duration:g})",
+        )
+        p.add_argument(
+            "--record", action=argparse.BooleanOptionalAction, default=True, help="record a bag (default on)"
+        )
+        p.add_argument("--controller", help="controller kind (default: the preset's)")
+        p.add_argument("--preset", help="controller preset (default: the kind's default)")
+        p.add_argument(
+            "--overrides", default="", help="controller overrides, a YAML mapping: '{u_max: 0.008}'"
+        )
+        p.add_argument("--reference", help="reference profile (chen, hold, step, sine, multisine)")
+        p.add_argument("--params-file", type=Path, help="ROS params file replacing config/<mode>.yaml")
+        p.add_argument("--run-dir", type=Path, help="folder for logs (default out/runs/<date-time>)")
+        p.add_argument("--bag", type=Path, help="bag folder (default bags/<date-time>; must not exist)")
+        p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+    run = sub.add_parser("run", help="run the loop")
+    common(run, 10.0, "lockstep")
+    run.add_argument(
+        "--no-sim", dest="simulator", action="store_false", help="leave the simulator out (hardware driver)"
+    )
+    demo = sub.add_parser("demo", help="lockstep run of 10 s sim time, recorded, with its metrics")
+    common(demo, 10.0, "lockstep")
+    nodes = sub.add_parser("nodes", help="print the nodes a run starts (package executable name)")
+    nodes.add_argument("--no-sim", dest="simulator", action="store_false")
+    nodes.add_argument("--no-record", dest="record", action="store_false")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``eh-bringup``."""
+    args = build_parser().parse_args(argv)
+    if args.command == "nodes":
+        for node in node_set(simulator=args.simulator, record=args.record):
+            print(node.package, node.executable, node.name)
+        return 0
+    options = RunOptions(
+        mode=args.mode,
+        duration=args.duration,
+        record=args.record,
+        simulator=getattr(args, "simulator", True),
+        controller=args.controller,
+        preset=args.preset,
+        overrides=args.overrides,
+        reference=args.reference,
+        params_file=args.params_file,
+        run_dir=args.run_dir,
+        bag_dir=args.bag,
+        progress=not args.quiet,
+    )
+    print(
+        f"[{PROG}] {args.command}: {options.mode}, {options.duration:g} s, "
+        f"record={'on' if options.record else 'off'}, simulator={'on' if options.simulator else 'off'}",
+        flush=True,
+    )
+    try:
+        result = run_stack(options)
+    except (ParameterError, FileNotFoundError) as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; every node stopped", file=sys.stderr)
+        return 130
+    return summarise(result, options.duration, options.mode)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
