@@ -11,6 +11,7 @@ value the node would reject is counted as rejected here too, never used.
 from __future__ import annotations
 
 import math
+import struct
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -20,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from backports.zstd import ZstdError
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 from tqdm import tqdm
@@ -32,6 +34,9 @@ from eh_msgs_py import topics as contract
 FloatArray = npt.NDArray[np.float64]
 PROGRESS_MIN_MESSAGES = 100_000
 """Bags with at least this many messages show a progress bar (on a terminal)."""
+
+CORRUPTION_ERRORS = (ReaderError, AnyReaderError, ZstdError, EOFError, struct.error, RuntimeError)
+"""What rosbags (and the decompressors under it) raise on damaged chunks: lz4 raises RuntimeError."""
 
 CONTROL_TOPICS = (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND)
 ANALYSED_TOPICS = (*CONTROL_TOPICS, contract.REFERENCE, contract.DIAGNOSTICS)
@@ -78,8 +83,8 @@ def open_bag(path: Path | str) -> Iterator[AnyReader]:
         raise BagError(f"{folder}: cannot open ({_one_line(str(err))})") from None
     try:
         yield reader
-    except (ReaderError, AnyReaderError) as err:
-        raise BagError(f"{folder}: corrupt data ({_one_line(str(err))})") from None
+    except CORRUPTION_ERRORS as err:
+        raise BagError(f"{folder}: corrupt data ({type(err).__name__}: {_one_line(str(err))})") from None
     finally:
         reader.close()
 

@@ -109,7 +109,7 @@ class Recorder(Node):
     """Subscribes raw to the contract topics and feeds the writer thread."""
 
     def __init__(self) -> None:
-        super().__init__("recorder")
+        super().__init__("recorder_node")
         self.declare_parameter(
             "namespace", contract.DEFAULT_NAMESPACE, _desc("namespace of the contract topics")
         )

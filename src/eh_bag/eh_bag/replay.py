@@ -40,6 +40,9 @@ RTOL = 1e-9
 ATOL = 1e-12
 """Absolute tolerance of command agreement [-]."""
 
+STAMP_TOLERANCE_S = 1e-7
+"""Two stamps closer than this [s] are the same tick (header stamps carry integer nanoseconds)."""
+
 SAFE_COMMAND = 0.0
 """The node's safe command (spool centred) on a tick without complete data."""
 
@@ -127,7 +130,7 @@ def _inputs(run: RunData, ticks: FloatArray, exact: bool) -> dict[str, np.ndarra
         if exact:
             found = index >= 0
             same = np.zeros(ticks.size, dtype=bool)
-            same[found] = np.abs(series.stamp[index[found]] - ticks[found]) < 0.5e-9
+            same[found] = np.abs(series.stamp[index[found]] - ticks[found]) < STAMP_TOLERANCE_S
             index = np.where(same, index, -1)
         out[topic.name] = index
     return out
@@ -211,7 +214,8 @@ class RecordedReference:
 
     def sample(self, t: float) -> ReferenceSample:
         """Reference at plant time ``t`` [s]."""
-        position = int(np.searchsorted(self._stamps, t + self._offset, side="right")) - 1
+        # Stamps went through integer nanoseconds: allow for that rounding, not for a whole period.
+        position = int(np.searchsorted(self._stamps, t + self._offset + STAMP_TOLERANCE_S, side="right")) - 1
         i = int(self._first[max(position, 0)])
         return ReferenceSample(t, *(float(self._series.values[n][i]) for n in contract.REFERENCE_NAMES))
 
@@ -231,7 +235,8 @@ def predict(
     )
     x5 = trace["x5"][first] if math.isfinite(trace["x5"][first]) else 0.0
     start_state = [trace[c][first] for c in ("x1", "x2", "x3", "x4")] + [x5]
-    duration = float(trace["stamp"][-1] - trace["stamp"][first])
+    period = control_period(trace["stamp"])
+    duration = float(trace["stamp"][-1] - trace["stamp"][first]) + period
     metrics: dict[str, dict[str, float]] = {}
     for name, law in laws.items():
         plant = SimulationPlant(load_simulation_config())

@@ -211,6 +211,7 @@ class _McapPart:
 
     def close(self, serialized_metadata: str) -> None:
         """Write the summary (and rosbag2's metadata record) and close the file."""
+        self.writer.flush()  # the last chunk first: rosbag2 puts its metadata record after the data
         self.writer.add_metadata("rosbag2", {"serialized_metadata": serialized_metadata})
         self.writer.finish()
         self.stream.flush()
