@@ -8,8 +8,10 @@ their receive time (``received_timestamp`` of the message info, ns since
 the epoch) on a queue; one writer thread drains it into
 :class:`eh_bag.storage.BagWriter`, so a slow disk never blocks the
 callbacks. The publishers' offered QoS of each topic is read from the ROS
-graph (``get_publishers_info_by_topic``) when its first message arrives,
-and refreshed every second for metadata.yaml.
+graph (``get_publishers_info_by_topic``) when its first message arrives
+(polled a little longer if the graph does not know the publisher yet; the
+writer holds the topic's first messages meanwhile) and is then fixed for
+the bag: it is part of every part's channel and of metadata.yaml.
 
 Parameters (all read once at start):
 
@@ -20,7 +22,8 @@ Parameters (all read once at start):
 - ``split_duration_s`` (float [s], default 0 = never): start a new part after this long.
 - ``split_size_bytes`` (int [B], default 0 = never): start a new part at this size.
 - ``compression`` (str, default ``zstd``): chunk compression, none, zstd or lz4.
-- ``flush_period_s`` (float [s], default 0.5): at most this much is lost on SIGKILL.
+- ``flush_period_s`` (float [s], default 0.5, at most 0.6): with the 0.4 s the writer may hold
+  a topic's first messages for their QoS, the most a SIGKILL loses.
 
 SIGINT or SIGTERM finish the bag cleanly (summaries, metadata.yaml); after
 SIGKILL run ``eh-bag recover BAG``.
@@ -57,6 +60,9 @@ from eh_msgs_py import topics as contract
 
 RECORDER_DEPTH = 1000
 """Subscription history depth: the DDS reader cache absorbs bursts while the callbacks catch up."""
+
+QOS_POLL_PERIOD_S = 0.02
+"""How often the graph is asked for the offered QoS of topics whose publishers it did not know yet [s]."""
 
 _STOP = object()
 
@@ -133,7 +139,7 @@ class Recorder(Node):
         self.declare_parameter(
             "flush_period_s",
             0.5,
-            _desc("close a chunk at least this often [s]: the most a SIGKILL loses", float_range=(0.01, 1.0)),
+            _desc("close a chunk at least this often [s]: the most a SIGKILL loses", float_range=(0.01, 0.6)),
         )
         namespace = str(self.get_parameter("namespace").value)
         output = str(self.get_parameter("output").value) or default_output()
@@ -152,12 +158,11 @@ class Recorder(Node):
         self.writer = BagWriter(output, options)
         self.topic_names = [t.resolve(namespace) for t in wanted]
         for topic, name in zip(wanted, self.topic_names, strict=True):
-            self.writer.add_topic(
-                TopicInfo(name, topic.type_name, (), message_definition(topic.type_name)[1])
-            )
+            info = TopicInfo(name, topic.type_name, (), message_definition(topic.type_name)[1])
+            self.writer.add_topic(info, await_qos=True)
         self.received = [0] * len(wanted)
         self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self._publishers_seen: list[tuple[Qos, ...]] = [()] * len(wanted)
+        self._qos_known = [False] * len(wanted)
         self.failure: BaseException | None = None
         self._thread = threading.Thread(target=self._write_loop, name="bag-writer", daemon=True)
         self._thread.start()
@@ -169,7 +174,7 @@ class Recorder(Node):
                 contract_qos_for(topic),
                 raw=True,
             )
-        self.create_timer(1.0, self._refresh_qos)
+        self.create_timer(QOS_POLL_PERIOD_S, self._poll_qos)
         self.get_logger().info(f"recording {len(wanted)} topics into {self.writer.folder}")
 
     def _make_callback(self, index: int) -> Any:
@@ -191,14 +196,18 @@ class Recorder(Node):
         )
 
     def _update_qos(self, index: int) -> None:
+        """Hand the topic's offered QoS to the writer once the graph knows its publishers."""
+        if self._qos_known[index]:
+            return
         offered = self._offered_qos(index)
-        if offered != self._publishers_seen[index]:
-            self._publishers_seen[index] = offered
+        if offered:
+            self._qos_known[index] = True
             self._queue.put(("qos", index, offered))
 
-    def _refresh_qos(self) -> None:
-        for index in range(len(self.topic_names)):
-            if self.received[index]:
+    def _poll_qos(self) -> None:
+        # The graph can learn of a publisher a little after its first message arrives.
+        for index, count in enumerate(self.received):
+            if count:
                 self._update_qos(index)
 
     def _write_loop(self) -> None:

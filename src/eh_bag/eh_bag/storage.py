@@ -226,6 +226,8 @@ class WriterOptions:
     split_duration_s: start a new part after this much receive time [s]; 0 = never.
     split_size_bytes: start a new part once a part reaches this size [B]; 0 = never.
     flush_period_s: close the pending chunk and hand it to the OS at least this often [s].
+    qos_wait_s: longest a topic's first messages wait for its publishers' QoS [s]; with
+        the flush period it bounds what a crash can lose (their sum is at most 1 s).
     compression: chunk compression, one of ``none``, ``zstd``, ``lz4``.
     chunk_size: close a chunk when it reaches this many bytes [B] even before the flush period.
     """
@@ -233,6 +235,7 @@ class WriterOptions:
     split_duration_s: float = 0.0
     split_size_bytes: int = 0
     flush_period_s: float = 0.5
+    qos_wait_s: float = 0.4
     compression: str = "zstd"
     chunk_size: int = 1 << 20
     custom_data: dict[str, str] = field(default_factory=dict)
@@ -240,8 +243,13 @@ class WriterOptions:
     def __post_init__(self) -> None:
         if self.split_duration_s < 0 or self.split_size_bytes < 0:
             raise ValueError("split_duration_s and split_size_bytes must be >= 0 (0 disables splitting)")
-        if not 0 < self.flush_period_s <= 1.0:
-            raise ValueError("flush_period_s must be in (0, 1] s: a crash may lose at most one second")
+        if not (
+            self.flush_period_s > 0 and self.qos_wait_s >= 0 and self.flush_period_s + self.qos_wait_s <= 1.0
+        ):
+            raise ValueError(
+                "need flush_period_s > 0, qos_wait_s >= 0, flush_period_s + qos_wait_s <= 1 s "
+                "(a crash may lose at most one second)"
+            )
         if self.compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, got {self.compression!r}")
         if self.chunk_size <= 0:
@@ -263,6 +271,8 @@ class BagWriter:
         self.topic_counts: list[int] = []
         self.parts: list[FilePart] = []
         self._part: _McapPart | None = None
+        self._held: dict[int, list[tuple[int, bytes, int]]] = {}
+        self._held_since: dict[int, float] = {}
         self._last_flush = time.monotonic()
         self._open_part()
 
@@ -271,20 +281,58 @@ class BagWriter:
         """The bag's name (its folder's name)."""
         return self.folder.name
 
-    def add_topic(self, topic: TopicInfo) -> int:
-        """Declare a topic; returns its index for :meth:`write`."""
+    def add_topic(self, topic: TopicInfo, await_qos: bool = False) -> int:
+        """Declare a topic; returns its index for :meth:`write`.
+
+        With ``await_qos`` (and no QoS in ``topic``) its messages are held
+        until :meth:`set_offered_qos` gives the publishers' QoS, or for at most
+        ``qos_wait_s``: the QoS is part of the channel in every part and of
+        metadata.yaml, and readers (rosbags) match the two, so it is fixed
+        once, before the topic's first message is written.
+        """
         message_definition(topic.type_name)  # fail now on an unknown type, not at the first message
         self.topics.append(topic)
         self.topic_counts.append(0)
-        return len(self.topics) - 1
+        index = len(self.topics) - 1
+        if await_qos and not topic.offered_qos:
+            self._held[index] = []
+        return index
 
-    def set_offered_qos(self, index: int, offered_qos: Sequence[Qos]) -> None:
-        """Record the publishers' offered QoS of topic ``index`` (applies to parts opened from now on)."""
+    def set_offered_qos(self, index: int, offered_qos: Sequence[Qos]) -> bool:
+        """Fix the publishers' offered QoS of topic ``index``; False if it was fixed already."""
+        if index not in self._held:
+            return False
         topic = self.topics[index]
         self.topics[index] = TopicInfo(topic.name, topic.type_name, tuple(offered_qos), topic.type_hash)
+        self._release(index)
+        return True
 
     def write(self, index: int, log_time_ns: int, data: bytes, publish_time_ns: int = 0) -> None:
         """Append one serialized message of topic ``index`` received at ``log_time_ns``."""
+        held = self._held.get(index)
+        if held is not None:
+            if not held:
+                self._held_since[index] = time.monotonic()
+            held.append((log_time_ns, data, publish_time_ns))
+            return
+        self._write_now(index, log_time_ns, data, publish_time_ns)
+
+    def tick(self) -> None:
+        """Release topics that waited ``qos_wait_s`` for their QoS; flush if the flush period has passed."""
+        now = time.monotonic()
+        for index, since in list(self._held_since.items()):
+            if now - since >= self.options.qos_wait_s:
+                self._release(index)
+        if self._part is not None and now - self._last_flush >= self.options.flush_period_s:
+            self._part.writer.flush()
+            self._last_flush = now
+
+    def _release(self, index: int) -> None:
+        self._held_since.pop(index, None)
+        for log_time_ns, data, publish_time_ns in self._held.pop(index, []):
+            self._write_now(index, log_time_ns, data, publish_time_ns)
+
+    def _write_now(self, index: int, log_time_ns: int, data: bytes, publish_time_ns: int) -> None:
         part = self._part
         assert part is not None, "bag closed"
         if self._should_split(part, log_time_ns):
@@ -296,17 +344,12 @@ class BagWriter:
         part.stats.add(log_time_ns)
         self.topic_counts[index] += 1
 
-    def tick(self) -> None:
-        """Flush the pending chunk if the flush period has passed."""
-        now = time.monotonic()
-        if self._part is not None and now - self._last_flush >= self.options.flush_period_s:
-            self._part.writer.flush()
-            self._last_flush = now
-
     def close(self) -> None:
         """Finish the open part (summary, metadata record) and write the final metadata.yaml."""
         if self._part is None:
             return
+        for index in list(self._held):
+            self._release(index)
         self._finish_part()
         write_metadata(self.folder, self._metadata())
 
