@@ -144,7 +144,7 @@ def run_for(controller: Controller, duration: float, disturbance: bool = True) -
 
 
 def test_tracks_chen_on_the_simulation_plant_with_the_paper_disturbance() -> None:
-    # The benchmark measures 0.029 mm RMS and 0.16 mm max over 20 s (python -m eh_bringup.bench.controller).
+    # The benchmark measures 0.035 mm RMS and 0.18 mm max over 20 s (python -m eh_bringup.bench.controller).
     metrics = run_for(make_controller("bcsm-hinf"), 20.0)
     assert metrics["rms_error_m"] < 0.1e-3
     assert metrics["max_error_m"] < 0.5e-3
@@ -152,7 +152,7 @@ def test_tracks_chen_on_the_simulation_plant_with_the_paper_disturbance() -> Non
 
 
 def test_published_law_sampled_at_1_khz_does_not_track() -> None:
-    # The finding behind the discrete design: eq. (32) evaluated once per period (benchmark: 113 mm RMS).
+    # The finding behind the discrete design: eq. (32) evaluated once per period (benchmark: 112 mm RMS).
     metrics = run_for(make_controller("bcsm-hinf", overrides={"law.kind": "sampled-sign"}), 5.0)
     assert metrics["rms_error_m"] > 10e-3
 

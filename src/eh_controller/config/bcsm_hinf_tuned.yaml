@@ -15,20 +15,22 @@ model:                 # the controller's nominal design model, eq. (8): its bel
   Ps: 1.03e+7            # [Pa]
   Ka: 0.947             # [-]
   tau: 0.0017           # [s]
+# Weights: chosen by python -m eh_bringup.bench.controller --tune (worst of nominal and hard-corner RMS,
+# chattering candidates last), see docs/controller.md.
 block1:                 # (17): Q1 = C1'C1 + eps1 I + diag(q01, q1, q2), xi1 = (z01, z1, z2)
   m01: 0.0              # [1/s^3]
   eps1: 1.0
   gamma1: 0.1           # [1/kg] attainable level is 1/m = 0.0417 (B11 = B12 / m)
-  q01: 2.44e+14          # ~ w1^6 with w1 = 250 rad/s
-  q1: 3.9e+8             # ~ 0.1 w1^4
-  q2: 625.0             # ~ 0.01 w1^2
+  q01: 7.29e+14          # ~ w1^6 with w1 = 300 rad/s
+  q1: 8.1e+8             # ~ 0.1 w1^4
+  q2: 900.0             # ~ 0.01 w1^2
 block3:                 # (26): Q3 = C3'C3 + eps3 I + diag(q03, q3), xi3 = (z03, z3)
   m03: 0.0              # [1/s^2]
   m3: 0.0               # [1/s]
   eps3: 1.0
-  gamma3: 50.0          # attainable level is k2/m (about 24 with block 1 above)
-  q03: 5.0625e+8         # ~ w3^4 with w3 = 150 rad/s
-  q3: 22500.0           # ~ w3^2
+  gamma3: 50.0          # attainable level is k2/m (about 28 with block 1 above)
+  q03: 6.25e+6           # ~ w3^4 with w3 = 50 rad/s
+  q3: 2500.0            # ~ w3^2
 gains:                  # unused with gain_source riccati
   K01: 0.0
   k1: 0.0
@@ -41,5 +43,5 @@ law:
   observer_gain: 10.0   # [1/s] l1 of the Sec. IV observer (the paper's value)
   contraction: 0.0      # z4[k+1] = contraction z4[k] on the observer (deadbeat)
   spool_lead: 0.0       # [s]
-  pressure_observer_bandwidth: 500.0  # [rad/s] estimate of the pressure-equation error (departure)
+  pressure_observer_bandwidth: 3000.0  # [rad/s] estimate of the pressure-equation error (departure)
   pressure_floor: 1.0e+5 # [Pa]

@@ -3,8 +3,9 @@
 # z01, z03 and without H-infinity, high gains by pole placement, the same 1 kHz law on z4 as bcsm-hinf
 # (so the comparison isolates the integral blocks and the Riccati gains).
 # Tuning: grid over block 1 double pole w1 (k1 = w1^2 - ks/m, k2 = 2 w1 - bd/m) and block 3 pole w3
-# (K3 = w3), 25 candidates; score = the worse of the RMS error on the nominal plant and on the hardest
-# corner of the robustness box (20 s Chen run, paper's disturbance):
+# (K3 = w3), 25 candidates; score = the worst of the RMS error on the nominal plant and on four hard
+# corners of the robustness box (20 s Chen run, paper's disturbance), candidates with control variation
+# above 0.5 /s (chattering) ranked last:
 # python -m eh_bringup.bench.controller --tune (docs/controller.md).
 u_max: 0.02
 integral: false
@@ -36,10 +37,10 @@ block3:
   q3: 0.0
 gains:
   K01: 0.0
-  k1: 121833.0          # w1 = 350 rad/s
-  k2: 687.1
+  k1: 121832.9          # w1 = 350 rad/s
+  k2: 687.08
   K03: 0.0
-  K3: 450.0             # w3 = 450 rad/s
+  K3: 200.0             # w3 = 200 rad/s
 law:
   kind: discrete
   u0: 6.5e+7

@@ -14,8 +14,9 @@ path the node uses), over a recorded closed-loop trajectory.
 
 ``--tune`` reruns the honest tuning of the baselines and the weight choice
 of the tuned preset (a grid on compiled 20 s runs; the score is the worse of
-the RMS error on the nominal plant and on the hardest corner of the
-robustness box, so no design is tuned onto a stability edge), and prints
+the RMS error on the nominal plant and on four hard corners of the
+robustness box, so no design is tuned onto a stability edge; candidates
+whose control variation exceeds CHATTER_LIMIT on either rank last), and prints
 the ranking; the presets in ``src/eh_controller/config`` hold its winners.
 """
 
@@ -32,7 +33,14 @@ from typing import Any
 import numpy as np
 
 from eh_bag.metrics import tracking_metrics
-from eh_bringup.bench.robustness import controller_arrays, perturbed, reference_table, rms_after, simulate
+from eh_bringup.bench.robustness import (
+    control_variation,
+    controller_arrays,
+    perturbed,
+    reference_table,
+    rms_after,
+    simulate,
+)
 from eh_bringup.closed_loop import run
 from eh_controller.core.base import Controller
 from eh_controller.core.bcsm import BcsmController
@@ -44,9 +52,14 @@ from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_confi
 from eh_plant_sim.core.plant import SimulationPlant
 from eh_reference.core import ReferenceConfig, make_reference
 
-HARD_CORNER = (1.2, 0.7, 1.3, 2.0, 2.0)
-"""Mass, alpha, gamma, friction, load factors of the hardest corner of the robustness box
-(highest flow gain gamma/alpha, lowest hydraulic resonance sqrt(alpha/m), most friction and load)."""
+HARD_CORNERS = tuple((1.2, alpha, gamma, 2.0, 2.0) for alpha in (0.7, 1.3) for gamma in (0.7, 1.3))
+"""Mass, alpha, gamma, friction, load factors of the hard corners of the robustness box: heaviest mass
+(lowest hydraulic resonance), most friction and load, every combination of the alpha and gamma extremes
+(the flow gain gamma/alpha and the valve's effectiveness gamma both matter)."""
+
+CHATTER_LIMIT = 0.5
+"""Control variation [1/s] (mean |u[k] - u[k-1]| per second) above which a candidate counts as chattering:
+a mean step of 5e-4 per period, 5 % of the peak command the reference needs."""
 
 ROWS: tuple[tuple[str, str, str | None, dict[str, Any]], ...] = (
     ("bcsm-hinf tuned (1 kHz discrete law)", "bcsm-hinf", "tuned", {}),
@@ -140,14 +153,16 @@ def step_cost(controller: Controller, duration: float = 5.0) -> float:
 
 def _score(
     kind: str, overrides: dict[str, Any], references: np.ndarray, config: SimulationConfig
-) -> tuple[float, float]:
-    """(nominal RMS, hard-corner RMS) [m] on compiled runs."""
+) -> tuple[float, float, float]:
+    """(nominal RMS [m], worst hard-corner RMS [m], worst control variation [1/s]) on compiled runs."""
     law_id, constants, size = controller_arrays(kind, None, overrides)
-    out = []
-    for plant in (config, perturbed(config, HARD_CORNER)):
-        errors, _, done = simulate(law_id, constants, size, plant, references)
-        out.append(rms_after(errors, done, plant.control_period))
-    return out[0], out[1]
+    rms = []
+    variation = []
+    for plant in (config, *(perturbed(config, corner) for corner in HARD_CORNERS)):
+        errors, commands, done = simulate(law_id, constants, size, plant, references)
+        rms.append(rms_after(errors, done, plant.control_period))
+        variation.append(control_variation(commands, done, plant.control_period))
+    return rms[0], max(rms[1:]), max(variation)
 
 
 def tune(duration: float) -> None:
@@ -164,7 +179,9 @@ def tune(duration: float) -> None:
         candidates["bcsm-ref13"].append(
             {"gains.k1": w1 * w1 - model.a21, "gains.k2": 2.0 * w1 - model.a22, "gains.K3": w3}
         )
-    for w1, w3 in itertools.product((150.0, 200.0, 250.0, 300.0, 400.0), (50.0, 100.0, 150.0, 200.0, 300.0)):
+    for w1, w3, wd in itertools.product(
+        (150.0, 200.0, 250.0, 300.0, 400.0), (50.0, 100.0, 150.0, 200.0), (500.0, 1000.0, 2000.0, 3000.0)
+    ):
         candidates["bcsm-hinf"].append(
             {
                 "block1.q01": w1**6,
@@ -172,21 +189,27 @@ def tune(duration: float) -> None:
                 "block1.q2": 0.01 * w1**2,
                 "block3.q03": w3**4,
                 "block3.q3": w3**2,
-                "law.pressure_observer_bandwidth": 500.0,
+                "law.pressure_observer_bandwidth": wd,
             }
         )
     for kind, grid in candidates.items():
         ranked = []
         for overrides in grid:
-            nominal, corner = _score(kind, overrides, references, config)
-            ranked.append((max(nominal, corner), nominal, corner, overrides))
-        ranked.sort(key=lambda row: row[0])
-        print(f"\ntuning {kind}: {len(grid)} candidates, score = max(nominal, hard corner) RMS; best five:")
-        for score, nominal, corner, overrides in ranked[:5]:
+            nominal, corner, variation = _score(kind, overrides, references, config)
+            # Chattering candidates rank after every smooth one.
+            ranked.append(
+                (variation > CHATTER_LIMIT, max(nominal, corner), nominal, corner, variation, overrides)
+            )
+        ranked.sort(key=lambda row: (row[0], row[1]))
+        print(
+            f"\ntuning {kind}: {len(grid)} candidates, score = max(nominal, hard corners) RMS, "
+            f"control variation <= {CHATTER_LIMIT:g} /s first; best five:"
+        )
+        for _, score, nominal, corner, variation, overrides in ranked[:5]:
             shown = {key: float(f"{value:.4g}") for key, value in overrides.items()}
             print(
                 f"  score {score * 1e3:8.4f} mm  nominal {nominal * 1e3:8.4f}  "
-                f"corner {corner * 1e3:8.4f}  {shown}"
+                f"corners {corner * 1e3:8.4f}  du/s {variation:6.3f}  {shown}"
             )
 
 

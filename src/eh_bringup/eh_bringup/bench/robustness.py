@@ -221,18 +221,29 @@ def _init_worker(duration: float, kinds: tuple[str, ...]) -> None:
     _WORKER["controllers"] = {kind: controller_arrays(kind) for kind in kinds}
 
 
-def _run_one(job: tuple[str, tuple[float, ...]]) -> float:
+def control_variation(
+    commands: FloatArray, done: int, period: float, start: float = EVALUATION_START
+) -> float:
+    """Mean |u[k] - u[k-1]| per second for t >= start [1/s] (eh-sim's chattering measure); inf if diverged."""
+    if done < commands.shape[0]:
+        return math.inf
+    window = commands[round(start / period) :]
+    return float(np.mean(np.abs(np.diff(window)))) / period
+
+
+def _run_one(job: tuple[str, tuple[float, ...]]) -> tuple[float, float]:
     kind, factors = job
     config = perturbed(_WORKER["config"], factors)
     law_id, constants, size = _WORKER["controllers"][kind]
-    errors, _, done = simulate(law_id, constants, size, config, _WORKER["references"])
-    return rms_after(errors, done, config.control_period)
+    errors, commands, done = simulate(law_id, constants, size, config, _WORKER["references"])
+    period = config.control_period
+    return rms_after(errors, done, period), control_variation(commands, done, period)
 
 
 def sweep(
     runs: int, duration: float, seed: int, workers: int, kinds: tuple[str, ...] = CONTROLLER_KINDS
-) -> tuple[dict[str, list[float]], float]:
-    """RMS errors [m] per controller over the same ``runs`` perturbed plants, and the wall time [s]."""
+) -> tuple[dict[str, list[tuple[float, float]]], float]:
+    """(RMS error [m], control variation [1/s]) per controller on the same plants, and the wall time [s]."""
     draws = perturbations(runs, seed)
     jobs = [(kind, tuple(float(v) for v in row)) for kind in kinds for row in draws]
     start = time.perf_counter()
@@ -243,7 +254,7 @@ def sweep(
         _init_worker(duration, kinds)
         values = [_run_one(job) for job in jobs]
     wall = time.perf_counter() - start
-    out: dict[str, list[float]] = {kind: [] for kind in kinds}
+    out: dict[str, list[tuple[float, float]]] = {kind: [] for kind in kinds}
     for (kind, _), value in zip(jobs, values, strict=True):
         out[kind].append(value)
     return out, wall
@@ -270,17 +281,22 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"robustness: {args.runs} plants x {len(results)} controllers, {args.duration:g} s each, "
         f"seed {args.seed}; mass +-20 %, alpha/gamma +-30 %, friction x0.5..2, load amplitude x0.5..2"
     )
-    print(f"{'controller':<12} {'median mm':>10} {'p90 mm':>10} {'worst mm':>10} {'diverged':>9}")
+    print(
+        f"{'controller':<12} {'median mm':>10} {'p90 mm':>10} {'worst mm':>10} {'diverged':>9} "
+        f"{'du/s median':>12} {'du/s worst':>11}"
+    )
     medians: dict[str, float] = {}
     for kind, values in results.items():
-        data = np.asarray(values)
+        data = np.asarray([rms for rms, _ in values])
+        variation = np.asarray([du for _, du in values])
         finite = data[np.isfinite(data)]
         medians[kind] = float(np.median(data))
         worst = float(np.max(data))
         p90 = float(np.percentile(data, 90))
         print(
             f"{kind:<12} {medians[kind] * 1e3:10.4f} {p90 * 1e3:10.4f} {worst * 1e3:10.4f} "
-            f"{data.size - finite.size:9d}"
+            f"{data.size - finite.size:9d} {float(np.median(variation)):12.3f} "
+            f"{float(np.max(variation)):11.3f}"
         )
     if "bcsm-hinf" in medians:
         for kind, value in medians.items():
