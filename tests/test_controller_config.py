@@ -59,6 +59,8 @@ def test_overrides_change_one_parameter_each() -> None:
     assert changed.block1.gamma1 == 0.2
     assert changed.u_max == 0.015
     assert changed.block3 == base.block3
+    nested = load_controller_config("bcsm-hinf", overrides={"block1": {"gamma1": 0.2}, "u_max": 0.015})
+    assert nested == changed
     a = make_controller("bcsm-hinf")
     b = make_controller("bcsm-hinf", overrides={"block1.gamma1": 0.2})
     assert isinstance(a, BcsmController)
@@ -78,6 +80,7 @@ def test_overrides_change_one_parameter_each() -> None:
         ("bcsm-hinf", {"law.contraction": 1.0}, "contraction"),
         ("bcsm-hinf", {"block1.no_such": 1.0}, "block1.no_such"),
         ("bcsm-hinf", {"block1": 1.0}, "block1"),
+        ("bcsm-hinf", {"block1": {"gamma9": 1.0}}, "block1.gamma9"),
         ("bcsm-ref13", {"gains.K3": 0.0}, "K3"),
         ("bcsm-ref13", {"gain_source": "riccati"}, "integral"),
         ("pid", {"kp": -1.0}, "kp"),

@@ -3,7 +3,8 @@
 Presets are YAML files in ``src/eh_controller/config`` named
 ``<kind with '-' as '_'>_<preset>.yaml`` (found with
 :func:`eh_msgs_py.config.config_file`). Overrides are dotted parameter
-paths, e.g. ``{"block1.gamma1": 0.2, "u_max": 0.015}``. The node validates a
+paths, e.g. ``{"block1.gamma1": 0.2, "u_max": 0.015}``, or the same as
+nested mappings (``{"block1": {"gamma1": 0.2}}``). The node validates a
 change with :func:`load_controller_config` and :func:`build_controller`
 (both raise :class:`~eh_msgs_py.params.ParameterError` with the reason)
 before it swaps the running law.
@@ -56,6 +57,18 @@ def _check_kind(kind: str) -> None:
         )
 
 
+def _flatten(overrides: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"law": {"kind": "discrete"}}`` -> ``{"law.kind": "discrete"}`` (nested or dotted, as the node sends)."""
+    flat: dict[str, Any] = {}
+    for key, value in overrides.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, path + "."))
+        else:
+            flat[path] = value
+    return flat
+
+
 def _apply_override(data: dict[str, Any], path: str, value: Any) -> None:
     keys = path.split(".")
     node: Any = data
@@ -90,7 +103,7 @@ def load_controller_config(
     if not isinstance(loaded, dict):
         raise ParameterError(f"{path}: expected a mapping of parameters")
     data = copy.deepcopy(loaded)
-    for key, value in (overrides or {}).items():
+    for key, value in _flatten(overrides or {}).items():
         _apply_override(data, key, value)
     try:
         return from_mapping(_CONFIG_TYPES[kind], data)
