@@ -58,7 +58,7 @@ def _check_kind(kind: str) -> None:
 
 
 def _flatten(overrides: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"law": {"kind": "discrete"}}`` -> ``{"law.kind": "discrete"}`` (nested or dotted, as the node sends)."""
+    """``{"law": {"kind": "discrete"}}`` -> ``{"law.kind": "discrete"}``: nested and dotted paths alike."""
     flat: dict[str, Any] = {}
     for key, value in overrides.items():
         path = f"{prefix}{key}"
