@@ -153,7 +153,7 @@ class BcsmController:
 
     @property
     def integral_states(self) -> tuple[float, float]:
-        """(z01 [m s], z03 [m/s^2]): the integrals of z1 and z3, eqs. (11), (22)."""
+        """(z01 [m s], z03 [m/s]): the integrals of z1 and z3, eqs. (11), (22)."""
         return float(self._s[self._k.S_Z01]), float(self._s[self._k.S_Z03])
 
     @property

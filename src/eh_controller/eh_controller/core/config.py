@@ -28,7 +28,11 @@ class Block1Synthesis:
     m01: float = spec(0.0, unit="1/s^3", low=0.0, description="m01 of (13): -m01 z01 placed in A1")
     eps1: float = spec(1.0, unit="-", low=0.0, low_inclusive=False, description="epsilon1 of (17)")
     gamma1: float = spec(
-        0.1, unit="1/kg", low=0.0, low_inclusive=False, description="attenuation level gamma1 of (17), (18)"
+        0.1,
+        unit="-",
+        low=0.0,
+        low_inclusive=False,
+        description="attenuation level gamma1 of (17), (18), in (17)'s scaling; attainable above 1/m",
     )
     q01: float = spec(0.0, unit="1/(m s)^2", low=0.0, description="added weight on z01 (departure, see docs)")
     q1: float = spec(0.0, unit="1/m^2", low=0.0, description="added weight on z1 (departure, see docs)")
@@ -46,7 +50,11 @@ class Block3Synthesis:
     m3: float = spec(0.0, unit="1/s", low=0.0, description="m3 of (22)")
     eps3: float = spec(1.0, unit="-", low=0.0, low_inclusive=False, description="epsilon3 of (26)")
     gamma3: float = spec(
-        1.0, unit="-", low=0.0, low_inclusive=False, description="attenuation level gamma3 of (26)"
+        1.0,
+        unit="-",
+        low=0.0,
+        low_inclusive=False,
+        description="attenuation level gamma3 of (26); attainable above k2/m",
     )
     q03: float = spec(0.0, unit="-", low=0.0, description="added weight on z03 (departure, see docs)")
     q3: float = spec(0.0, unit="-", low=0.0, description="added weight on z3 (departure, see docs)")
@@ -84,10 +92,10 @@ class SlidingModeLaw:
     )
     u0: float = spec(
         6.5e7,
-        unit="1/s^3 (z4 rate)",
+        unit="m/s^4",
         low=0.0,
         low_inclusive=False,
-        description="u0 of (9), (32): sampled-sign amplitude",
+        description="u0 of (9), (32): sampled-sign amplitude (bound on b4 u, the rate of z4)",
     )
     observer_gain: float = spec(10.0, unit="1/s", low=0.0, description="l1 of the Sec. IV spool observer")
     contraction: float = spec(
