@@ -20,7 +20,7 @@ model:                 # the controller's nominal design model, eq. (8): its bel
 block1:                 # (17): Q1 = C1'C1 + eps1 I + diag(q01, q1, q2), xi1 = (z01, z1, z2)
   m01: 0.0              # [1/s^3]
   eps1: 1.0
-  gamma1: 0.1           # [1/kg] attainable level is 1/m = 0.0417 (B11 = B12 / m)
+  gamma1: 0.1           # attainable level is 1/m = 0.0417 (B11 = B12 / m)
   q01: 7.29e+14          # ~ w1^6 with w1 = 300 rad/s
   q1: 8.1e+8             # ~ 0.1 w1^4
   q2: 900.0             # ~ 0.01 w1^2
