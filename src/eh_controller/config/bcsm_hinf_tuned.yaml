@@ -28,7 +28,7 @@ block3:                 # (26): Q3 = C3'C3 + eps3 I + diag(q03, q3), xi3 = (z03,
   m03: 0.0              # [1/s^2]
   m3: 0.0               # [1/s]
   eps3: 1.0
-  gamma3: 50.0          # attainable level is k2/m (about 28 with block 1 above)
+  gamma3: 50.0          # attainable level is k2/m (about 29 with block 1 above)
   q03: 6.25e+6           # ~ w3^4 with w3 = 50 rad/s
   q3: 2500.0            # ~ w3^2
 gains:                  # unused with gain_source riccati
