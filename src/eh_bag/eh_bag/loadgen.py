@@ -6,9 +6,10 @@ contract's QoS and realistic contents: the joint names, the five reference
 entries, a diagnostics status) and prints one JSON line with the number
 published per topic. Message ``k`` of a run carries the stamp ``k * period``
 so a reader can check order and completeness. It waits for the given
-number of subscribers on every topic before the first message (a volatile
-topic does not replay what was sent before a subscriber matched), and for
-every message to be acknowledged before it exits.
+number of subscribers on every topic, and then :data:`SETTLE_S`, before the
+first message (a volatile topic does not replay what was sent before a
+subscriber matched), and for every message to be acknowledged before it
+exits.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
 
+SETTLE_S = 1.0
+"""Pause between seeing the subscribers matched and the first message [s] (see :func:`run`)."""
 ACK_WAIT_S = 10.0
 """How long, in all, to wait for the subscribers to acknowledge every message [s]."""
 
@@ -90,7 +93,13 @@ def _stamp(msg: Any, stamp: Time) -> None:
 
 
 def run(
-    namespace: str, rate_hz: float, duration_s: float, subscribers: int, wait_s: float, clock: bool = True
+    namespace: str,
+    rate_hz: float,
+    duration_s: float,
+    subscribers: int,
+    wait_s: float,
+    clock: bool = True,
+    settle_s: float = SETTLE_S,
 ) -> dict[str, int]:
     """Publish for ``duration_s`` at ``rate_hz`` on every topic (/clock only if ``clock``).
 
@@ -108,6 +117,9 @@ def run(
             missing = [t.resolve(namespace) for p, t, _ in items if p.get_subscription_count() < subscribers]
             raise TimeoutError(f"no {subscribers} subscriber(s) on {missing} after {wait_s} s")
         time.sleep(0.01)
+    # A publisher sees a subscription matched before that subscription has matched the publisher;
+    # samples sent in between are dropped by the reader. Let discovery settle on both sides.
+    time.sleep(settle_s)
     period = 1.0 / rate_hz
     steps = round(duration_s * rate_hz)
     counts = dict.fromkeys((t.resolve(namespace) for _, t, _ in items), 0)
