@@ -4,12 +4,12 @@
 per period on each topic of :data:`eh_msgs_py.topics.ALL_TOPICS` (with the
 contract's QoS and realistic contents: the joint names, the five reference
 entries, a diagnostics status) and prints one JSON line with the number
-published per topic. Message ``k`` of a run carries the stamp ``k * period``
-so a reader can check order and completeness. It waits for the given
-number of subscribers on every topic, and then :data:`SETTLE_S`, before the
-first message (a volatile topic does not replay what was sent before a
-subscriber matched), and for every message to be acknowledged before it
-exits.
+published per topic and the publishing time. Message ``k`` of a run carries
+the stamp ``k * period`` so a reader can check order and completeness. It
+waits for the given number of subscribers on every topic, and then
+:data:`SETTLE_S`, before the first message (a volatile topic does not replay
+what was sent before a subscriber matched), and for every message to be
+acknowledged before it exits.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
@@ -100,10 +100,12 @@ def run(
     wait_s: float,
     clock: bool = True,
     settle_s: float = SETTLE_S,
-) -> dict[str, int]:
+    on_start: Callable[[], object] | None = None,
+) -> tuple[dict[str, int], float]:
     """Publish for ``duration_s`` at ``rate_hz`` on every topic (/clock only if ``clock``).
 
-    Returns the number published per resolved topic name.
+    Returns the number published per resolved topic name, and the time from
+    the first to the last message [s].
     """
     node = Node("eh_loadgen")
     items = [
@@ -120,6 +122,8 @@ def run(
     # A publisher sees a subscription matched before that subscription has matched the publisher;
     # samples sent in between are dropped by the reader. Let discovery settle on both sides.
     time.sleep(settle_s)
+    if on_start is not None:
+        on_start()
     period = 1.0 / rate_hz
     steps = round(duration_s * rate_hz)
     counts = dict.fromkeys((t.resolve(namespace) for _, t, _ in items), 0)
@@ -135,14 +139,15 @@ def run(
             publisher.publish(msg)
             counts[topic.resolve(namespace)] += 1
     ack_deadline = time.monotonic() + ACK_WAIT_S
+    publishing_s = time.monotonic() - start
     for publisher, _, _ in items:
         publisher.wait_for_all_acked(Duration(seconds=max(0.0, ack_deadline - time.monotonic())))
     node.destroy_node()
-    return counts
+    return counts, publishing_s
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: publish, then print ``{"published": {...}, "elapsed_s": ...}`` as one JSON line."""
+    """Command line: publish, then print ``{"published": {...}, "publishing_s": ..., "elapsed_s": ...}`` as one JSON line."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], prog="python -m eh_bag.loadgen")
     parser.add_argument(
         "--namespace", default=contract.DEFAULT_NAMESPACE, help="contract namespace (default /eh)"
@@ -156,13 +161,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=True,
         help="publish /clock too (default: yes)",
     )
+    parser.add_argument(
+        "--announce", action="store_true", help="print 'publishing' when the first message goes"
+    )
     parser.add_argument("--wait", type=float, default=30.0, help="how long to wait for them [s]")
     args = parser.parse_args(argv)
     rclpy.init()
     try:
         t0 = time.monotonic()
-        counts = run(args.namespace, args.rate, args.duration, args.subscribers, args.wait, args.clock)
-        print(json.dumps({"published": counts, "elapsed_s": time.monotonic() - t0}), flush=True)
+        announce = (lambda: print("publishing", flush=True)) if args.announce else None
+        counts, publishing_s = run(
+            args.namespace,
+            args.rate,
+            args.duration,
+            args.subscribers,
+            args.wait,
+            args.clock,
+            on_start=announce,
+        )
+        print(
+            json.dumps(
+                {"published": counts, "publishing_s": publishing_s, "elapsed_s": time.monotonic() - t0}
+            ),
+            flush=True,
+        )
     except TimeoutError as err:
         print(f"loadgen: {err}", file=sys.stderr)
         return 1
