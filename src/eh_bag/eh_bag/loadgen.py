@@ -147,7 +147,7 @@ def run(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: publish, then print ``{"published": {...}, "publishing_s": ..., "elapsed_s": ...}`` as one JSON line."""
+    """Command line: publish, then print the counts and timings as one JSON line."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], prog="python -m eh_bag.loadgen")
     parser.add_argument(
         "--namespace", default=contract.DEFAULT_NAMESPACE, help="contract namespace (default /eh)"
