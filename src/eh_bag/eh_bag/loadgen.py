@@ -26,6 +26,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from rclpy.utilities import try_shutdown
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
@@ -77,12 +78,19 @@ def _messages() -> list[tuple[contract.Topic, Any]]:
     ]
 
 
-def _qos(topic: contract.Topic) -> Any:
+def _qos(topic: contract.Topic, depth: int | None) -> Any:
+    """The contract's QoS of ``topic``, with another history depth if given."""
     if topic is contract.DIAGNOSTICS:
-        return contract_qos.DIAGNOSTICS_QOS
-    if topic is contract.CLOCK:
-        return contract_qos.CLOCK_QOS
-    return contract_qos.CONTROL_QOS
+        base = contract_qos.DIAGNOSTICS_QOS
+    elif topic is contract.CLOCK:
+        base = contract_qos.CLOCK_QOS
+    else:
+        base = contract_qos.CONTROL_QOS
+    if depth is None:
+        return base
+    return QoSProfile(
+        history=base.history, depth=depth, reliability=base.reliability, durability=base.durability
+    )
 
 
 def _stamp(msg: Any, stamp: Time) -> None:
@@ -101,15 +109,18 @@ def run(
     clock: bool = True,
     settle_s: float = SETTLE_S,
     on_start: Callable[[], object] | None = None,
+    depth: int | None = None,
 ) -> tuple[dict[str, int], float]:
     """Publish for ``duration_s`` at ``rate_hz`` on every topic (/clock only if ``clock``).
 
+    ``depth`` replaces the contract's publisher history depth (how long a
+    reliable publisher can wait for a stalled subscriber: depth periods).
     Returns the number published per resolved topic name, and the time from
     the first to the last message [s].
     """
     node = Node("eh_loadgen")
     items = [
-        (node.create_publisher(type(msg), t.resolve(namespace), _qos(t)), t, msg)
+        (node.create_publisher(type(msg), t.resolve(namespace), _qos(t, depth)), t, msg)
         for t, msg in _messages()
         if clock or t is not contract.CLOCK
     ]
@@ -164,6 +175,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--announce", action="store_true", help="print 'publishing' when the first message goes"
     )
+    parser.add_argument(
+        "--depth", type=int, default=None, help="publisher history depth (default: the contract's)"
+    )
     parser.add_argument("--wait", type=float, default=30.0, help="how long to wait for them [s]")
     args = parser.parse_args(argv)
     rclpy.init()
@@ -178,6 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.wait,
             args.clock,
             on_start=announce,
+            depth=args.depth,
         )
         print(
             json.dumps(

@@ -3,11 +3,16 @@
 Run it as its own process (``recorder_node`` / ``ros2 run eh_bag
 recorder_node``), never inside the control loop's process. Subscriptions
 are raw (``raw=True``): the CDR bytes DDS delivers go to the bag untouched,
-nothing is decoded or re-encoded. DDS callbacks only put the bytes and
-their receive time (``received_timestamp`` of the message info, ns since
-the epoch) on a queue; one writer thread drains it into
-:class:`eh_bag.storage.BagWriter`, so a slow disk never blocks the
-callbacks. The publishers' offered QoS of each topic is read from the ROS
+nothing is decoded or re-encoded. The node is not spun by an executor:
+rclpy's SingleThreadedExecutor costs about 100 us of Python per message
+(85 % of a core at 7000 msg/s here) and the EventsExecutor fails on raw
+subscriptions (rclpy 7.1.6); instead :meth:`Recorder.run` takes every
+waiting message of each subscription in a batch (``take_message``, as the
+executor does) and sleeps 1 ms when none waits. The receive time logged is
+DDS's ``received_timestamp`` (ns since the epoch), so the batching costs no
+time accuracy. Messages go on a queue; one writer thread drains it into
+:class:`eh_bag.storage.BagWriter`, so a slow disk never blocks reception.
+The publishers' offered QoS of each topic is read from the ROS
 graph (``get_publishers_info_by_topic``) when its first message arrives
 (polled a little longer if the graph does not know the publisher yet; the
 writer holds the topic's first messages meanwhile) and is then fixed for
@@ -47,7 +52,7 @@ from rcl_interfaces.msg import (  # type: ignore[import-untyped]
     IntegerRange,
     ParameterDescriptor,
 )
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.utilities import ok as rclpy_ok
@@ -58,9 +63,13 @@ from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterO
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
 
-RECORDER_DEPTH = 1000
-"""Subscription history depth: the DDS reader cache absorbs bursts while the callbacks catch up."""
+RECORDER_DEPTH = 5000
+"""Subscription history depth: the DDS reader cache holds 5 s at 1 kHz while the recorder is starved."""
 
+DRAIN_BATCH = 200
+"""Most messages taken from one subscription before the next one gets its turn."""
+IDLE_SLEEP_S = 0.001
+"""Pause when no subscription had a message [s]: the receive time is DDS's, so it costs no accuracy."""
 QOS_POLL_PERIOD_S = 0.02
 """How often the graph is asked for the offered QoS of topics whose publishers it did not know yet [s]."""
 
@@ -166,29 +175,51 @@ class Recorder(Node):
         self.failure: BaseException | None = None
         self._thread = threading.Thread(target=self._write_loop, name="bag-writer", daemon=True)
         self._thread.start()
-        for index, topic in enumerate(wanted):
+        self._subscriptions = [
             self.create_subscription(
                 message_class(topic.type_name),
                 self.topic_names[index],
-                self._make_callback(index),
+                _never_called,
                 contract_qos_for(topic),
                 raw=True,
             )
-        self.create_timer(QOS_POLL_PERIOD_S, self._poll_qos)
+            for index, topic in enumerate(wanted)
+        ]
         self.get_logger().info(f"recording {len(wanted)} topics into {self.writer.folder}")
 
-    def _make_callback(self, index: int) -> Any:
-        """A raw callback taking (bytes, message info): rclpy passes the info to two-argument callbacks."""
+    def drain(self) -> int:
+        """Take every message waiting in the subscriptions (raw CDR) and queue it; returns how many."""
         put = self._queue.put
-        received = self.received
+        taken_total = 0
+        for index, subscription in enumerate(self._subscriptions):
+            handle = subscription.handle
+            msg_type = subscription.msg_type
+            taken = 0
+            with handle:
+                while taken < DRAIN_BATCH:
+                    message = handle.take_message(msg_type, True)
+                    if message is None:
+                        break
+                    data, info = message
+                    put((index, info["received_timestamp"] or time.time_ns(), data, info["source_timestamp"]))
+                    taken += 1
+            if taken:
+                if self.received[index] == 0:
+                    self._update_qos(index)
+                self.received[index] += taken
+                taken_total += taken
+        return taken_total
 
-        def on_message(data: bytes, info: Any) -> None:
-            if received[index] == 0:
-                self._update_qos(index)
-            received[index] += 1
-            put((index, info["received_timestamp"] or time.time_ns(), data, info["source_timestamp"]))
-
-        return on_message
+    def run(self) -> None:
+        """Take messages until rclpy shuts down (SIGINT/SIGTERM); poll the graph for QoS meanwhile."""
+        next_qos_poll = time.monotonic()
+        while rclpy_ok(context=self.context) and self.failure is None:
+            if not self.drain():
+                time.sleep(IDLE_SLEEP_S)
+            now = time.monotonic()
+            if now >= next_qos_poll and not all(self._qos_known):
+                self._poll_qos()
+                next_qos_poll = now + QOS_POLL_PERIOD_S
 
     def _offered_qos(self, index: int) -> tuple[Qos, ...]:
         return tuple(
@@ -250,6 +281,11 @@ class Recorder(Node):
         )
 
 
+def _never_called(data: bytes) -> None:
+    """Subscriptions need a callback; the recorder takes their messages itself (:meth:`Recorder.drain`)."""
+    raise AssertionError("the recorder is not spun by an executor")
+
+
 def _desc(
     text: str, *, float_range: tuple[float, float] | None = None, int_range: tuple[int, int] | None = None
 ) -> ParameterDescriptor:
@@ -270,10 +306,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     code = 0
     try:
         recorder = Recorder()
-        # rclpy's experimental EventsExecutor hung with raw subscriptions here (rclpy 7.1.6).
-        executor = SingleThreadedExecutor()
-        executor.add_node(recorder)
-        executor.spin()
+        recorder.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BagError, ValueError) as err:

@@ -63,7 +63,7 @@ def _wait_for_publishing(loadgen: ManagedProcess, settle_s: float) -> None:
     time.sleep(settle_s)
 
 
-def run(duration: float, rate: float, keep: Path | None) -> None:
+def run(duration: float, rate: float, keep: Path | None, depth: int | None = None) -> None:
     """Run the benchmark once and print its figures."""
     work = Path(tempfile.mkdtemp(prefix="eh_bench_recorder_"))
     bag = (keep or work) / "bench_bag"
@@ -86,6 +86,7 @@ def run(duration: float, rate: float, keep: Path | None) -> None:
                     "--duration",
                     str(duration),
                     "--announce",
+                    *(["--depth", str(depth)] if depth is not None else []),
                 ],
             )
             _wait_for_publishing(loadgen, 0.0)
@@ -110,8 +111,8 @@ def run(duration: float, rate: float, keep: Path | None) -> None:
     size = sum((bag / p).stat().st_size for p in info["relative_file_paths"])
     elapsed = float(report["publishing_s"])
     print(
-        f"load: {len(published)} topics x {rate:g} Hz for {duration:g} s "
-        f"(first to last message {elapsed:.1f} s)"
+        f"load: {len(published)} topics x {rate:g} Hz for {duration:g} s, publisher depth "
+        f"{'of the contract' if depth is None else depth} (first to last message {elapsed:.1f} s)"
     )
     print(f"{'topic':<26} {'published':>10} {'recorded':>10} {'in MCAP':>10} {'dropped':>8}")
     for topic, n in published.items():
@@ -148,9 +149,15 @@ def main(argv: list[str] | None = None) -> int:
         help=f"publishing time [s] (default {default:g}; the issue's goal: 600)",
     )
     parser.add_argument("--rate", type=float, default=1000.0, help="messages per second per topic [Hz]")
+    parser.add_argument(
+        "--publisher-depth",
+        type=int,
+        default=None,
+        help="publishers' history depth (default: the contract's): how long the recorder may stall",
+    )
     parser.add_argument("--keep", type=Path, default=None, help="keep the bag in this folder")
     args = parser.parse_args(argv)
-    run(args.duration, args.rate, args.keep)
+    run(args.duration, args.rate, args.keep, args.publisher_depth)
     return 0
 
 
