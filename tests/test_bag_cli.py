@@ -18,6 +18,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -283,6 +284,17 @@ def _bad_inputs(tmp_path: Path) -> dict[str, tuple[Path, str]]:
     data[middle : middle + 400] = bytes(range(200)) * 2
     part.write_bytes(bytes(data))
     cases["corrupt part"] = (mangled, "mangled")
+    unknown = tmp_path / "unknown"
+    unknown.mkdir()
+    with (unknown / "unknown_0.mcap").open("wb") as stream:
+        writer = McapWriter(stream)
+        writer.start(profile="ros2", library="test")
+        schema = writer.register_schema("eh_fake/msg/Nope", "ros2msg", b"float64 x\n!!! not a field")
+        channel = writer.register_channel("/eh/joint_states", "cdr", schema, {"offered_qos_profiles": ""})
+        writer.add_message(channel, 1, b"\x00\x01\x00\x00" + bytes(8), 1)
+        writer.finish()
+    recover_bag(unknown)
+    cases["unknown type"] = (unknown, "eh_fake/msg/Nope")
     return cases
 
 
