@@ -10,4 +10,5 @@ recorder_node:
     split_duration_s: 0.0     # [s] start a new part NAME_<n>.mcap after this long; 0: never
     split_size_bytes: 0       # [B] start a new part at this size; 0: never
     compression: zstd         # chunk compression: none, zstd or lz4
+    fifo_priority: 0          # SCHED_FIFO priority of all the recorder's threads when permitted; 0: off
     flush_period_s: 0.5       # [s] close a chunk at least this often: the most a SIGKILL loses

@@ -27,6 +27,8 @@ Parameters (all read once at start):
 - ``split_duration_s`` (float [s], default 0 = never): start a new part after this long.
 - ``split_size_bytes`` (int [B], default 0 = never): start a new part at this size.
 - ``compression`` (str, default ``zstd``): chunk compression, none, zstd or lz4.
+- ``fifo_priority`` (int, default 0 = off): SCHED_FIFO priority for every thread of
+  the recorder when permitted, so that a loaded machine does not starve it.
 - ``flush_period_s`` (float [s], default 0.5, at most 0.6): with the 0.4 s the writer may hold
   a topic's first messages for their QoS, the most a SIGKILL loses.
 
@@ -37,6 +39,7 @@ SIGKILL run ``eh-bag recover BAG``.
 from __future__ import annotations
 
 import importlib
+import os
 import queue
 import sys
 import threading
@@ -150,6 +153,13 @@ class Recorder(Node):
             0.5,
             _desc("close a chunk at least this often [s]: the most a SIGKILL loses", float_range=(0.01, 0.6)),
         )
+        self.declare_parameter(
+            "fifo_priority",
+            0,
+            _desc(
+                "SCHED_FIFO priority of all the recorder's threads when permitted; 0 = off", int_range=(0, 99)
+            ),
+        )
         namespace = str(self.get_parameter("namespace").value)
         output = str(self.get_parameter("output").value) or default_output()
         options = WriterOptions(
@@ -185,7 +195,8 @@ class Recorder(Node):
             )
             for index, topic in enumerate(wanted)
         ]
-        self.get_logger().info(f"recording {len(wanted)} topics into {self.writer.folder}")
+        note = fifo_all_threads(int(self.get_parameter("fifo_priority").value))
+        self.get_logger().info(f"recording {len(wanted)} topics into {self.writer.folder}{note}")
 
     def drain(self) -> int:
         """Take every message waiting in the subscriptions (raw CDR) and queue it; returns how many."""
@@ -279,6 +290,23 @@ class Recorder(Node):
             f"  {name}: {self.received[i]} received, {self.writer.topic_counts[i]} written"
             for i, name in enumerate(self.topic_names)
         )
+
+
+def fifo_all_threads(priority: int) -> str:
+    """Put every thread of this process (DDS receive threads included) under SCHED_FIFO ``priority``.
+
+    A starved recorder loses samples: a reliable publisher keeps only its
+    history depth (10 periods in the contract) for a subscriber that does
+    not acknowledge. Returns a note for the log ("" when ``priority`` is 0).
+    """
+    if priority <= 0:
+        return ""
+    try:
+        for task in Path("/proc/self/task").iterdir():
+            os.sched_setscheduler(int(task.name), os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as err:
+        return f" (SCHED_FIFO {priority} not applied: {err.strerror or err})"
+    return f" (all threads SCHED_FIFO {priority})"
 
 
 def _never_called(data: bytes) -> None:

@@ -2,6 +2,7 @@
 
     python -m eh_bringup.bench.recorder                  # 20 s (EH_BENCH_RECORDER_DURATION overrides)
     python -m eh_bringup.bench.recorder --duration 600   # the issue's 10 minutes
+    python -m eh_bringup.bench.recorder --publisher-depth 1000 --recorder-fifo 10
 
 A publisher process (:mod:`eh_bag.loadgen`) sends one message per period on
 each of the seven topics of :data:`eh_msgs_py.topics.ALL_TOPICS` (joint
@@ -12,6 +13,10 @@ recorded per topic (from metadata.yaml and, independently, from the MCAP
 summary statistics), write throughput [msg/s, MB/s], the recorder's CPU
 use over the publishing window [% of one core] and the publisher's for
 comparison, and how long the clean shutdown (SIGINT to closed bag) took.
+``--publisher-depth`` replaces the contract's history depth of the
+publishers (how long a reliable publisher keeps a sample for a subscriber
+that has not acknowledged it), ``--recorder-fifo`` runs the recorder under
+SCHED_FIFO: the two remedies when a loaded machine starves the recorder.
 """
 
 from __future__ import annotations
@@ -63,7 +68,7 @@ def _wait_for_publishing(loadgen: ManagedProcess, settle_s: float) -> None:
     time.sleep(settle_s)
 
 
-def run(duration: float, rate: float, keep: Path | None, depth: int | None = None) -> None:
+def run(duration: float, rate: float, keep: Path | None, depth: int | None = None, fifo: int = 0) -> None:
     """Run the benchmark once and print its figures."""
     work = Path(tempfile.mkdtemp(prefix="eh_bench_recorder_"))
     bag = (keep or work) / "bench_bag"
@@ -72,7 +77,8 @@ def run(duration: float, rate: float, keep: Path | None, depth: int | None = Non
         env["PYTHONUNBUFFERED"] = "1"
         with ProcessGroup(env, work / "logs") as group:
             params = write_params_file(
-                work / "recorder.yaml", {"recorder_node": {"output": str(bag), "record_clock": True}}
+                work / "recorder.yaml",
+                {"recorder_node": {"output": str(bag), "record_clock": True, "fifo_priority": fifo}},
             )
             recorder = group.start("recorder", ros_argv("recorder_node", [params]))
             loadgen = group.start(
@@ -112,7 +118,8 @@ def run(duration: float, rate: float, keep: Path | None, depth: int | None = Non
     elapsed = float(report["publishing_s"])
     print(
         f"load: {len(published)} topics x {rate:g} Hz for {duration:g} s, publisher depth "
-        f"{'of the contract' if depth is None else depth} (first to last message {elapsed:.1f} s)"
+        f"{'of the contract' if depth is None else depth}, recorder "
+        f"{f'SCHED_FIFO {fifo}' if fifo else 'normal priority'} (first to last message {elapsed:.1f} s)"
     )
     print(f"{'topic':<26} {'published':>10} {'recorded':>10} {'in MCAP':>10} {'dropped':>8}")
     for topic, n in published.items():
@@ -155,9 +162,12 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="publishers' history depth (default: the contract's): how long the recorder may stall",
     )
+    parser.add_argument(
+        "--recorder-fifo", type=int, default=0, help="SCHED_FIFO priority of the recorder (0: normal)"
+    )
     parser.add_argument("--keep", type=Path, default=None, help="keep the bag in this folder")
     args = parser.parse_args(argv)
-    run(args.duration, args.rate, args.keep, args.publisher_depth)
+    run(args.duration, args.rate, args.keep, args.publisher_depth, args.recorder_fifo)
     return 0
 
 
