@@ -32,12 +32,13 @@ controller_node:
     controller_preset: ""            # empty: the kind's default preset
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
     control_rate_hz: 1000.0          # [Hz]
-    stale_timeout_s: 0.005           # [s] watchdog: 5 control periods
-    recovery_ticks: 20               # good ticks before re-engaging after a fault
+    stale_timeout_s: 0.01            # [s] watchdog: 10 control periods (3-5 on a dedicated machine)
+    reset_after_s: 0.02              # [s] longer faults reset the law; shorter ones resume with it held
+    recovery_ticks: 20               # good ticks before re-engaging after a long fault
     max_stamp_lead_s: 0.002          # [s]
     max_stamp_age_s: 1.0             # [s]
     diagnostics_period_s: 0.1        # [s]
-    timing: loop                     # dedicated deadline loop (see make bench: realtime)
+    timing: timer                    # rclpy timer on the steady clock (loop: own deadline loop)
     executor: events
     gc_mode: freeze
     fifo_priority: 0                 # SCHED_FIFO priority when permitted (0: off)

@@ -53,6 +53,8 @@ from eh_msgs_py.rosenv import DomainLease, lease_domain, local_ros_env
 
 PROG = "eh-bringup"
 MODES = ("lockstep", "realtime")
+STARTUP_TIMEOUT_S = 60.0
+"""Longest wait for the nodes to start (imports, JIT compilation, discovery) [s]."""
 METRICS_START = 2.0
 """Start of the metrics window [s] after the first tick (as eh-sim)."""
 
@@ -120,6 +122,10 @@ class RunResult:
     statuses: dict[str, diag.StatusReport]
     completed: bool
     domain_id: int
+    controller_history: list[diag.StatusReport] = field(default_factory=list)
+    """Every controller status received, in order (loop statistics per window)."""
+    cpu_seconds: dict[str, float] = field(default_factory=dict)
+    """User + system CPU time of each node process over the run [s]."""
 
 
 def _timestamp() -> str:
@@ -168,6 +174,7 @@ class _Monitor:
 
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.statuses: dict[str, diag.StatusReport] = {}
+        self.controller_history: list[diag.StatusReport] = []
         self._context = Context()
         # No rclpy signal handlers: Ctrl-C must raise KeyboardInterrupt here so the finally stops the nodes.
         rclpy.init(context=self._context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
@@ -181,6 +188,8 @@ class _Monitor:
     def _on_diag(self, msg: Any) -> None:
         for status in diag.parse_diagnostics(msg):
             self.statuses[status.name] = status
+            if status.name == diag.CONTROLLER_STATUS:
+                self.controller_history.append(status)
 
     def spin_for(self, seconds: float) -> None:
         """Handle incoming statuses for about ``seconds`` [s]."""
@@ -239,14 +248,22 @@ def run_stack(options: RunOptions) -> RunResult:
     begin = time.monotonic()
     completed = False
     last_print = 0.0
+    cpu: dict[str, float] = {}
     group = ProcessGroup(env, run_dir)
     try:
         monitor = _Monitor(domain)
         for node in node_set(simulator=options.simulator, record=options.record):
             group.start(node.name, ros_argv(node.executable, [params_path]))
+        if options.mode == "realtime":
+            # Wall time counts from the first tick with good data (start-up and imports excluded).
+            start_limit = time.monotonic() + STARTUP_TIMEOUT_S
+            while time.monotonic() < start_limit and not _tracking(monitor.statuses):
+                monitor.spin_for(0.1)
+                if any(not p.running() for p in group.processes.values()):
+                    break
         begin = time.monotonic()
         limit = options.wall_timeout or (
-            60.0 + 30.0 * options.duration if options.mode == "lockstep" else options.duration
+            STARTUP_TIMEOUT_S + 30.0 * options.duration if options.mode == "lockstep" else options.duration
         )
         watched = list(group.processes)
         while (elapsed := time.monotonic() - begin) < limit:
@@ -264,17 +281,34 @@ def run_stack(options: RunOptions) -> RunResult:
             completed = options.mode == "realtime"
             if not completed:
                 print(f"[{PROG}] lockstep run did not finish within {limit:g} s wall", file=sys.stderr)
-        if monitor is not None:
-            monitor.spin_for(0.2)
+        monitor.spin_for(0.2)
+        cpu = {name: _cpu_seconds(proc.pid) for name, proc in group.processes.items()}
     finally:
         wall = time.monotonic() - begin
         codes = group.stop_all(order=[SIMULATOR.name, REFERENCE.name, CONTROLLER.name, RECORDER.name])
         statuses = dict(monitor.statuses) if monitor is not None else {}
+        history = list(monitor.controller_history) if monitor is not None else []
         if monitor is not None:
             monitor.close()
         if lease is not None:
             lease.close()
-    return RunResult(run_dir, bag_dir, run_dir / "controller.csv", codes, wall, statuses, completed, domain)
+    return RunResult(
+        run_dir, bag_dir, run_dir / "controller.csv", codes, wall, statuses, completed, domain, history, cpu
+    )
+
+
+def _tracking(statuses: dict[str, diag.StatusReport]) -> bool:
+    controller = statuses.get(diag.CONTROLLER_STATUS)
+    return controller is not None and controller.level == diag.OK
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of a live process (from /proc; NaN when unavailable)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text(encoding="utf-8").rsplit(")", 1)[1].split()
+    except OSError:
+        return math.nan
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def log_metrics(log_path: Path, u_max: float, t_start: float = METRICS_START) -> dict[str, float]:
@@ -282,7 +316,10 @@ def log_metrics(log_path: Path, u_max: float, t_start: float = METRICS_START) ->
     data = np.genfromtxt(log_path, delimiter=",", names=True)
     if data.size < 2:
         raise ValueError(f"{log_path}: fewer than two ticks logged")
-    t = data["t"] - data["t"][0]
+    # Time from the first tick that ran the law (real time: the safe ticks before the data arrived
+    # are not part of the run; lockstep: the first tick).
+    engaged = np.flatnonzero(data["ok"] > 0)
+    t = data["t"] - data["t"][engaged[0] if engaged.size else 0]
     period = float(np.median(np.diff(t)))
     valid = np.isfinite(data["x1"]) & np.isfinite(data["r"])
     return tracking_metrics(
@@ -340,6 +377,9 @@ def summarise(result: RunResult, duration: float, mode: str) -> int:
             diag.KEY_REJECTED_TOTAL,
         )
         print(f"[{PROG}] controller: " + ", ".join(f"{k}={values.get(k, '?')}" for k in keys))
+    if result.cpu_seconds and result.wall_time > 0:
+        usage = ", ".join(f"{n} {c / result.wall_time * 100:.0f} %" for n, c in result.cpu_seconds.items())
+        print(f"[{PROG}] CPU (whole process lifetime over run wall time): {usage}")
     code = 0 if result.completed else 1
     reported = False
     if result.bag_dir is not None and result.bag_dir.exists():
@@ -357,6 +397,22 @@ def summarise(result: RunResult, duration: float, mode: str) -> int:
         print(f"[{PROG}] tracking (controller log {result.controller_log}): {_format_metrics(metrics)}")
         (result.run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     return code
+
+
+def parse_param_assignments(items: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``NODE.NAME=VALUE`` strings as {node: {name: value}} (VALUE parsed as YAML)."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        target, sep, text = item.partition("=")
+        node, dot, name = target.partition(".")
+        if not sep or not dot or not node or not name:
+            raise ParameterError(f"--param {item!r}: expected NODE.NAME=VALUE")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as err:
+            raise ParameterError(f"--param {item!r}: invalid value ({err})") from None
+        out.setdefault(node, {})[name] = value
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -388,6 +444,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--run-dir", type=Path, help="folder for logs (default out/runs/<date-time>)")
         p.add_argument("--bag", type=Path, help="bag folder (default bags/<date-time>; must not exist)")
         p.add_argument("--quiet", action="store_true", help="no progress lines")
+        p.add_argument(
+            "--param",
+            action="append",
+            default=[],
+            metavar="NODE.NAME=VALUE",
+            help="set one node parameter (YAML value), e.g. controller_node.stale_timeout_s=0.01",
+        )
 
     run = sub.add_parser("run", help="run the loop")
     common(run, 10.0, "lockstep")
@@ -409,7 +472,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         for node in node_set(simulator=args.simulator, record=args.record):
             print(node.package, node.executable, node.name)
         return 0
+    try:
+        node_params = parse_param_assignments(args.param)
+    except ParameterError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return 2
     options = RunOptions(
+        node_params=node_params,
         mode=args.mode,
         duration=args.duration,
         record=args.record,

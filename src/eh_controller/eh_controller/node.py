@@ -22,10 +22,12 @@ what calls it depends on the mode:
 Watchdog: a missing, invalid or stale (older than ``stale_timeout_s``)
 sample, or a law that reports a non-finite step, makes the tick publish the
 safe command (u = 0, spool centred) with the law's integrators held, and
-/diagnostics report ERROR with the reason. When the data is good again for
-``recovery_ticks`` consecutive ticks the law is reset and re-engaged (the
-reference node re-engages from the current position when the piston data
-resumes, so the error starts small).
+/diagnostics report ERROR with the reason. When the data is good again:
+after a fault of at most ``reset_after_s`` (a scheduling glitch of a few
+periods) the law resumes at once with its held integrators; after a longer
+one it waits ``recovery_ticks`` good ticks, then is reset and re-engaged
+(the reference node re-engages from the current position when the piston
+data resumes after the same gap, so the error starts small).
 
 Parameters are declared with descriptions and ranges and validated when
 set: an invalid value (or a controller kind/preset/override the core
@@ -51,6 +53,7 @@ from rcl_interfaces.msg import SetParametersResult  # type: ignore[import-untype
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_controller.core.base import SAFE_COMMAND, Controller
@@ -127,6 +130,7 @@ class ControllerNode(Node):
         self._law, self._u_max = build_law(self._kind, self._preset, p["controller_overrides"], self.period)
         self._stale_timeout: float = p["stale_timeout_s"]
         self._recovery_ticks: int = p["recovery_ticks"]
+        self._reset_after: float = p["reset_after_s"]
         self._max_lead: float = p["max_stamp_lead_s"]
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
@@ -144,11 +148,13 @@ class ControllerNode(Node):
         self._state = "init"
         self._fault = "waiting for data"
         self._good_streak = 0
+        self._fault_since = 0.0
         self._faults_total = 0
         self._safe_ticks = 0
         self._last_command_ns = -1
         self._last_command: Command | None = None
         self._log: list[tuple[float, ...]] = []
+        self._command_msg = JointState()
 
         ns = p["namespace"]
         self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.resolve(ns), CONTROL_QOS)
@@ -194,13 +200,22 @@ class ControllerNode(Node):
                 descriptor("control rate [Hz]", low=10.0, high=10000.0, read_only=True),
             ),
             "stale_timeout_s": (
-                0.005,
+                0.01,
                 descriptor("watchdog: a sample older than this is stale [s]", low=1e-4, high=1.0),
             ),
             "recovery_ticks": (
                 20,
                 descriptor(
                     "watchdog: good ticks before re-engaging after a fault", low=0, high=100000, integer=True
+                ),
+            ),
+            "reset_after_s": (
+                0.02,
+                descriptor(
+                    "watchdog: a fault longer than this resets the law after recovery_ticks; "
+                    "a shorter one resumes at once with the integrators held [s]",
+                    low=0.0,
+                    high=10.0,
                 ),
             ),
             "max_stamp_lead_s": (
@@ -267,6 +282,7 @@ class ControllerNode(Node):
         self._max_age = age
         self._max_lead = float(changes.get("max_stamp_lead_s", self._max_lead))
         self._recovery_ticks = int(changes.get("recovery_ticks", self._recovery_ticks))
+        self._reset_after = float(changes.get("reset_after_s", self._reset_after))
         if law is not None:
             # A new law starts from a reset state; the next tick uses it.
             self._law, self._u_max, self._kind, self._preset = law
@@ -378,15 +394,8 @@ class ControllerNode(Node):
             assert self._spool is not None
             assert self._reference is not None
             measurement = conv.combine_measurement(self._piston, self._pressure, self._spool)
-            if self._state == "fault" and self._good_streak + 1 < self._recovery_ticks:
-                self._good_streak += 1
-                fault = f"recovering ({self._good_streak}/{self._recovery_ticks} good ticks)"
-            else:
-                if self._state == "fault":
-                    self._law.reset()
-                    self.get_logger().info(
-                        f"data good for {self._recovery_ticks} ticks: law reset, re-engaged"
-                    )
+            fault = self._recover(now)
+            if not fault:
                 out = self._law.step(measurement, self._reference)
                 stepped = True
                 if out.ok and math.isfinite(out.u):
@@ -395,10 +404,10 @@ class ControllerNode(Node):
                 else:
                     fault = f"law fell back: {out.reason or 'non-finite command'}"
         if fault:
-            self._enter_fault(fault, stepped)
+            self._enter_fault(fault, stepped, now)
         stamp = now if self.mode == "lockstep" or measurement is None else measurement.stamp
         command = Command(stamp, u)
-        self._pub_cmd.publish(conv.command_msg(command))
+        self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
         done = time.perf_counter()
         self._last_command = command
         self._last_command_ns = _stamp_ns(now)
@@ -409,14 +418,32 @@ class ControllerNode(Node):
         if self._log_path:
             self._log_row(now, u, ok, measurement)
 
-    def _enter_fault(self, fault: str, stepped: bool) -> None:
+    def _recover(self, now: float) -> str:
+        """Good data after a fault: resume, re-engage, or keep waiting (the returned reason)."""
+        if self._state != "fault":
+            return ""
+        if now - self._fault_since <= self._reset_after:
+            # A glitch of a few periods: the held integrators are still right, carry on.
+            self.get_logger().info(
+                "data good again after a brief fault: law resumed, integrators held",
+                throttle_duration_sec=1.0,
+            )
+            return ""
+        self._good_streak += 1
+        if self._good_streak < self._recovery_ticks:
+            return f"recovering ({self._good_streak}/{self._recovery_ticks} good ticks)"
+        self._law.reset()
+        self.get_logger().info(f"data good for {self._recovery_ticks} ticks: law reset and re-engaged")
+        return ""
+
+    def _enter_fault(self, fault: str, stepped: bool, now: float) -> None:
         """A safe-command tick: integrators held (unless the law already held them), reason kept."""
-        recovering = fault.startswith("recovering")
-        if not recovering:
+        if not fault.startswith("recovering"):
             self._good_streak = 0
             if self._state == "running":
                 self._faults_total += 1
-                self.get_logger().error(f"safe command: {fault}")
+                self._fault_since = now
+                self.get_logger().error(f"safe command: {fault}", throttle_duration_sec=1.0)
             if self._state != "init":
                 self._state = "fault"
         if self._state == "fault" and not stepped:
@@ -501,13 +528,19 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
                 deadline = now + period_ns
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # The EventsExecutor raises a bare RuntimeError when SIGINT shut the context down mid-wait.
+        if rclpy.utilities.ok():
+            raise
     finally:
         executor.remove_node(node)
 
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``controller_node`` (``ros2 run eh_controller controller_node``)."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
+    # last callback instead of under it.
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = ControllerNode()
     except ParameterError as err:

@@ -19,8 +19,10 @@ What is rejected (the encodings are those of :mod:`eh_msgs_py.topics`):
 - ``future_stamp`` / ``old_stamp``: the stamp lies more than
   ``max_lead`` [s] after or ``max_age`` [s] before the receiver's clock.
 
-The builders (``*_msg``) create rclpy messages for publishing; they are the
-only place where a sample becomes a message, so the encoding lives in one file.
+The builders (``*_msg``) create rclpy messages for publishing, or refill the
+message passed as ``out`` (a publisher keeps one per topic: far cheaper at
+1 kHz); they are the only place where a sample becomes a message, so the
+encoding lives in one file.
 """
 
 from __future__ import annotations
@@ -320,57 +322,69 @@ def combine_measurement(piston: PistonSample, pressure: PressureSample, spool: S
 # --- builders ----------------------------------------------------------------------------------
 
 
+def _set_stamp(stamp_msg: Any, seconds: float) -> None:
+    total = round(seconds * _NANOSECONDS)
+    stamp_msg.sec = total // _NANOSECONDS
+    stamp_msg.nanosec = total % _NANOSECONDS
+
+
 def _joint_state(
+    out: JointState | None,
     stamp: float,
     names: Sequence[str],
     position: Sequence[float] = (),
     velocity: Sequence[float] = (),
     effort: Sequence[float] = (),
 ) -> JointState:
-    msg = JointState()
-    msg.header.stamp = seconds_to_stamp(stamp)
-    msg.name = list(names)
+    # Filling a message kept by the publisher costs a tenth of building one (rosidl's
+    # constructors and setters dominate the cost of a 1 kHz publisher in Python).
+    msg = out if out is not None else JointState()
+    if list(msg.name) != list(names):
+        msg.name = list(names)
+    _set_stamp(msg.header.stamp, stamp)
     msg.position = [float(v) for v in position]
     msg.velocity = [float(v) for v in velocity]
     msg.effort = [float(v) for v in effort]
     return msg
 
 
-def piston_msg(sample: PistonSample) -> JointState:
-    """joint_states message for a piston sample."""
-    return _joint_state(sample.stamp, (PISTON_JOINT,), (sample.position,), (sample.velocity,))
+def piston_msg(sample: PistonSample, out: JointState | None = None) -> JointState:
+    """joint_states message for a piston sample (filled into ``out`` when given)."""
+    return _joint_state(out, sample.stamp, (PISTON_JOINT,), (sample.position,), (sample.velocity,))
 
 
-def spool_msg(sample: SpoolSample) -> JointState:
+def spool_msg(sample: SpoolSample, out: JointState | None = None) -> JointState:
     """spool message for a spool sample (velocity empty when not measured)."""
     velocity = () if sample.velocity is None else (sample.velocity,)
-    return _joint_state(sample.stamp, (SPOOL_JOINT,), (sample.position,), velocity)
+    return _joint_state(out, sample.stamp, (SPOOL_JOINT,), (sample.position,), velocity)
 
 
-def load_pressure_msg(sample: PressureSample, variance: float = 0.0) -> FluidPressure:
+def load_pressure_msg(
+    sample: PressureSample, variance: float = 0.0, out: FluidPressure | None = None
+) -> FluidPressure:
     """load_pressure message; ``variance`` [Pa^2] of the sensor, 0 when unknown."""
-    msg = FluidPressure()
-    msg.header.stamp = seconds_to_stamp(sample.stamp)
+    msg = out if out is not None else FluidPressure()
+    _set_stamp(msg.header.stamp, sample.stamp)
     msg.fluid_pressure = float(sample.load_pressure)
     msg.variance = float(variance)
     return msg
 
 
-def command_msg(command: Command) -> JointState:
+def command_msg(command: Command, out: JointState | None = None) -> JointState:
     """servovalve_command message; the stamp is that of the measurement the command answers."""
-    return _joint_state(command.stamp, (SERVOVALVE_JOINT,), effort=(command.u,))
+    return _joint_state(out, command.stamp, (SERVOVALVE_JOINT,), effort=(command.u,))
 
 
-def reference_msg(sample: ReferenceSample) -> JointState:
+def reference_msg(sample: ReferenceSample, out: JointState | None = None) -> JointState:
     """reference message: position = (r, r_d1, r_d2, r_d3, r_d4)."""
     values = (sample.r, sample.r_d1, sample.r_d2, sample.r_d3, sample.r_d4)
-    return _joint_state(sample.stamp, REFERENCE_NAMES, position=values)
+    return _joint_state(out, sample.stamp, REFERENCE_NAMES, position=values)
 
 
-def clock_msg(seconds: float) -> Clock:
+def clock_msg(seconds: float, out: Clock | None = None) -> Clock:
     """/clock message for the simulation time ``seconds`` [s]."""
-    msg = Clock()
-    msg.clock = seconds_to_stamp(seconds)
+    msg = out if out is not None else Clock()
+    _set_stamp(msg.clock, seconds)
     return msg
 
 

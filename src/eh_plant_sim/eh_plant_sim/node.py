@@ -30,6 +30,7 @@ import rclpy
 import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
@@ -67,6 +68,9 @@ class PlantSimNode(Node):
         )
         self._config: SimulationConfig = config
         self._plant = SimulationPlant(config)
+        # One throwaway step compiles the numba kernel now, not in the first period of the run.
+        self._plant.step(0.0)
+        self._plant.reset()
         self._sensors = Sensors(declare_dataclass(self, "sensors.", SensorModel(), read_only=True))
         self._limits = conv.SensorLimits()
         self._period_ns = round(config.control_period * 1e9)
@@ -75,6 +79,7 @@ class PlantSimNode(Node):
         self._publish_spool_velocity: bool = p["publish_spool_velocity"]
         self._rejections = RejectionCounter()
         self.done = False
+        self._messages = (JointState(), FluidPressure(), JointState(), Clock())
 
         self._u = 0.0
         self._last_command_wall = -1.0
@@ -160,12 +165,13 @@ class PlantSimNode(Node):
         stamp = self._now_ns() * 1e-9
         x1, x2, x3, x4, x5 = self._plant.state.tolist()
         m1, m2, m3, m4 = self._sensors.measure(x1, x2, x3, x4)
-        self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, m2)))
-        self._pub_pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, m3)))
+        out = self._messages
+        self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, m2), out[0]))
+        self._pub_pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, m3), out=out[1]))
         spool_velocity = x5 if self._publish_spool_velocity else None
-        self._pub_spool.publish(conv.spool_msg(conv.SpoolSample(stamp, m4, spool_velocity)))
+        self._pub_spool.publish(conv.spool_msg(conv.SpoolSample(stamp, m4, spool_velocity), out[2]))
         if self.mode == "lockstep":
-            self._pub_clock.publish(conv.clock_msg(stamp))
+            self._pub_clock.publish(conv.clock_msg(stamp, out[3]))
 
     def _step(self, u: float) -> None:
         try:
@@ -258,7 +264,9 @@ class PlantSimNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``plant_sim_node`` (``ros2 run eh_plant_sim plant_sim_node``)."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
+    # last callback instead of under it.
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = PlantSimNode()
     except ParameterError as err:

@@ -29,6 +29,7 @@ import rclpy
 import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -72,6 +73,7 @@ class ReferenceNode(Node):
         self._last_piston_wall = -1.0
         self._pending_engage = True
         self._pending_clock: float | None = None
+        self._message = JointState()
 
         ns = p["namespace"]
         self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
@@ -151,7 +153,7 @@ class ReferenceNode(Node):
         assert self._generator is not None
         if t < self._generator.start_time:
             return
-        self._pub.publish(conv.reference_msg(self._generator.sample(t)))
+        self._pub.publish(conv.reference_msg(self._generator.sample(t), self._message))
         self._published += 1
 
     def _on_clock(self, msg: Clock) -> None:
@@ -190,7 +192,9 @@ class ReferenceNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``reference_node`` (``ros2 run eh_reference reference_node``)."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
+    # last callback instead of under it.
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = ReferenceNode()
     except ParameterError as err:
