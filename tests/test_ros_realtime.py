@@ -1,0 +1,202 @@
+"""Real-time mode through three processes: the loop tracks and reports its loop statistics; faults.
+
+Timing on this shared machine is noisy, so the watchdog timeout is set to
+50 ms here (the preset's 10 ms trips on a loaded 2-core box) and the bounds
+are loose; the timing figures themselves are the benchmark's business.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import FluidPressure, JointState
+
+from eh_bringup.bringup import (
+    CONTROLLER,
+    REFERENCE,
+    SIMULATOR,
+    RunOptions,
+    build_params,
+    log_metrics,
+    run_stack,
+)
+from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics
+from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+STALE_TIMEOUT = 0.05
+CONTROLLER_PARAMS = {"stale_timeout_s": STALE_TIMEOUT, "reset_after_s": 0.1}
+
+
+def test_realtime_run_tracks_and_reports_loop_statistics(tmp_path: Path, ros_domain: int) -> None:
+    result = run_stack(
+        RunOptions(
+            mode="realtime",
+            duration=5.0,
+            record=False,
+            run_dir=tmp_path,
+            progress=False,
+            domain_id=ros_domain,
+            node_params={CONTROLLER.name: CONTROLLER_PARAMS},
+        )
+    )
+    assert result.completed, f"run did not complete; logs in {tmp_path}"
+    windows = [s for s in result.controller_history if s.number(diag.KEY_PERIOD_MEAN) is not None]
+    assert len(windows) >= 10, "too few /diagnostics reports with loop statistics"
+    for key in (diag.KEY_JITTER_P99, diag.KEY_COMPUTE_MEAN, diag.KEY_LATENCY_P50, diag.KEY_MISSED):
+        assert any(w.number(key) is not None for w in windows), key
+    periods = [s.number(diag.KEY_PERIOD_MEAN) for s in windows]
+    assert float(np.median([p for p in periods if p is not None])) == pytest.approx(1e-3, rel=0.2)
+    last = result.statuses[diag.CONTROLLER_STATUS]
+    assert (last.number(diag.KEY_TICKS_TOTAL) or 0) > 2500
+    metrics = log_metrics(result.controller_log, last.number("u_max") or math.inf)
+    print(f"real-time tracking: {metrics}")
+    assert metrics["rms_error_m"] < 0.010
+
+
+def _start_loop(group: ProcessGroup, tmp_path: Path) -> Path:
+    params = build_params(
+        RunOptions(mode="realtime", record=False, node_params={CONTROLLER.name: CONTROLLER_PARAMS}),
+        tmp_path,
+        None,
+    )
+    path = write_params_file(tmp_path / "params.yaml", params)
+    for node in (CONTROLLER, REFERENCE, SIMULATOR):
+        group.start(node.name, ros_argv(node.executable, [path]))
+    return path
+
+
+def _controller_statuses(received: Any, since: float = 0.0) -> list[diag.StatusReport]:
+    return [
+        s
+        for msg in received.since(since)
+        for s in diag.parse_diagnostics(msg)
+        if s.name == diag.CONTROLLER_STATUS
+    ]
+
+
+def _commands(received: Any, since: float) -> list[float]:
+    return [float(msg.effort[0]) for msg in received.since(since)]
+
+
+def _wait_tracking(status: Any, timeout: float) -> bool:
+    def ok() -> bool:
+        recent = _controller_statuses(status, time.monotonic() - 0.5)
+        return bool(recent) and bool(recent[-1].level == diag.OK)
+
+    return bool(wait_until(ok, timeout))
+
+
+def test_bad_messages_and_invalid_parameters_are_rejected(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    _start_loop(ros_processes, tmp_path)
+    assert _wait_tracking(status, 60.0), "controller never reported OK"
+
+    # Invalid parameters: each rejected with a reason, the running law untouched.
+    before = ros_probe.get_parameters("controller_node", ["controller_kind", "stale_timeout_s"])
+    bad: list[dict[str, Any]] = [
+        {"stale_timeout_s": -1.0},
+        {"controller_kind": "no-such-law"},
+        {"controller_overrides": "{u_max: -1.0}"},
+        {"limits.max_piston_position": 0.0},
+        {"stale_timeout_s": 5.0},
+    ]
+    for change in bad:
+        (result,) = ros_probe.set_parameters("controller_node", change)
+        assert not result.successful, change
+        assert result.reason, change
+        print(f"rejected {change}: {result.reason}")
+    assert ros_probe.get_parameters("controller_node", ["controller_kind", "stale_timeout_s"]) == before
+    (accepted,) = ros_probe.set_parameters("controller_node", {"recovery_ticks": 30})
+    assert accepted.successful
+    after = time.monotonic()
+    assert wait_until(lambda: len(_commands(commands, after)) > 100, 10.0), "commands stopped"
+    assert _controller_statuses(status)[-1].values["controller"].startswith("bcsm-hinf")
+
+    # Malformed and non-finite sensor messages: rejected per reason, the command stays finite and bounded.
+    piston = ros_probe.publisher(JointState, topics.JOINT_STATES.resolve(), CONTROL_QOS)
+    pressure = ros_probe.publisher(FluidPressure, topics.LOAD_PRESSURE.resolve(), CONTROL_QOS)
+    start = time.monotonic()
+    for k in range(40):
+        stamp = ros_probe.node.get_clock().now().to_msg()
+        stamp.sec, stamp.nanosec = divmod(time.monotonic_ns(), 1_000_000_000)
+        cases = [
+            JointState(name=["piston"], position=[math.nan], velocity=[0.0]),
+            JointState(name=["rod"], position=[0.0], velocity=[0.0]),
+            JointState(name=["piston"], position=[0.0, 1.0], velocity=[0.0]),
+            JointState(name=["piston"], position=[5.0], velocity=[0.0]),
+        ]
+        msg = cases[k % len(cases)]
+        msg.header.stamp = stamp
+        piston.publish(msg)
+        bad_pressure = FluidPressure(fluid_pressure=math.inf)
+        bad_pressure.header.stamp = stamp
+        pressure.publish(bad_pressure)
+        time.sleep(0.02)
+    assert wait_until(
+        lambda: all(
+            (_controller_statuses(status)[-1].number(f"rejected.{key}") or 0) > 0
+            for key in (
+                "joint_states.non_finite",
+                "joint_states.unknown_name",
+                "joint_states.wrong_length",
+                "joint_states.out_of_range",
+                "load_pressure.non_finite",
+            )
+        ),
+        5.0,
+    ), _controller_statuses(status)[-1].values
+    u_max = _controller_statuses(status)[-1].number("u_max") or math.inf
+    during = _commands(commands, start)
+    assert during, "no commands while bad messages arrived"
+    assert all(math.isfinite(u) and abs(u) <= u_max for u in during)
+    assert _wait_tracking(status, 30.0), "controller did not return to OK after the bad messages"
+
+
+def test_simulator_killed_gives_safe_command_and_error_then_recovers(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    params = _start_loop(ros_processes, tmp_path)
+    assert _wait_tracking(status, 60.0), "controller never reported OK"
+    time.sleep(1.0)
+
+    killed = time.monotonic()
+    ros_processes[SIMULATOR.name].kill()
+    assert wait_until(lambda: 0.0 in _commands(commands, killed), 5.0), "no safe command after the kill"
+    messages, times = commands.snapshot()
+    first_safe = next(t for m, t in zip(messages, times, strict=True) if t >= killed and m.effort[0] == 0.0)
+    delay_ms = 1e3 * (first_safe - killed)
+    print(f"safe command {delay_ms:.1f} ms after SIGKILL (watchdog {STALE_TIMEOUT * 1e3:.0f} ms)")
+    assert first_safe - killed < STALE_TIMEOUT + 0.5
+    assert wait_until(
+        lambda: any(
+            s.level == diag.ERROR and "stale" in s.message for s in _controller_statuses(status, killed)
+        ),
+        5.0,
+    ), "no ERROR naming the stale data"
+    time.sleep(0.5)
+    held = _commands(commands, time.monotonic() - 0.3)
+    assert held, "the controller stopped publishing"
+    assert all(u == 0.0 for u in held), "commands must stay at the safe value while the plant is gone"
+
+    restarted = time.monotonic()
+    ros_processes.start(SIMULATOR.name, ros_argv(SIMULATOR.executable, [params]))
+    assert _wait_tracking(status, 60.0), "controller did not recover after the restart"
+    assert wait_until(lambda: any(u != 0.0 for u in _commands(commands, restarted)), 5.0)
+    recovered = [s for s in _controller_statuses(status, restarted) if s.level == diag.OK]
+    assert (recovered[-1].number("faults_total") or 0) >= 1
