@@ -102,7 +102,8 @@ class ManagedProcess:
                 self.popen.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 self._signal_group(signal.SIGKILL)
-                self.popen.wait(timeout=timeout)
+                # SIGKILL cannot be ignored: reaping takes only as long as the kernel needs.
+                self.popen.wait(timeout=STOP_TIMEOUT_S)
         # Children the node started (none today) would share the group: make sure none outlive it.
         self._signal_group(signal.SIGKILL)
         if self._log is not None:
