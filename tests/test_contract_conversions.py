@@ -61,7 +61,7 @@ def test_reused_message_is_refilled() -> None:
         (_joint(["piston"], position=[0.0, 1.0], velocity=[0.0]), "wrong_length"),
         (_joint(["piston"], position=[0.0], velocity=[]), "wrong_length"),
         (_joint(["piston"], position=[0.6], velocity=[0.0]), "out_of_range"),
-        (_joint(["piston"], position=["x"], velocity=[0.0]), "malformed"),
+        (_joint(["piston"], position=["x"],  # type: ignore[list-item], velocity=[0.0]), "malformed"),
         (SimpleNamespace(name=["piston"], position=[0.0], velocity=[0.0]), "malformed"),
     ],
 )
