@@ -17,7 +17,7 @@ from eh_msgs_py.validation import RejectionCounter
 LIMITS = conv.SensorLimits()
 
 
-def _joint(names: list[str], stamp: float = 1.5, **arrays: list[float]) -> Any:
+def _joint(names: list[str], stamp: float = 1.5, **arrays: list[Any]) -> Any:
     """A JointState-shaped plain object (as rosbags deserialises one)."""
     sec, nanosec = divmod(round(stamp * 1e9), 1_000_000_000)
     header = SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec))
@@ -61,7 +61,7 @@ def test_reused_message_is_refilled() -> None:
         (_joint(["piston"], position=[0.0, 1.0], velocity=[0.0]), "wrong_length"),
         (_joint(["piston"], position=[0.0], velocity=[]), "wrong_length"),
         (_joint(["piston"], position=[0.6], velocity=[0.0]), "out_of_range"),
-        (_joint(["piston"], position=["x"],  # type: ignore[list-item], velocity=[0.0]), "malformed"),
+        (_joint(["piston"], position=["x"], velocity=[0.0]), "malformed"),
         (SimpleNamespace(name=["piston"], position=[0.0], velocity=[0.0]), "malformed"),
     ],
 )
