@@ -125,7 +125,7 @@ class RunResult:
     controller_history: list[diag.StatusReport] = field(default_factory=list)
     """Every controller status received, in order (loop statistics per window)."""
     cpu_seconds: dict[str, float] = field(default_factory=dict)
-    """User + system CPU time of each node process over the run [s]."""
+    """User + system CPU time of each node process over the run (start-up excluded) [s]."""
 
 
 def _timestamp() -> str:
@@ -262,6 +262,7 @@ def run_stack(options: RunOptions) -> RunResult:
                 if any(not p.running() for p in group.processes.values()):
                     break
         begin = time.monotonic()
+        cpu_start = {name: _cpu_seconds(proc.pid) for name, proc in group.processes.items()}
         limit = options.wall_timeout or (
             STARTUP_TIMEOUT_S + 30.0 * options.duration if options.mode == "lockstep" else options.duration
         )
@@ -282,7 +283,10 @@ def run_stack(options: RunOptions) -> RunResult:
             if not completed:
                 print(f"[{PROG}] lockstep run did not finish within {limit:g} s wall", file=sys.stderr)
         monitor.spin_for(0.2)
-        cpu = {name: _cpu_seconds(proc.pid) for name, proc in group.processes.items()}
+        cpu = {
+            name: _cpu_seconds(proc.pid) - cpu_start.get(name, math.nan)
+            for name, proc in group.processes.items()
+        }
     finally:
         wall = time.monotonic() - begin
         codes = group.stop_all(order=[SIMULATOR.name, REFERENCE.name, CONTROLLER.name, RECORDER.name])
@@ -379,7 +383,7 @@ def summarise(result: RunResult, duration: float, mode: str) -> int:
         print(f"[{PROG}] controller: " + ", ".join(f"{k}={values.get(k, '?')}" for k in keys))
     if result.cpu_seconds and result.wall_time > 0:
         usage = ", ".join(f"{n} {c / result.wall_time * 100:.0f} %" for n, c in result.cpu_seconds.items())
-        print(f"[{PROG}] CPU (whole process lifetime over run wall time): {usage}")
+        print(f"[{PROG}] CPU over the run (100 % = one core): {usage}")
     code = 0 if result.completed else 1
     reported = False
     if result.bag_dir is not None and result.bag_dir.exists():

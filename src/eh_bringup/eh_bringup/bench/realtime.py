@@ -1,0 +1,214 @@
+"""1 kHz real-time loop: ticks on time, period jitter, sensor-to-command latency, CPU (printed only).
+
+    python -m eh_bringup.bench.realtime [--duration 30] [--variants bare,busy,naive,...]
+
+Side by side in one run, each for ``--duration`` seconds:
+
+- ``bare``: a bare Python loop sleeping to absolute deadlines (the floor of
+  this machine for a Python process);
+- ``busy``: the same with the last 0.2 ms busy-waited;
+- ``naive``: an rclpy 1 kHz timer alone, SingleThreadedExecutor, ROS clock,
+  GC untouched (what a first node does);
+- ``loop-*``: the whole three-process loop in real time (simulator,
+  reference, controller), controller variants: ``loop-single`` (rclpy timer,
+  SingleThreadedExecutor, GC on), ``loop-events`` (timer, EventsExecutor,
+  gc.freeze: the preset), ``loop-deadline`` (own deadline loop with a busy
+  tail, EventsExecutor, gc.freeze), ``loop-fifo`` (as loop-deadline plus
+  SCHED_FIFO priority 50 when permitted).
+
+Per variant: fraction of the 1 ms slots that got a tick within 0.5 ms of
+schedule (missing ticks count as late), period jitter |dt - 1 ms| p50/p99/max,
+sensor-to-command latency p50/p99 (the controller's /diagnostics windows:
+median of p50, max of p99), CPU of the ticking process. Goal (issue 4):
+>= 99.9 % on time and p99 jitter within 1.5x the bare loop. Nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from eh_bringup.bringup import CONTROLLER, RunOptions, run_stack
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py.rosenv import lease_domain
+
+PERIOD = 1e-3
+ON_TIME = 0.5e-3
+FloatArray = npt.NDArray[np.float64]
+
+LOOP_VARIANTS: dict[str, dict[str, object]] = {
+    "loop-single": {"timing": "timer", "executor": "single", "gc_mode": "default"},
+    "loop-events": {"timing": "timer", "executor": "events", "gc_mode": "freeze"},
+    "loop-deadline": {"timing": "loop", "executor": "events", "gc_mode": "freeze"},
+    "loop-fifo": {"timing": "loop", "executor": "events", "gc_mode": "freeze", "fifo_priority": 50},
+}
+VARIANTS = ("bare", "busy", "naive", *LOOP_VARIANTS)
+
+
+def tick_figures(ticks: FloatArray) -> dict[str, float]:
+    """On-time fraction and jitter of tick start times [s] (steady clock)."""
+    if ticks.size < 3:
+        return {
+            "on_time": math.nan,
+            "p50": math.nan,
+            "p99": math.nan,
+            "max": math.nan,
+            "ticks": float(ticks.size),
+        }
+    offset = ticks - ticks[0]
+    slots = np.rint(offset / PERIOD).astype(np.int64)
+    on_time = np.abs(offset - slots * PERIOD) <= ON_TIME
+    expected = int(slots[-1]) + 1
+    good_slots = np.unique(slots[on_time]).size
+    jitter = np.abs(np.diff(ticks) - PERIOD)
+    return {
+        "on_time": good_slots / expected,
+        "p50": float(np.percentile(jitter, 50)),
+        "p99": float(np.percentile(jitter, 99)),
+        "max": float(jitter.max()),
+        "ticks": float(ticks.size),
+    }
+
+
+def _cpu() -> float:
+    times = os.times()
+    return times.user + times.system
+
+
+def bare_loop(duration: float, busy_tail: float = 0.0) -> tuple[FloatArray, float]:
+    """Tick times of a sleep-to-deadline loop, and its CPU fraction."""
+    n = round(duration / PERIOD)
+    ticks = np.empty(n)
+    cpu0 = _cpu()
+    start = time.monotonic() + PERIOD
+    for k in range(n):
+        deadline = start + k * PERIOD
+        remaining = deadline - busy_tail - time.monotonic()
+        if remaining > 0:
+            time.sleep(remaining)
+        while (now := time.monotonic()) < deadline:
+            pass
+        ticks[k] = now
+    return ticks, (_cpu() - cpu0) / duration
+
+
+def naive_timer(duration: float) -> tuple[FloatArray, float]:
+    """Tick times of a lone rclpy 1 kHz timer on the default executor and clock."""
+    import rclpy  # noqa: PLC0415 - only this variant needs ROS in-process
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    ticks: list[float] = []
+    with lease_domain() as lease:
+        context = Context()
+        rclpy.init(context=context, domain_id=lease.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node("naive_timer", context=context)
+        node.create_timer(PERIOD, lambda: ticks.append(time.monotonic()))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        cpu0 = _cpu()
+        end = time.monotonic() + duration
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        cpu = (_cpu() - cpu0) / duration
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+    return np.asarray(ticks), cpu
+
+
+def full_loop(duration: float, params: dict[str, object]) -> tuple[FloatArray, float, float, float]:
+    """Ticks, latency p50/p99 [s] and controller CPU fraction of the 3-process real-time loop."""
+    with tempfile.TemporaryDirectory(prefix="eh_bench_rt_") as tmp:
+        result = run_stack(
+            RunOptions(
+                mode="realtime",
+                duration=duration,
+                record=False,
+                run_dir=Path(tmp),
+                progress=False,
+                node_params={CONTROLLER.name: dict(params)},
+            )
+        )
+        data = np.genfromtxt(result.controller_log, delimiter=",", names=True)
+        ok = np.flatnonzero(data["ok"] > 0)
+        ticks = np.asarray(data["t"][ok[0] :] if ok.size else data["t"], dtype=float)
+        fifo_note = ""
+        log = (Path(tmp) / "controller_node.log").read_text(encoding="utf-8", errors="replace")
+        if "not permitted" in log:
+            fifo_note = " (SCHED_FIFO not permitted)"
+        if fifo_note:
+            print(f"    note{fifo_note}")
+    windows = [s for s in result.controller_history if s.number(diag.KEY_LATENCY_P50) is not None]
+    p50 = float(np.median([s.number(diag.KEY_LATENCY_P50) for s in windows])) if windows else math.nan
+    p99 = float(max(s.number(diag.KEY_LATENCY_P99) or 0.0 for s in windows)) if windows else math.nan
+    cpu = result.cpu_seconds.get(CONTROLLER.name, math.nan) / max(result.wall_time, 1e-9)
+    return ticks, p50, p99, cpu
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the variants and print one table."""
+    parser = argparse.ArgumentParser(
+        prog="python -m eh_bringup.bench.realtime", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--duration", type=float, default=30.0, help="seconds per variant (default 30)")
+    parser.add_argument(
+        "--variants", default=",".join(VARIANTS), help=f"comma-separated subset of {VARIANTS}"
+    )
+    args = parser.parse_args(argv)
+    chosen = [v.strip() for v in args.variants.split(",") if v.strip()]
+    unknown = [v for v in chosen if v not in VARIANTS]
+    if unknown:
+        parser.error(f"unknown variant {unknown[0]!r}")
+    runners: dict[str, Callable[[], tuple[FloatArray, float, float, float]]] = {
+        "bare": lambda: _pad(bare_loop(args.duration)),
+        "busy": lambda: _pad(bare_loop(args.duration, busy_tail=2e-4)),
+        "naive": lambda: _pad(naive_timer(args.duration)),
+    }
+    for name, params in LOOP_VARIANTS.items():
+        runners[name] = _loop_runner(args.duration, params)
+    print(f"1 kHz loop, {args.duration:g} s per variant, load average {os.getloadavg()[0]:.1f} at start")
+    header = f"{'variant':14s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
+    print(header + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s}")
+    bare_p99 = math.nan
+    for name in chosen:
+        ticks, p50, p99, cpu = runners[name]()
+        f = tick_figures(ticks)
+        if name == "bare":
+            bare_p99 = f["p99"]
+        ratio = f["p99"] / bare_p99 if math.isfinite(bare_p99) and bare_p99 > 0 else math.nan
+        print(
+            f"{name:14s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
+            f"{f['p99'] * 1e3:6.3f}ms {f['max'] * 1e3:6.2f}ms {p50 * 1e3:6.3f}ms {p99 * 1e3:6.3f}ms "
+            f"{cpu * 100:5.0f}%  (p99 jitter {ratio:.2f}x bare)",
+            flush=True,
+        )
+    print("jitter = |tick interval - 1 ms|; on time = 1 ms slots with a tick within 0.5 ms of schedule;")
+    print(
+        "latency = newest sensor arrival to command publication (controller /diagnostics); CPU 100 % = 1 core"
+    )
+
+
+def _loop_runner(
+    duration: float, params: dict[str, object]
+) -> Callable[[], tuple[FloatArray, float, float, float]]:
+    return lambda: full_loop(duration, params)
+
+
+def _pad(result: tuple[FloatArray, float]) -> tuple[FloatArray, float, float, float]:
+    ticks, cpu = result
+    return ticks, math.nan, math.nan, cpu
+
+
+if __name__ == "__main__":
+    main()
