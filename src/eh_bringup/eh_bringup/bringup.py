@@ -382,7 +382,11 @@ def summarise(result: RunResult, duration: float, mode: str) -> int:
         )
         print(f"[{PROG}] controller: " + ", ".join(f"{k}={values.get(k, '?')}" for k in keys))
     if result.cpu_seconds and result.wall_time > 0:
-        usage = ", ".join(f"{n} {c / result.wall_time * 100:.0f} %" for n, c in result.cpu_seconds.items())
+        usage = ", ".join(
+            f"{n} {c / result.wall_time * 100:.0f} %"
+            for n, c in result.cpu_seconds.items()
+            if math.isfinite(c)
+        )
         print(f"[{PROG}] CPU over the run (100 % = one core): {usage}")
     code = 0 if result.completed else 1
     reported = False

@@ -64,7 +64,9 @@ from eh_msgs_py import topics
 from eh_msgs_py.executors import (
     EXECUTORS,
     GC_MODES,
+    SHUTDOWN,
     apply_process_tuning,
+    install_shutdown_signals,
     make_executor,
     spin_until,
     steady_clock,
@@ -514,7 +516,7 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
     deadline = time.monotonic_ns() + period_ns
     executor.add_node(node)
     try:
-        while rclpy.utilities.ok():
+        while rclpy.utilities.ok() and not SHUTDOWN.is_set():
             now = time.monotonic_ns()
             while now < deadline - tail_ns:
                 executor.spin_once(timeout_sec=(deadline - tail_ns - now) * 1e-9)
@@ -541,6 +543,7 @@ def main(args: list[str] | None = None) -> None:
     # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
     # last callback instead of under it.
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    install_shutdown_signals()
     try:
         node = ControllerNode()
     except ParameterError as err:

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable
 
@@ -29,6 +31,25 @@ from rclpy.node import Node
 
 EXECUTORS = ("events", "single")
 GC_MODES = ("default", "freeze", "disable")
+
+
+SHUTDOWN = threading.Event()
+"""Set by SIGINT/SIGTERM (see :func:`install_shutdown_signals`); the spin loops stop when it is."""
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    # Only a flag: raising here would abort whichever callback is running.
+    SHUTDOWN.set()
+
+
+def install_shutdown_signals() -> None:
+    """SIGINT and SIGTERM set :data:`SHUTDOWN`; the spin loops then finish the node cleanly.
+
+    Set explicitly because a process started in the background by a shell
+    inherits SIGINT ignored, and ``ros2 launch`` escalates to SIGTERM.
+    """
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
 
 
 def steady_clock() -> Clock:
@@ -83,7 +104,7 @@ def spin_until(node: Node, executor: Executor, done: Callable[[], bool], poll: f
     """
     executor.add_node(node)
     try:
-        while rclpy.utilities.ok() and not done():
+        while rclpy.utilities.ok() and not done() and not SHUTDOWN.is_set():
             executor.spin_once(timeout_sec=poll)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -97,7 +118,9 @@ def spin_until(node: Node, executor: Executor, done: Callable[[], bool], poll: f
 __all__ = [
     "EXECUTORS",
     "GC_MODES",
+    "SHUTDOWN",
     "apply_process_tuning",
+    "install_shutdown_signals",
     "make_executor",
     "spin_until",
     "steady_clock",

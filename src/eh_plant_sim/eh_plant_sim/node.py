@@ -37,7 +37,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
-from eh_msgs_py.executors import EXECUTORS, make_executor, spin_until, steady_clock
+from eh_msgs_py.executors import EXECUTORS, install_shutdown_signals, make_executor, spin_until, steady_clock
 from eh_msgs_py.params import ParameterError, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.validation import RejectionCounter, declare_dataclass, descriptor
@@ -267,6 +267,7 @@ def main(args: list[str] | None = None) -> None:
     # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
     # last callback instead of under it.
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    install_shutdown_signals()
     try:
         node = PlantSimNode()
     except ParameterError as err:
