@@ -35,7 +35,8 @@ from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 STALE_TIMEOUT = 0.05
-CONTROLLER_PARAMS = {"stale_timeout_s": STALE_TIMEOUT, "reset_after_s": 0.1}
+# No SCHED_FIFO in tests: the machine is shared with other work.
+CONTROLLER_PARAMS = {"stale_timeout_s": STALE_TIMEOUT, "reset_after_s": 0.1, "fifo_priority": 0}
 
 
 def test_realtime_run_tracks_and_reports_loop_statistics(tmp_path: Path, ros_domain: int) -> None:

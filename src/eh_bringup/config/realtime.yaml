@@ -38,10 +38,10 @@ controller_node:
     max_stamp_lead_s: 0.002          # [s]
     max_stamp_age_s: 1.0             # [s]
     diagnostics_period_s: 0.1        # [s]
-    timing: timer                    # rclpy timer on the steady clock (loop: own deadline loop)
+    timing: loop                     # own deadline loop with a busy tail (measured best: make bench)
     executor: events
     gc_mode: freeze
-    fifo_priority: 0                 # SCHED_FIFO priority when permitted (0: off)
+    fifo_priority: 50                # SCHED_FIFO priority when permitted (0: off); skipped if not allowed
 recorder_node:
   ros__parameters:
     namespace: /eh

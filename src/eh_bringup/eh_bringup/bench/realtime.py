@@ -7,6 +7,7 @@ Side by side in one run, each for ``--duration`` seconds:
 - ``bare``: a bare Python loop sleeping to absolute deadlines (the floor of
   this machine for a Python process);
 - ``busy``: the same with the last 0.2 ms busy-waited;
+- ``bare-fifo``: ``busy`` under SCHED_FIFO priority 50 (when permitted);
 - ``naive``: an rclpy 1 kHz timer alone, SingleThreadedExecutor, ROS clock,
   GC untouched (what a first node does);
 - ``loop-*``: the whole three-process loop in real time (simulator,
@@ -50,7 +51,7 @@ LOOP_VARIANTS: dict[str, dict[str, object]] = {
     "loop-deadline": {"timing": "loop", "executor": "events", "gc_mode": "freeze"},
     "loop-fifo": {"timing": "loop", "executor": "events", "gc_mode": "freeze", "fifo_priority": 50},
 }
-VARIANTS = ("bare", "busy", "naive", *LOOP_VARIANTS)
+VARIANTS = ("bare", "busy", "bare-fifo", "naive", *LOOP_VARIANTS)
 
 
 def tick_figures(ticks: FloatArray) -> dict[str, float]:
@@ -173,6 +174,7 @@ def main(argv: list[str] | None = None) -> None:
     runners: dict[str, Callable[[], tuple[FloatArray, float, float, float]]] = {
         "bare": lambda: _pad(bare_loop(args.duration)),
         "busy": lambda: _pad(bare_loop(args.duration, busy_tail=2e-4)),
+        "bare-fifo": lambda: _pad(_with_fifo(lambda: bare_loop(args.duration, busy_tail=2e-4))),
         "naive": lambda: _pad(naive_timer(args.duration)),
     }
     for name, params in LOOP_VARIANTS.items():
@@ -197,6 +199,19 @@ def main(argv: list[str] | None = None) -> None:
     print(
         "latency = newest sensor arrival to command publication (controller /diagnostics); CPU 100 % = 1 core"
     )
+
+
+def _with_fifo(run: Callable[[], tuple[FloatArray, float]]) -> tuple[FloatArray, float]:
+    """Run with SCHED_FIFO priority 50 when permitted (then back to normal scheduling)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+    except PermissionError:
+        print("    note: SCHED_FIFO not permitted, bare-fifo runs with normal scheduling")
+        return run()
+    try:
+        return run()
+    finally:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def _loop_runner(
