@@ -32,7 +32,9 @@ RATE_HZ = 500.0
 
 
 def start_recorder(group: ProcessGroup, tmp_path: Path, bag: Path, **params: Any) -> ManagedProcess:
-    values = {"output": str(bag), "record_clock": True, **params}
+    # SCHED_FIFO where permitted (ignored elsewhere): on a loaded machine a starved recorder loses
+    # samples that the publishers' 10-deep history no longer holds; that is the benchmark's subject.
+    values = {"output": str(bag), "record_clock": True, "fifo_priority": 10, **params}
     params_file = write_params_file(tmp_path / "recorder.yaml", {"recorder_node": values})
     return group.start("recorder", ros_argv("recorder_node", [params_file]))
 
