@@ -21,7 +21,7 @@ reference_node:
     config_file: ""                  # empty: eh_reference/config/reference.yaml
     kind: ""                         # empty: the file's (chen)
     rate_hz: 1000.0                  # [Hz]
-    reengage_after_s: 0.02           # [s] re-engage from the current position after a data gap
+    reengage_after_s: 0.2            # [s] re-engage from the current position after a data gap
     diagnostics_period_s: 0.1
     executor: events
 controller_node:
@@ -33,7 +33,7 @@ controller_node:
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
     control_rate_hz: 1000.0          # [Hz]
     stale_timeout_s: 0.01            # [s] watchdog: 10 control periods (3-5 on a dedicated machine)
-    reset_after_s: 0.02              # [s] longer faults reset the law; shorter ones resume with it held
+    reset_after_s: 0.2               # [s] longer faults reset the law; shorter ones resume with it held
     recovery_ticks: 20               # good ticks before re-engaging after a long fault
     max_stamp_lead_s: 0.002          # [s]
     max_stamp_age_s: 1.0             # [s]

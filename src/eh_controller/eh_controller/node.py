@@ -212,7 +212,7 @@ class ControllerNode(Node):
                 ),
             ),
             "reset_after_s": (
-                0.02,
+                0.2,
                 descriptor(
                     "watchdog: a fault longer than this resets the law after recovery_ticks; "
                     "a shorter one resumes at once with the integrators held [s]",

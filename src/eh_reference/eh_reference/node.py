@@ -118,7 +118,7 @@ class ReferenceNode(Node):
                 descriptor("realtime: publication rate [Hz]", low=1.0, high=10000.0, read_only=True),
             ),
             "reengage_after_s": (
-                0.02,
+                0.2,
                 descriptor("realtime: re-engage after a piston data gap longer than this [s]", low=0.001),
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
