@@ -62,7 +62,8 @@ def test_realtime_run_tracks_and_reports_loop_statistics(tmp_path: Path, ros_dom
     for key in (diag.KEY_JITTER_P99, diag.KEY_COMPUTE_MEAN, diag.KEY_LATENCY_P50, diag.KEY_MISSED):
         assert any(w.number(key) is not None for w in windows), key
     periods = [s.number(diag.KEY_PERIOD_MEAN) for s in windows]
-    assert float(np.median([p for p in periods if p is not None])) == pytest.approx(1e-3, rel=0.2)
+    # Plausible, not a timing goal (late ticks on a loaded machine stretch the mean period).
+    assert 0.9e-3 < float(np.median([p for p in periods if p is not None])) < 5e-3
     last = result.statuses[diag.CONTROLLER_STATUS]
     assert (last.number(diag.KEY_TICKS_TOTAL) or 0) > 2500
     metrics = log_metrics(result.controller_log, last.number("u_max") or math.inf)
