@@ -41,7 +41,7 @@ controller_node:
     timing: loop                     # own deadline loop with a busy tail (measured best: make bench)
     executor: events
     gc_mode: freeze
-    fifo_priority: 50                # SCHED_FIFO priority when permitted (0: off); skipped if not allowed
+    fifo_priority: 0                 # SCHED_FIFO priority if permitted (0: off); try 50 on the rig, see README
 recorder_node:
   ros__parameters:
     namespace: /eh
