@@ -130,6 +130,9 @@ class ControllerNode(Node):
         self._kind: str = p["controller_kind"]
         self._preset: str = p["controller_preset"]
         self._law, self._u_max = build_law(self._kind, self._preset, p["controller_overrides"], self.period)
+        # One throwaway step compiles the law's numba kernels now, not in the first tick of the run.
+        self._law.step(Measurement(0.0, 0.0, 0.0, 0.0, 0.0), ReferenceSample(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+        self._law.reset()
         self._stale_timeout: float = p["stale_timeout_s"]
         self._recovery_ticks: int = p["recovery_ticks"]
         self._reset_after: float = p["reset_after_s"]
@@ -498,7 +501,10 @@ class ControllerNode(Node):
             **rejected,
         }
         status = diag.make_status(diag.CONTROLLER_STATUS, level, message, values)
-        stamp = self._last_command.stamp if self._last_command is not None else steady_now()
+        if self._last_command is not None:
+            stamp = self._last_command.stamp
+        else:
+            stamp = 0.0 if self.mode == "lockstep" else steady_now()
         self._pub_diag.publish(diag.make_array(stamp, [status]))
 
 
