@@ -17,6 +17,7 @@ BENCHMARKS: dict[str, str] = {
     "reference": "Chen reference: integration error, cost per sample, statistics (issue 2)",
     "controller": "tracking per controller and the naive sampled law; step cost (issue 3)",
     "closed_loop": "20 s offline closed loop: speed against real time (issue 3)",
+    "delay": "tracking when every command is applied 0..3 periods late (issues 3, 4)",
     "robustness": "200 perturbed plants per controller: median/worst RMS (issue 3)",
     "realtime": "1 kHz real-time loop: ticks on time, jitter, latency, CPU (issue 4)",
     "lockstep": "three-process lockstep loop: sim seconds per wall second (issue 4)",

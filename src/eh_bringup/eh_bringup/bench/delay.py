@@ -1,0 +1,62 @@
+"""Tracking against command delay: what a real-time loop's latency costs each law.
+
+Lockstep and the offline loop apply the command computed from the sample at
+t_k over [t_k, t_k+1): no delay. A real-time loop over DDS adds latency
+(0.6-1.2 ms median measured by ``bench.realtime``), so this benchmark holds
+each command back by 0..3 whole periods on the offline closed loop and
+prints the tracking error (20 s Chen reference, paper disturbance, errors
+over t >= 2 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import deque
+
+import numpy as np
+
+from eh_controller.core.registry import CONTROLLER_KINDS, make_controller
+from eh_msgs_py.samples import Measurement
+from eh_plant_sim.core import SimulationConfig, SimulationPlant
+from eh_reference.core import ReferenceConfig, make_reference
+
+CONTROL_PERIOD_S = 1e-3
+METRICS_START_S = 2.0
+
+
+def delayed_errors(kind: str, delay_periods: int, duration_s: float) -> tuple[float, float]:
+    """(RMS, max) tracking error [m] with every command applied ``delay_periods`` late."""
+    plant = SimulationPlant(SimulationConfig())
+    reference = make_reference(ReferenceConfig(), start_position=float(plant.state[0]))
+    controller = make_controller(kind)
+    pending: deque[float] = deque([0.0] * delay_periods)
+    errors: list[float] = []
+    for k in range(round(duration_s / CONTROL_PERIOD_S)):
+        t = k * CONTROL_PERIOD_S
+        x = plant.state
+        sample = reference.sample(t)
+        out = controller.step(Measurement(t, x[0], x[1], x[2], x[3]), sample)
+        pending.append(out.u)
+        if t >= METRICS_START_S:
+            errors.append(float(x[0]) - sample.r)
+        plant.step(pending.popleft())
+    err = np.asarray(errors)
+    return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print RMS and max error per controller and delay."""
+    parser = argparse.ArgumentParser(prog="python -m eh_bringup.bench.delay", description=__doc__)
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated time per run [s]")
+    parser.add_argument("--max-delay", type=int, default=3, help="largest delay [periods]")
+    args = parser.parse_args(argv)
+    print(f"command delay: {args.duration:g} s Chen reference, paper disturbance, errors over t >= 2 s")
+    print(f"{'controller':12s} {'delay ms':>8s} {'rms mm':>8s} {'max mm':>8s}")
+    for kind in CONTROLLER_KINDS:
+        for delay in range(args.max_delay + 1):
+            rms, peak = delayed_errors(kind, delay, args.duration)
+            print(f"{kind:12s} {delay * CONTROL_PERIOD_S * 1e3:8.0f} {rms * 1e3:8.3f} {peak * 1e3:8.3f}")
+
+
+if __name__ == "__main__":
+    main()
