@@ -13,11 +13,14 @@ preset ``eh_bringup/config/<mode>.yaml`` (the file the launch file loads)
 with this run's overrides, written to ``<run dir>/params.yaml``.
 
 - lockstep: the simulator stops itself at ``--duration`` sim seconds; the
-  bringup then stops the others.
+  bringup then stops the others. When recording, the simulator and the
+  reference wait for the recorder's subscriptions too before the first step
+  (``min_subscribers``), so the bag starts at t = 0.
 - realtime: the bringup stops everything after ``--duration`` wall seconds.
 
-Stopping is SIGINT, a bounded wait, SIGKILL (:mod:`eh_bringup.processes`);
-nothing outlives the command, also on Ctrl-C or an error. While running,
+Stopping is SIGINT, a bounded wait, SIGKILL (:mod:`eh_bringup.processes`),
+the loop nodes first and the recorder only after they exited, so it receives
+their last messages; nothing outlives the command, also on Ctrl-C or an error. While running,
 the bringup listens to /diagnostics and prints progress. At the end it
 prints the tracking metrics: from ``eh-bag report`` of the bag when
 recording, else from the controller's per-tick log (``controller.csv``),
@@ -44,7 +47,7 @@ import numpy as np
 import yaml
 
 from eh_bag.metrics import tracking_metrics
-from eh_bringup.processes import ProcessGroup, executable, ros_argv, write_params_file
+from eh_bringup.processes import STOP_TIMEOUT_S, ProcessGroup, executable, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
@@ -72,6 +75,10 @@ REFERENCE = NodeLaunch("reference_node", "eh_reference", "reference_node")
 CONTROLLER = NodeLaunch("controller_node", "eh_controller", "controller_node")
 SIMULATOR = NodeLaunch("plant_sim_node", "eh_plant_sim", "plant_sim_node")
 RECORDER = NodeLaunch("recorder_node", "eh_bag", "recorder_node")
+
+
+SIMULATOR_TOPICS = ("joint_states", "load_pressure", "spool", "clock")
+"""The simulator's ``min_subscribers.<topic>`` parameters (its publishers the recorder records)."""
 
 
 def node_set(*, simulator: bool = True, record: bool = True) -> tuple[NodeLaunch, ...]:
@@ -155,6 +162,13 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
     if bag_dir is not None:
         params.setdefault(RECORDER.name, {})["output"] = str(bag_dir)
         params[RECORDER.name]["record_clock"] = options.mode == "lockstep"
+        if options.mode == "lockstep":
+            # The first step waits for the recorder too, so the bag misses no sample.
+            wanted = params[SIMULATOR.name].setdefault("min_subscribers", {})
+            for topic in SIMULATOR_TOPICS:
+                wanted[topic] = int(wanted.get(topic, 1)) + 1
+            reference = params[REFERENCE.name]
+            reference["min_subscribers"] = int(reference.get("min_subscribers", 1)) + 1
     for name, extra in options.node_params.items():
         params.setdefault(name, {}).update(extra)
     return params
@@ -289,7 +303,14 @@ def run_stack(options: RunOptions) -> RunResult:
         }
     finally:
         wall = time.monotonic() - begin
-        codes = group.stop_all(order=[SIMULATOR.name, REFERENCE.name, CONTROLLER.name, RECORDER.name])
+        # The loop nodes first; the recorder only once they exited (their last messages acknowledged).
+        end = time.monotonic() + STOP_TIMEOUT_S
+        loop = [n.name for n in (SIMULATOR, REFERENCE, CONTROLLER) if n.name in group.processes]
+        for name in loop:
+            group[name].interrupt()
+        for name in loop:
+            group[name].stop(max(0.0, end - time.monotonic()))
+        codes = group.stop_all(order=[*loop, RECORDER.name])
         statuses = dict(monitor.statuses) if monitor is not None else {}
         history = list(monitor.controller_history) if monitor is not None else []
         if monitor is not None:

@@ -50,6 +50,7 @@ import rclpy.utilities
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult  # type: ignore[import-untyped]
+from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -465,6 +466,13 @@ class ControllerNode(Node):
         self._log.append(
             (now, r, m.piston_position, m.piston_velocity, m.load_pressure, m.spool_position, u, float(ok))
         )
+
+    def destroy_node(self) -> None:
+        """Wait (at most 1 s) until the reliable subscribers (the recorder) acknowledged the last
+        commands, then destroy."""
+        if not self._pub_cmd.wait_for_all_acked(Duration(seconds=1)):
+            self.get_logger().warning(f"{self._pub_cmd.topic_name}: last commands not acknowledged in time")
+        super().destroy_node()
 
     def write_log(self) -> None:
         """Write the per-tick log (``log_path``), if asked for."""

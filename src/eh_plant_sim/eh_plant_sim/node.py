@@ -7,14 +7,23 @@ Subscribes to ``servovalve_command``; publishes ``joint_states``,
 - ``lockstep``: the simulator owns time. It publishes the sensors and
   /clock stamped t_k and advances one control period only when the command
   stamped t_k has arrived, so the loop is deterministic and runs as fast as
-  the three processes allow. Until the first command arrives (peers still
-  discovering each other) it re-sends the sample every ``resend_period_s``;
-  duplicates are harmless (every node answers the stamp t_k, not the message).
+  the three processes allow. The first sample goes out only when every
+  publisher (sensors, /clock) has ``min_subscribers.<topic>`` matched
+  subscriptions (the bringup counts the recorder in), plus ``settle_s`` for
+  discovery to complete on the subscriber side too, so no sample is lost to
+  a listener that is still discovering; after ``startup_timeout_s`` the node
+  gives up with an error (exit status 1). Until the first command arrives it
+  re-sends the sample every ``resend_period_s``; duplicates are harmless
+  (every node answers the stamp t_k, not the message).
   With ``duration_s`` > 0 the process exits when that sim time is reached.
 - ``realtime``: a steady-clock timer advances the plant by the elapsed time
   in whole control periods and publishes the newest state, holding the
   latest valid command (the valve centres, u = 0, when no command arrived
   for ``command_timeout_s``), as a rig would.
+
+Before the node is destroyed (end of run or SIGINT) it waits up to
+``flush_timeout_s`` for the reliable subscribers (the recorder) to
+acknowledge the last samples.
 
 Time is kept in integer nanoseconds so that stamps round-trip exactly.
 No mathematics here: the plant is :class:`eh_plant_sim.core.SimulationPlant`.
@@ -29,6 +38,7 @@ from typing import Any
 import rclpy
 import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
@@ -79,6 +89,7 @@ class PlantSimNode(Node):
         self._publish_spool_velocity: bool = p["publish_spool_velocity"]
         self._rejections = RejectionCounter()
         self.done = False
+        self.failed = False
         self._messages = (JointState(), FluidPressure(), JointState(), Clock())
 
         self._u = 0.0
@@ -101,11 +112,25 @@ class PlantSimNode(Node):
         )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
+        self._flush_timeout = float(p["flush_timeout_s"])
+        self._contract_pubs = [self._pub_piston, self._pub_pressure, self._pub_spool]
+        self._started = self.mode != "lockstep"
         if self.mode == "lockstep":
             self._pub_clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
+            self._contract_pubs.append(self._pub_clock)
             self._progress_at_check = -1
             self.create_timer(p["resend_period_s"], self._resend_if_stuck, clock=clock)
-            self._publish_sample()
+            self._required = [
+                (self._pub_piston, int(p["min_subscribers.joint_states"])),
+                (self._pub_pressure, int(p["min_subscribers.load_pressure"])),
+                (self._pub_spool, int(p["min_subscribers.spool"])),
+                (self._pub_clock, int(p["min_subscribers.clock"])),
+            ]
+            self._settle = float(p["settle_s"])
+            self._startup_timeout = float(p["startup_timeout_s"])
+            self._wait_begin = time.monotonic()
+            self._matched_at: float | None = None
+            self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
         else:
             # Plant time stays 0-based (the load M(t) starts at 0); stamps are steady-clock.
             self._start_ns = time.monotonic_ns()
@@ -148,7 +173,30 @@ class PlantSimNode(Node):
             ),
             "friction_scale": (1.0, descriptor("factor on the friction force [-]", low=0.0, high=100.0)),
             "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+            "settle_s": (
+                0.4,
+                descriptor("lockstep: wait this long after the subscribers matched [s]", low=0.0, high=10.0),
+            ),
+            "startup_timeout_s": (
+                30.0,
+                descriptor("lockstep: give up when the subscribers did not match in this time [s]", low=0.1),
+            ),
+            "flush_timeout_s": (
+                1.0,
+                descriptor("at exit: wait this long for the last samples to be acknowledged [s]", low=0.0),
+            ),
         }
+        for topic in ("joint_states", "load_pressure", "spool", "clock"):
+            specs[f"min_subscribers.{topic}"] = (
+                1,
+                descriptor(
+                    f"lockstep: matched subscriptions of {topic} before the first step",
+                    low=0,
+                    high=100,
+                    integer=True,
+                    read_only=True,
+                ),
+            )
         values: dict[str, Any] = {}
         for name, (default, desc) in specs.items():
             values[name] = self.declare_parameter(name, default, desc).value
@@ -219,8 +267,39 @@ class PlantSimNode(Node):
             return
         self._publish_sample()
 
+    def _start_when_matched(self) -> None:
+        """Lockstep: publish the first sample once every publisher has its subscribers (+ settle)."""
+        now = time.monotonic()
+        missing = [
+            f"{pub.topic_name} {pub.get_subscription_count()}/{need}"
+            for pub, need in self._required
+            if pub.get_subscription_count() < need
+        ]
+        if missing:
+            self._matched_at = None
+            if now - self._wait_begin > self._startup_timeout:
+                self.get_logger().error(
+                    f"gave up after {self._startup_timeout:g} s waiting for subscribers: {', '.join(missing)}"
+                )
+                self._start_timer.cancel()
+                self.failed = self.done = True
+                return
+            self.get_logger().info(
+                f"waiting for subscribers: {', '.join(missing)}", throttle_duration_sec=1.0
+            )
+            return
+        if self._matched_at is None:
+            self._matched_at = now
+        # The publisher side matched; give the subscribers' side time to match this writer too.
+        if now - self._matched_at < self._settle:
+            return
+        self._start_timer.cancel()
+        self._started = True
+        self.get_logger().info(f"subscribers matched after {now - self._wait_begin:.2f} s; starting")
+        self._publish_sample()
+
     def _resend_if_stuck(self) -> None:
-        if self.done:
+        if self.done or not self._started:
             return
         if self._steps == self._progress_at_check:
             self._resends += 1
@@ -240,6 +319,15 @@ class PlantSimNode(Node):
         if behind > 100:
             self._start_ns += (behind - 100) * self._period_ns
         self._publish_sample()
+
+    def destroy_node(self) -> None:
+        """Wait (bounded) until the reliable subscribers acknowledged the last samples, then destroy."""
+        end = time.monotonic() + self._flush_timeout
+        for pub in self._contract_pubs:
+            left = max(0.0, end - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=round(left * 1e9))):
+                self.get_logger().warning(f"{pub.topic_name}: last samples not acknowledged in time")
+        super().destroy_node()
 
     # --- diagnostics --------------------------------------------------------------------------
 
@@ -276,6 +364,8 @@ def main(args: list[str] | None = None) -> None:
         sys.exit(2)
     executor = make_executor(str(node.get_parameter("executor").value))
     spin_until(node, executor, lambda: node.done)
+    if node.failed:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -13,8 +13,15 @@ engages from, and in lockstep mode to ``/clock``.
   re-plugged), the reference engages again from the current position, so
   the controller resumes with a small error instead of a jump.
 - ``lockstep``: one sample ref(t_k) for every /clock t_k (a repeated /clock
-  gets the same sample again: the generator is a function of t).
+  gets the same sample again: the generator is a function of t). The first
+  sample goes out only when ``reference`` has ``min_subscribers`` matched
+  subscriptions (the bringup counts the recorder in) plus ``settle_s``; until
+  then the newest /clock is held (the simulator re-sends it). After
+  ``startup_timeout_s`` the node gives up with an error (exit status 1).
 - ``realtime``: a 1 kHz steady-clock timer samples ref(now).
+
+Before the node is destroyed (SIGINT) it waits up to ``flush_timeout_s``
+for the reliable subscribers (the recorder) to acknowledge the last samples.
 
 No mathematics here: the generator is :mod:`eh_reference.core`.
 """
@@ -28,6 +35,7 @@ from typing import Any
 import rclpy
 import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
@@ -81,6 +89,8 @@ class ReferenceNode(Node):
         self._pending_engage = True
         self._pending_clock: float | None = None
         self._message = JointState()
+        self.failed = False
+        self._flush_timeout = float(p["flush_timeout_s"])
 
         ns = p["namespace"]
         self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
@@ -88,8 +98,15 @@ class ReferenceNode(Node):
         self.create_subscription(JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS)
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
+        self._started = self.mode != "lockstep"
         if self.mode == "lockstep":
             self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, CLOCK_QOS)
+            self._min_subscribers = int(p["min_subscribers"])
+            self._settle = float(p["settle_s"])
+            self._startup_timeout = float(p["startup_timeout_s"])
+            self._wait_begin = time.monotonic()
+            self._matched_at: float | None = None
+            self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
         else:
             self.create_timer(1.0 / p["rate_hz"], self._on_timer, clock=clock)
         self.get_logger().info(f"mode={self.mode} kind={config.kind} blend={config.blend_time:g} s")
@@ -123,6 +140,28 @@ class ReferenceNode(Node):
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
             "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+            "min_subscribers": (
+                1,
+                descriptor(
+                    "lockstep: matched subscriptions of reference before the first sample",
+                    low=0,
+                    high=100,
+                    integer=True,
+                    read_only=True,
+                ),
+            ),
+            "settle_s": (
+                0.4,
+                descriptor("lockstep: wait this long after the subscribers matched [s]", low=0.0, high=10.0),
+            ),
+            "startup_timeout_s": (
+                30.0,
+                descriptor("lockstep: give up when the subscribers did not match in this time [s]", low=0.1),
+            ),
+            "flush_timeout_s": (
+                1.0,
+                descriptor("at exit: wait this long for the last samples to be acknowledged [s]", low=0.0),
+            ),
         }
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         if values["mode"] not in MODES:
@@ -142,9 +181,42 @@ class ReferenceNode(Node):
         self._latest_stamp = parsed.stamp
         if self.mode == "lockstep" and self._generator is None:
             self._engage(parsed.stamp)
-            if self._pending_clock is not None:
-                self._publish(self._pending_clock)
-                self._pending_clock = None
+            self._publish_pending()
+
+    def _publish_pending(self) -> None:
+        """Lockstep: answer the held /clock once engaged and the subscribers matched."""
+        if self._started and self._generator is not None and self._pending_clock is not None:
+            self._publish(self._pending_clock)
+            self._pending_clock = None
+
+    def _start_when_matched(self) -> None:
+        """Lockstep: allow publishing once ``reference`` has its subscribers (+ settle)."""
+        now = time.monotonic()
+        count = self._pub.get_subscription_count()
+        if count < self._min_subscribers:
+            self._matched_at = None
+            if now - self._wait_begin > self._startup_timeout:
+                self.get_logger().error(
+                    f"gave up after {self._startup_timeout:g} s waiting for subscribers: "
+                    f"{self._pub.topic_name} {count}/{self._min_subscribers}"
+                )
+                self._start_timer.cancel()
+                self.failed = True
+                return
+            self.get_logger().info(
+                f"waiting for subscribers: {self._pub.topic_name} {count}/{self._min_subscribers}",
+                throttle_duration_sec=1.0,
+            )
+            return
+        if self._matched_at is None:
+            self._matched_at = now
+        # The publisher side matched; give the subscribers' side time to match this writer too.
+        if now - self._matched_at < self._settle:
+            return
+        self._start_timer.cancel()
+        self._started = True
+        self.get_logger().info(f"subscribers matched after {now - self._wait_begin:.2f} s")
+        self._publish_pending()
 
     def _engage(self, start_time: float) -> None:
         assert self._latest_position is not None
@@ -165,7 +237,7 @@ class ReferenceNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         t = conv.stamp_to_seconds(msg.clock)
-        if self._generator is None:
+        if self._generator is None or not self._started:
             self._pending_clock = t
             return
         self._publish(t)
@@ -177,6 +249,12 @@ class ReferenceNode(Node):
         if self._pending_engage:
             self._engage(now)
         self._publish(now)
+
+    def destroy_node(self) -> None:
+        """Wait (bounded) until the reliable subscribers acknowledged the last samples, then destroy."""
+        if not self._pub.wait_for_all_acked(Duration(nanoseconds=round(self._flush_timeout * 1e9))):
+            self.get_logger().warning(f"{self._pub.topic_name}: last samples not acknowledged in time")
+        super().destroy_node()
 
     def _publish_diagnostics(self) -> None:
         recent, values = self._rejections.window()
@@ -209,7 +287,9 @@ def main(args: list[str] | None = None) -> None:
         print(f"reference_node: {err}", file=sys.stderr)
         rclpy.utilities.try_shutdown()
         sys.exit(2)
-    spin_until(node, make_executor(str(node.get_parameter("executor").value)), lambda: False)
+    spin_until(node, make_executor(str(node.get_parameter("executor").value)), lambda: node.failed)
+    if node.failed:
+        sys.exit(1)
 
 
 if __name__ == "__main__":
