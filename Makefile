@@ -28,6 +28,7 @@ venv: $(STAMP)
 
 $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check "$$(grep '^pip==' requirements.txt)"
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
 	    $(foreach p,$(PACKAGES),-e src/$(p))
