@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import csv
 import math
-import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -54,7 +53,6 @@ from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_controller.core.base import SAFE_COMMAND, Controller
@@ -67,9 +65,9 @@ from eh_msgs_py.executors import (
     GC_MODES,
     SHUTDOWN,
     apply_process_tuning,
-    install_shutdown_signals,
     make_executor,
     spin_until,
+    start_node,
     steady_clock,
     steady_now,
 )
@@ -554,16 +552,7 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``controller_node`` (``ros2 run eh_controller controller_node``)."""
-    # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
-    # last callback instead of under it.
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    install_shutdown_signals()
-    try:
-        node = ControllerNode()
-    except ParameterError as err:
-        print(f"controller_node: {err}", file=sys.stderr)
-        rclpy.utilities.try_shutdown()
-        sys.exit(2)
+    node = start_node(ControllerNode, "controller_node", args)
     executor = make_executor(str(node.get_parameter("executor").value))
     try:
         if node.mode == "realtime" and node.timing == "loop":

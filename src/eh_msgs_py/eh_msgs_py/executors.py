@@ -18,9 +18,11 @@ from __future__ import annotations
 import gc
 import os
 import signal
+import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import rclpy
 import rclpy.utilities
@@ -28,6 +30,11 @@ from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from eh_msgs_py.params import ParameterError
+
+NodeT = TypeVar("NodeT", bound=Node)
 
 EXECUTORS = ("events", "single")
 GC_MODES = ("default", "freeze", "disable")
@@ -50,6 +57,26 @@ def install_shutdown_signals() -> None:
     """
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
+
+
+def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] | None = None) -> NodeT:
+    """rclpy.init with the project's signal handling, then construct the node.
+
+    rclpy's own SIGINT handler is off: SIGINT/SIGTERM only set
+    :data:`SHUTDOWN`, so shutdown happens after the last callback instead of
+    under it. A :class:`ParameterError` from the node's parameters is a user
+    error: one line ``program: reason`` on stderr and exit status 2.
+    """
+    rclpy.init(
+        args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
+    )
+    install_shutdown_signals()
+    try:
+        return factory()
+    except ParameterError as err:
+        print(f"{program}: {err}", file=sys.stderr)
+        rclpy.utilities.try_shutdown()
+        sys.exit(2)
 
 
 def steady_clock() -> Clock:

@@ -35,19 +35,16 @@ import sys
 import time
 from typing import Any
 
-import rclpy
-import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
-from eh_msgs_py.executors import EXECUTORS, install_shutdown_signals, make_executor, spin_until, steady_clock
+from eh_msgs_py.executors import EXECUTORS, make_executor, spin_until, start_node, steady_clock
 from eh_msgs_py.params import ParameterError, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.validation import RejectionCounter, declare_dataclass, descriptor
@@ -352,16 +349,7 @@ class PlantSimNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``plant_sim_node`` (``ros2 run eh_plant_sim plant_sim_node``)."""
-    # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
-    # last callback instead of under it.
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    install_shutdown_signals()
-    try:
-        node = PlantSimNode()
-    except ParameterError as err:
-        print(f"plant_sim_node: {err}", file=sys.stderr)
-        rclpy.utilities.try_shutdown()
-        sys.exit(2)
+    node = start_node(PlantSimNode, "plant_sim_node", args)
     executor = make_executor(str(node.get_parameter("executor").value))
     spin_until(node, executor, lambda: node.done)
     if node.failed:

@@ -32,12 +32,9 @@ import sys
 import time
 from typing import Any
 
-import rclpy
-import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -47,9 +44,9 @@ from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
 from eh_msgs_py.executors import (
     EXECUTORS,
-    install_shutdown_signals,
     make_executor,
     spin_until,
+    start_node,
     steady_clock,
     steady_now,
 )
@@ -277,16 +274,7 @@ class ReferenceNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``reference_node`` (``ros2 run eh_reference reference_node``)."""
-    # SIGINT raises KeyboardInterrupt (caught by the spin loop), so shutdown happens after the
-    # last callback instead of under it.
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    install_shutdown_signals()
-    try:
-        node = ReferenceNode()
-    except ParameterError as err:
-        print(f"reference_node: {err}", file=sys.stderr)
-        rclpy.utilities.try_shutdown()
-        sys.exit(2)
+    node = start_node(ReferenceNode, "reference_node", args)
     spin_until(node, make_executor(str(node.get_parameter("executor").value)), lambda: node.failed)
     if node.failed:
         sys.exit(1)
