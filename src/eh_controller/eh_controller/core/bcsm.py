@@ -37,6 +37,7 @@ measure the difference.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from types import ModuleType
 
 import numpy as np
@@ -53,6 +54,45 @@ def kernels() -> ModuleType:
     from eh_controller.core import _kernels as compiled  # noqa: PLC0415 - defer the numba import
 
     return compiled
+
+
+KernelStep = Callable[..., tuple[float, int]]
+"""A compiled law: (config, state, x1..x4, r..r4) -> (u, status) with the kernels' status codes."""
+
+
+def run_kernel_step(
+    step: KernelStep,
+    config: np.ndarray,
+    state: np.ndarray,
+    measurement: Measurement,
+    reference: ReferenceSample,
+) -> ControlOutput:
+    """Call a compiled law on one sample and turn its status code into a :class:`ControlOutput`.
+
+    Status codes (``_kernels``): 0 OK, 1 SATURATED, 2 BAD_INPUT, 3 BAD_OUTPUT.
+    """
+    u, status = step(
+        config,
+        state,
+        measurement.piston_position,
+        measurement.piston_velocity,
+        measurement.load_pressure,
+        measurement.spool_position,
+        reference.r,
+        reference.r_d1,
+        reference.r_d2,
+        reference.r_d3,
+        reference.r_d4,
+    )
+    if status == 0:
+        return ControlOutput(u)
+    if status == 1:
+        return ControlOutput(u, saturated=True)
+    if status == 2:
+        return ControlOutput(SAFE_COMMAND, ok=False, reason=nonfinite_reason(measurement, reference))
+    return ControlOutput(
+        SAFE_COMMAND, ok=False, reason="the law gave a non-finite value (check the design model)"
+    )
 
 
 def nonfinite_reason(measurement: Measurement, reference: ReferenceSample) -> str:
@@ -173,25 +213,4 @@ class BcsmController:
 
     def step(self, measurement: Measurement, reference: ReferenceSample) -> ControlOutput:
         """One period of the law: z1..z4, the discrete control on z4, the bound, the observer."""
-        u, status = self._step(
-            self._c,
-            self._s,
-            measurement.piston_position,
-            measurement.piston_velocity,
-            measurement.load_pressure,
-            measurement.spool_position,
-            reference.r,
-            reference.r_d1,
-            reference.r_d2,
-            reference.r_d3,
-            reference.r_d4,
-        )
-        if status == 0:
-            return ControlOutput(u)
-        if status == 1:
-            return ControlOutput(u, saturated=True)
-        if status == 2:
-            return ControlOutput(SAFE_COMMAND, ok=False, reason=nonfinite_reason(measurement, reference))
-        return ControlOutput(
-            SAFE_COMMAND, ok=False, reason="the law gave a non-finite value (check the design model)"
-        )
+        return run_kernel_step(self._step, self._c, self._s, measurement, reference)

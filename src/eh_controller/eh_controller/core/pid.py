@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 
-from eh_controller.core.base import SAFE_COMMAND, ControlOutput
-from eh_controller.core.bcsm import kernels, nonfinite_reason
+from eh_controller.core.base import ControlOutput
+from eh_controller.core.bcsm import kernels, run_kernel_step
 from eh_controller.core.config import PidConfig
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.samples import Measurement, ReferenceSample
@@ -62,21 +62,4 @@ class PidController:
 
     def step(self, measurement: Measurement, reference: ReferenceSample) -> ControlOutput:
         """One period: the PID law with feedforward, bounded."""
-        u, status = self._step(
-            self._c,
-            self._s,
-            measurement.piston_position,
-            measurement.piston_velocity,
-            measurement.load_pressure,
-            measurement.spool_position,
-            reference.r,
-            reference.r_d1,
-            reference.r_d2,
-            reference.r_d3,
-            reference.r_d4,
-        )
-        if status == 0:
-            return ControlOutput(u)
-        if status == 1:
-            return ControlOutput(u, saturated=True)
-        return ControlOutput(SAFE_COMMAND, ok=False, reason=nonfinite_reason(measurement, reference))
+        return run_kernel_step(self._step, self._c, self._s, measurement, reference)
