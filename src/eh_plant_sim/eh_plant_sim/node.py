@@ -44,7 +44,14 @@ from sensor_msgs.msg import FluidPressure, JointState
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
-from eh_msgs_py.executors import EXECUTORS, make_executor, spin_until, start_node, steady_clock
+from eh_msgs_py.executors import (
+    EXECUTORS,
+    SubscriberGate,
+    make_executor,
+    spin_until,
+    start_node,
+    steady_clock,
+)
 from eh_msgs_py.params import ParameterError, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.validation import RejectionCounter, declare_dataclass, descriptor
@@ -117,16 +124,16 @@ class PlantSimNode(Node):
             self._contract_pubs.append(self._pub_clock)
             self._progress_at_check = -1
             self.create_timer(p["resend_period_s"], self._resend_if_stuck, clock=clock)
-            self._required = [
-                (self._pub_piston, int(p["min_subscribers.joint_states"])),
-                (self._pub_pressure, int(p["min_subscribers.load_pressure"])),
-                (self._pub_spool, int(p["min_subscribers.spool"])),
-                (self._pub_clock, int(p["min_subscribers.clock"])),
-            ]
-            self._settle = float(p["settle_s"])
-            self._startup_timeout = float(p["startup_timeout_s"])
-            self._wait_begin = time.monotonic()
-            self._matched_at: float | None = None
+            self._gate = SubscriberGate(
+                [
+                    (self._pub_piston, int(p["min_subscribers.joint_states"])),
+                    (self._pub_pressure, int(p["min_subscribers.load_pressure"])),
+                    (self._pub_spool, int(p["min_subscribers.spool"])),
+                    (self._pub_clock, int(p["min_subscribers.clock"])),
+                ],
+                settle_s=float(p["settle_s"]),
+                timeout_s=float(p["startup_timeout_s"]),
+            )
             self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
         else:
             # Plant time stays 0-based (the load M(t) starts at 0); stamps are steady-clock.
@@ -266,33 +273,14 @@ class PlantSimNode(Node):
 
     def _start_when_matched(self) -> None:
         """Lockstep: publish the first sample once every publisher has its subscribers (+ settle)."""
-        now = time.monotonic()
-        missing = [
-            f"{pub.topic_name} {pub.get_subscription_count()}/{need}"
-            for pub, need in self._required
-            if pub.get_subscription_count() < need
-        ]
-        if missing:
-            self._matched_at = None
-            if now - self._wait_begin > self._startup_timeout:
-                self.get_logger().error(
-                    f"gave up after {self._startup_timeout:g} s waiting for subscribers: {', '.join(missing)}"
-                )
-                self._start_timer.cancel()
-                self.failed = self.done = True
-                return
-            self.get_logger().info(
-                f"waiting for subscribers: {', '.join(missing)}", throttle_duration_sec=1.0
-            )
-            return
-        if self._matched_at is None:
-            self._matched_at = now
-        # The publisher side matched; give the subscribers' side time to match this writer too.
-        if now - self._matched_at < self._settle:
+        state = self._gate.poll(self.get_logger())
+        if state == SubscriberGate.WAIT:
             return
         self._start_timer.cancel()
+        if state == SubscriberGate.TIMED_OUT:
+            self.failed = self.done = True
+            return
         self._started = True
-        self.get_logger().info(f"subscribers matched after {now - self._wait_begin:.2f} s; starting")
         self._publish_sample()
 
     def _resend_if_stuck(self) -> None:

@@ -44,6 +44,7 @@ from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
 from eh_msgs_py.executors import (
     EXECUTORS,
+    SubscriberGate,
     make_executor,
     spin_until,
     start_node,
@@ -98,11 +99,11 @@ class ReferenceNode(Node):
         self._started = self.mode != "lockstep"
         if self.mode == "lockstep":
             self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, CLOCK_QOS)
-            self._min_subscribers = int(p["min_subscribers"])
-            self._settle = float(p["settle_s"])
-            self._startup_timeout = float(p["startup_timeout_s"])
-            self._wait_begin = time.monotonic()
-            self._matched_at: float | None = None
+            self._gate = SubscriberGate(
+                [(self._pub, int(p["min_subscribers"]))],
+                settle_s=float(p["settle_s"]),
+                timeout_s=float(p["startup_timeout_s"]),
+            )
             self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
         else:
             self.create_timer(1.0 / p["rate_hz"], self._on_timer, clock=clock)
@@ -188,31 +189,15 @@ class ReferenceNode(Node):
 
     def _start_when_matched(self) -> None:
         """Lockstep: allow publishing once ``reference`` has its subscribers (+ settle)."""
-        now = time.monotonic()
-        count = self._pub.get_subscription_count()
-        if count < self._min_subscribers:
-            self._matched_at = None
-            if now - self._wait_begin > self._startup_timeout:
-                self.get_logger().error(
-                    f"gave up after {self._startup_timeout:g} s waiting for subscribers: "
-                    f"{self._pub.topic_name} {count}/{self._min_subscribers}"
-                )
-                self._start_timer.cancel()
-                self.failed = True
-                return
-            self.get_logger().info(
-                f"waiting for subscribers: {self._pub.topic_name} {count}/{self._min_subscribers}",
-                throttle_duration_sec=1.0,
-            )
-            return
-        if self._matched_at is None:
-            self._matched_at = now
-        # The publisher side matched; give the subscribers' side time to match this writer too.
-        if now - self._matched_at < self._settle:
+        state = self._gate.poll(self.get_logger())
+        if state == SubscriberGate.WAIT:
             return
         self._start_timer.cancel()
+        if state == SubscriberGate.TIMED_OUT:
+            self.failed = True
+            return
         self._started = True
-        self.get_logger().info(f"subscribers matched after {now - self._wait_begin:.2f} s")
+        # Answer a /clock that arrived while waiting.
         self._publish_pending()
 
     def _engage(self, start_time: float) -> None:
