@@ -9,9 +9,11 @@ the next valid message.
 One code path, :meth:`ControllerNode.control_step`, computes a command;
 what calls it depends on the mode:
 
-- ``lockstep``: event-driven. When the piston, pressure, spool and reference
-  samples all carry the same stamp t_k (newer than the last command), the
-  step runs for t_k and the command is stamped t_k. A repeated sample for an
+- ``lockstep``: event-driven. When the piston, pressure and spool samples
+  carry the same stamp t_k (newer than the last command) and a reference
+  sample stamped t_k has arrived (the reference node sends it ahead, one
+  step early by default, so the last few are kept by stamp), the step runs
+  for t_k and the command is stamped t_k. A repeated sample for an
   already answered t_k (the simulator re-sending during discovery) gets the
   same command again; the law is not stepped twice.
 - ``realtime``: a steady-clock tick at ``control_rate_hz`` uses the newest
@@ -87,6 +89,8 @@ LOG_COLUMNS = ("t", "r", "x1", "x2", "x3", "x4", "u", "ok")
 """Columns of the per-tick CSV log (``log_path``): time [s], r [m], x1..x4 (SI), u [-], ok (1/0)."""
 
 _INPUTS = ("joint_states", "load_pressure", "spool", "reference")
+_REFERENCE_BUFFER = 128
+"""Lockstep: how many reference samples (by stamp) are kept for steps still to come."""
 
 
 def _stamp_ns(seconds: float) -> int:
@@ -143,6 +147,8 @@ class ControllerNode(Node):
         self._pressure: conv.PressureSample | None = None
         self._spool: conv.SpoolSample | None = None
         self._reference: ReferenceSample | None = None
+        # Lockstep: references by stamp [ns], the newest few (they may arrive before their step).
+        self._references: dict[int, ReferenceSample] = {}
         self._invalid: dict[str, conv.Rejection] = {}
         self._arrival = dict.fromkeys(_INPUTS, 0.0)
         self._rejections = RejectionCounter()
@@ -337,7 +343,12 @@ class ControllerNode(Node):
         parsed = conv.parse_reference(msg, self._limits, self._window())
         if self._accept("reference", parsed):
             assert isinstance(parsed, ReferenceSample)
-            self._reference = parsed
+            if self.mode == "lockstep":
+                self._references[_stamp_ns(parsed.stamp)] = parsed
+                while len(self._references) > _REFERENCE_BUFFER:
+                    del self._references[next(iter(self._references))]
+            else:
+                self._reference = parsed
             self._lockstep_try()
 
     def _lockstep_try(self, repeat_of: int | None = None) -> None:
@@ -346,19 +357,12 @@ class ControllerNode(Node):
         if repeat_of is not None and repeat_of == self._last_command_ns and self._last_command is not None:
             self._pub_cmd.publish(conv.command_msg(self._last_command))
             return
-        if self._piston is None or self._pressure is None or self._spool is None or self._reference is None:
+        if self._piston is None or self._pressure is None or self._spool is None:
             return
-        assert self._piston is not None
-        assert self._pressure is not None
-        assert self._spool is not None
-        assert self._reference is not None
         t_ns = _stamp_ns(self._piston.stamp)
-        same = (
-            _stamp_ns(self._pressure.stamp) == t_ns
-            and _stamp_ns(self._spool.stamp) == t_ns
-            and _stamp_ns(self._reference.stamp) == t_ns
-        )
-        if same and t_ns > self._last_command_ns:
+        same = _stamp_ns(self._pressure.stamp) == t_ns and _stamp_ns(self._spool.stamp) == t_ns
+        if same and t_ns > self._last_command_ns and t_ns in self._references:
+            self._reference = self._references[t_ns]
             self.control_step(self._piston.stamp)
 
     # --- the control step ---------------------------------------------------------------------

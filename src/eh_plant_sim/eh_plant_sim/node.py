@@ -281,6 +281,8 @@ class PlantSimNode(Node):
             self.failed = self.done = True
             return
         self._started = True
+        # The throughput figure counts from the first step, not from process start-up.
+        self._wall_start = time.monotonic()
         self._publish_sample()
 
     def _resend_if_stuck(self) -> None:

@@ -12,11 +12,20 @@ engages from, and in lockstep mode to ``/clock``.
   ``reengage_after_s`` and then resumes (a driver restarted, a cable
   re-plugged), the reference engages again from the current position, so
   the controller resumes with a small error instead of a jump.
-- ``lockstep``: one sample ref(t_k) for every /clock t_k (a repeated /clock
-  gets the same sample again: the generator is a function of t). The first
+- ``lockstep``: for every /clock t_k the samples ref(t_k) ..
+  ref(t_k + L/rate_hz) that were not sent yet, L = ``lookahead_steps``
+  (a repeated /clock gets them all again: the generator is a function of t).
+  With L = 1 the sample for the next step is already at the controller when
+  the simulator publishes that step, so the reference is off the loop's
+  critical path (simulator -> controller -> simulator: two DDS hops per step
+  instead of three). The controller picks the sample by stamp; if
+  ``rate_hz`` differs from the simulator's rate, the look-ahead samples are
+  just not used and ref(t_k) still answers t_k. The first
   sample goes out only when ``reference`` has ``min_subscribers`` matched
   subscriptions (the bringup counts the recorder in) plus ``settle_s``; until
-  then the newest /clock is held (the simulator re-sends it). After
+  then the newest /clock is held (the simulator re-sends it). Once engaged
+  the node stops listening to ``joint_states`` (lockstep never re-engages).
+  After
   ``startup_timeout_s`` the node gives up with an error (exit status 1).
 - ``realtime``: a 1 kHz steady-clock timer samples ref(now).
 
@@ -30,6 +39,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -85,15 +95,21 @@ class ReferenceNode(Node):
         self._latest_stamp = 0.0
         self._last_piston_wall = -1.0
         self._pending_engage = True
-        self._pending_clock: float | None = None
+        self._pending_clock: int | None = None
         self._message = JointState()
+        self._lookahead = int(p["lookahead_steps"])
+        self._period_ns = round(1e9 / float(p["rate_hz"]))
+        self._sent_ns: deque[int] = deque(maxlen=self._lookahead + 4)
+        self._last_clock_ns = -1
         self.failed = False
         self._flush_timeout = float(p["flush_timeout_s"])
 
         ns = p["namespace"]
         self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS)
+        self._sub_piston = self.create_subscription(
+            JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS
+        )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
         self._started = self.mode != "lockstep"
@@ -130,7 +146,22 @@ class ReferenceNode(Node):
             ),
             "rate_hz": (
                 topics.CONTROL_RATE_HZ,
-                descriptor("realtime: publication rate [Hz]", low=1.0, high=10000.0, read_only=True),
+                descriptor(
+                    "realtime: publication rate; lockstep: step of the look-ahead samples [Hz]",
+                    low=1.0,
+                    high=10000.0,
+                    read_only=True,
+                ),
+            ),
+            "lookahead_steps": (
+                1,
+                descriptor(
+                    "lockstep: also publish the samples of this many next steps (0: answer t_k only)",
+                    low=0,
+                    high=100,
+                    integer=True,
+                    read_only=True,
+                ),
             ),
             "reengage_after_s": (
                 0.2,
@@ -180,11 +211,13 @@ class ReferenceNode(Node):
         if self.mode == "lockstep" and self._generator is None:
             self._engage(parsed.stamp)
             self._publish_pending()
+            # Lockstep never re-engages: one message per step less to take from DDS.
+            self.destroy_subscription(self._sub_piston)
 
     def _publish_pending(self) -> None:
         """Lockstep: answer the held /clock once engaged and the subscribers matched."""
         if self._started and self._generator is not None and self._pending_clock is not None:
-            self._publish(self._pending_clock)
+            self._answer_clock(self._pending_clock)
             self._pending_clock = None
 
     def _start_when_matched(self) -> None:
@@ -217,12 +250,23 @@ class ReferenceNode(Node):
         self._pub.publish(conv.reference_msg(self._generator.sample(t), self._message))
         self._published += 1
 
+    def _answer_clock(self, t_ns: int) -> None:
+        """Lockstep: ref(t_k) .. ref(t_k + L periods), each once; all again for a repeated /clock."""
+        repeated = t_ns == self._last_clock_ns
+        self._last_clock_ns = t_ns
+        for j in range(self._lookahead + 1):
+            stamp_ns = t_ns + j * self._period_ns
+            if repeated or stamp_ns not in self._sent_ns:
+                self._publish(stamp_ns * 1e-9)
+                if stamp_ns not in self._sent_ns:
+                    self._sent_ns.append(stamp_ns)
+
     def _on_clock(self, msg: Clock) -> None:
-        t = conv.stamp_to_seconds(msg.clock)
+        t_ns = int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
         if self._generator is None or not self._started:
-            self._pending_clock = t
+            self._pending_clock = t_ns
             return
-        self._publish(t)
+        self._answer_clock(t_ns)
 
     def _on_timer(self) -> None:
         if self._latest_position is None:
