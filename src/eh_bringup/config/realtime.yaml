@@ -9,6 +9,7 @@ plant_sim_node:
     command_timeout_s: 0.1           # [s] valve centred (u = 0) after this long without command
     diagnostics_period_s: 0.1        # [s]
     publish_spool_velocity: true
+    cpus: ""                         # CPU affinity of all threads, e.g. "0" (empty: leave alone)
     load_enabled: true               # external load M(t) = 1500 + 240 sin(12 t) N (Sec. IV)
     friction_enabled: true           # Fr(x2) of eq. (46)
     load_scale: 1.0
@@ -24,6 +25,7 @@ reference_node:
     reengage_after_s: 0.2            # [s] re-engage from the current position after a data gap
     diagnostics_period_s: 0.1
     executor: events
+    cpus: ""                         # e.g. "0": off the controller's CPU
 controller_node:
   ros__parameters:
     mode: realtime
@@ -39,9 +41,11 @@ controller_node:
     max_stamp_age_s: 1.0             # [s]
     diagnostics_period_s: 0.1        # [s]
     timing: loop                     # own deadline loop with a busy tail (measured best: make bench)
+    busy_tail_s: 0.0002              # [s] busy wait before each deadline
     executor: events
     gc_mode: freeze
     fifo_priority: 0                 # SCHED_FIFO priority if permitted (0: off); try 50 on the rig, see README
+    cpus: ""                         # e.g. "1": a CPU of its own (the others elsewhere), see README
 recorder_node:
   ros__parameters:
     namespace: /eh

@@ -18,8 +18,8 @@ what calls it depends on the mode:
   same command again; the law is not stepped twice.
 - ``realtime``: a steady-clock tick at ``control_rate_hz`` uses the newest
   samples. ``timing = timer`` uses an rclpy timer; ``timing = loop`` runs
-  a dedicated deadline loop (executor work until shortly before the
-  deadline, then a short busy wait), see :func:`run_deadline_loop`.
+  a dedicated deadline loop (message handling until ``busy_tail_s`` before
+  the deadline, then a busy wait), see :func:`run_deadline_loop`.
 
 Watchdog: a missing, invalid or stale (older than ``stale_timeout_s``)
 sample, or a law that reports a non-finite step, makes the tick publish the
@@ -68,6 +68,8 @@ from eh_msgs_py.executors import (
     SHUTDOWN,
     apply_process_tuning,
     make_executor,
+    parse_cpus,
+    set_cpu_affinity,
     spin_until,
     start_node,
     steady_clock,
@@ -176,11 +178,18 @@ class ControllerNode(Node):
         self.create_subscription(JointState, topics.SPOOL.resolve(ns), self._on_spool, CONTROL_QOS)
         self.create_subscription(JointState, topics.REFERENCE.resolve(ns), self._on_reference, CONTROL_QOS)
         clock = steady_clock()
-        self.create_timer(p["diagnostics_period_s"], self.publish_diagnostics, clock=clock)
+        self._diagnostics_period = float(p["diagnostics_period_s"])
+        self._next_diagnostics = 0.0
+        # Publishing /diagnostics costs about 0.4 ms of Python; a timer would fire at a random phase
+        # and delay the tick behind it, so the deadline loop does it right after a tick instead.
+        if not (self.mode == "realtime" and self.timing == "loop"):
+            self.create_timer(self._diagnostics_period, self.publish_diagnostics, clock=clock)
         if self.mode == "realtime" and self.timing == "timer":
             self.create_timer(self.period, self.realtime_tick, clock=clock)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         notes = apply_process_tuning(p["gc_mode"], p["fifo_priority"])
+        if affinity := set_cpu_affinity(p["cpus"]):
+            notes.append(affinity)
         self.get_logger().info(
             f"mode={self.mode} timing={self.timing} law={self._kind}/{self._preset} "
             f"rate={1.0 / self.period:g} Hz stale_timeout={self._stale_timeout:g} s "
@@ -245,6 +254,21 @@ class ControllerNode(Node):
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
             "timing": ("timer", descriptor("realtime tick source", choices=TIMINGS, read_only=True)),
             "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+            "cpus": (
+                "",
+                descriptor(
+                    "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)", read_only=True
+                ),
+            ),
+            "busy_tail_s": (
+                2e-4,
+                descriptor(
+                    "timing loop: busy-wait this long before each deadline [s]",
+                    low=0.0,
+                    high=9e-4,
+                    read_only=True,
+                ),
+            ),
             "gc_mode": ("freeze", descriptor("Python GC during the run", choices=GC_MODES, read_only=True)),
             "fifo_priority": (
                 0,
@@ -263,6 +287,12 @@ class ControllerNode(Node):
         ):
             if values[name] not in choices:
                 raise ParameterError(f"{name}: {values[name]!r} is not one of {', '.join(choices)}")
+        try:
+            parse_cpus(values["cpus"])
+        except ValueError as err:
+            raise ParameterError(str(err)) from None
+        if values["busy_tail_s"] * values["control_rate_hz"] >= 0.9:
+            raise ParameterError("busy_tail_s: must be below 0.9 control periods")
         if values["stale_timeout_s"] >= values["max_stamp_age_s"]:
             raise ParameterError("stale_timeout_s: must be below max_stamp_age_s")
         return values
@@ -489,6 +519,13 @@ class ControllerNode(Node):
 
     # --- diagnostics --------------------------------------------------------------------------
 
+    def after_tick(self) -> None:
+        """Deadline loop: the /diagnostics report when due, in the slack right after a tick."""
+        now = time.monotonic()
+        if now >= self._next_diagnostics:
+            self._next_diagnostics = now + self._diagnostics_period
+            self.publish_diagnostics()
+
     def publish_diagnostics(self) -> None:
         """One /diagnostics report: watchdog state and the loop statistics of the window."""
         recent, rejected = self._rejections.window()
@@ -518,14 +555,18 @@ class ControllerNode(Node):
         self._pub_diag.publish(diag.make_array(stamp, [status]))
 
 
-def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float = 2e-4) -> None:
+def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float) -> None:
     """Tick ``node`` on absolute steady-clock deadlines, doing executor work in between.
 
     Until ``busy_tail`` [s] before the deadline the executor handles incoming
     messages (blocking with a timeout, no CPU spent idle); the tail is a busy
-    wait, which absorbs the wake-up latency of the OS. A deadline missed by
-    more than a period is skipped, not caught up (a burst of late commands is
-    worse than one missing one).
+    wait, which absorbs the wake-up latency of the OS and the executor's
+    timeout overshoot (EventsExecutor.spin_once: 65-130 us when idle). Right
+    after the tick comes the /diagnostics report when due
+    (:meth:`ControllerNode.after_tick`): as a timer callback its 0.4 ms landed
+    on about 1 % of the deadlines. A deadline missed by more than a period is
+    skipped, not caught up (a burst of late commands is worse than one
+    missing one).
     """
     period_ns = round(node.period * 1e9)
     tail_ns = round(busy_tail * 1e9)
@@ -540,6 +581,7 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
             while now < deadline:
                 now = time.monotonic_ns()
             node.realtime_tick()
+            node.after_tick()
             deadline += period_ns
             if now - deadline > period_ns:
                 node.stats.restart_period()
@@ -560,7 +602,7 @@ def main(args: list[str] | None = None) -> None:
     executor = make_executor(str(node.get_parameter("executor").value))
     try:
         if node.mode == "realtime" and node.timing == "loop":
-            run_deadline_loop(node, executor)
+            run_deadline_loop(node, executor, float(node.get_parameter("busy_tail_s").value))
             node.destroy_node()
             rclpy.utilities.try_shutdown()
         else:

@@ -10,7 +10,9 @@ node offers as parameters:
 - ``gc_mode``: ``default``, ``freeze`` (gc.freeze() after start-up so the
   collector never rescans the long-lived objects) or ``disable``;
 - ``fifo_priority``: SCHED_FIFO priority (0 = leave the scheduler alone);
-  applied only when the process is permitted, otherwise logged and skipped.
+  applied only when the process is permitted, otherwise logged and skipped;
+- ``cpus``: CPU affinity of every thread of the process, e.g. ``"1"`` or
+  ``"0,2-3"`` (empty: leave it alone); see :func:`set_cpu_affinity`.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import TypeVar
 
 import rclpy
@@ -126,6 +129,50 @@ def apply_process_tuning(gc_mode: str, fifo_priority: int) -> list[str]:
     return notes
 
 
+CPUS_DESCRIPTION = "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)"
+
+
+def parse_cpus(text: str) -> set[int]:
+    """``"1"``, ``"0,2-3"`` -> a set of CPU numbers (empty text: empty set); ValueError with the reason."""
+    cpus: set[int] = set()
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        low, _, high = part.partition("-")
+        try:
+            first, last = int(low), int(high or low)
+        except ValueError:
+            raise ValueError(f"cpus: {text!r} is not a list like '1' or '0,2-3'") from None
+        if first < 0 or last < first:
+            raise ValueError(f"cpus: {part!r} is not a valid CPU range")
+        cpus.update(range(first, last + 1))
+    available = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else cpus
+    if cpus and not cpus & available:
+        raise ValueError(
+            f"cpus: none of {sorted(cpus)} is available (this process may use {sorted(available)})"
+        )
+    return cpus
+
+
+def set_cpu_affinity(text: str) -> str:
+    """Pin every thread of this process (the DDS threads too) to the CPUs ``text``; a note for the log.
+
+    Pinning the controller to a CPU of its own and the other processes to
+    the rest is the user-space half of core isolation (``isolcpus`` /
+    cpusets on a real rig keep the kernel's own work off it too). Threads
+    started later inherit the affinity of the thread that starts them.
+    """
+    cpus = parse_cpus(text)
+    if not cpus:
+        return ""
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            os.sched_setaffinity(int(task.name), cpus)
+        except (ProcessLookupError, FileNotFoundError):
+            continue  # the thread ended meanwhile
+    return f"all threads on CPU {','.join(str(c) for c in sorted(cpus))}"
+
+
 def spin_until(node: Node, executor: Executor, done: Callable[[], bool], poll: float = 0.1) -> None:
     """Spin ``node`` until ``done()`` or shutdown (SIGINT); always destroys the node.
 
@@ -145,12 +192,15 @@ def spin_until(node: Node, executor: Executor, done: Callable[[], bool], poll: f
 
 
 __all__ = [
+    "CPUS_DESCRIPTION",
     "EXECUTORS",
     "GC_MODES",
     "SHUTDOWN",
     "apply_process_tuning",
     "install_shutdown_signals",
     "make_executor",
+    "parse_cpus",
+    "set_cpu_affinity",
     "spin_until",
     "steady_clock",
     "steady_now",

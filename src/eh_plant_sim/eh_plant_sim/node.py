@@ -48,6 +48,8 @@ from eh_msgs_py.executors import (
     EXECUTORS,
     SubscriberGate,
     make_executor,
+    parse_cpus,
+    set_cpu_affinity,
     spin_until,
     start_node,
     steady_clock,
@@ -139,9 +141,11 @@ class PlantSimNode(Node):
             # Plant time stays 0-based (the load M(t) starts at 0); stamps are steady-clock.
             self._start_ns = time.monotonic_ns()
             self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
+        affinity = set_cpu_affinity(p["cpus"])
         self.get_logger().info(
             f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
-            f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled}"
+            f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled} "
+            + affinity
         )
 
     def _declare(self) -> dict[str, Any]:
@@ -177,6 +181,12 @@ class PlantSimNode(Node):
             ),
             "friction_scale": (1.0, descriptor("factor on the friction force [-]", low=0.0, high=100.0)),
             "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+            "cpus": (
+                "",
+                descriptor(
+                    "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)", read_only=True
+                ),
+            ),
             "settle_s": (
                 0.4,
                 descriptor("lockstep: wait this long after the subscribers matched [s]", low=0.0, high=10.0),
@@ -206,6 +216,10 @@ class PlantSimNode(Node):
             values[name] = self.declare_parameter(name, default, desc).value
         if values["mode"] not in MODES:
             raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(MODES)}")
+        try:
+            parse_cpus(values["cpus"])
+        except ValueError as err:
+            raise ParameterError(str(err)) from None
         return values
 
     # --- publishing ---------------------------------------------------------------------------

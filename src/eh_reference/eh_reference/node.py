@@ -56,6 +56,8 @@ from eh_msgs_py.executors import (
     EXECUTORS,
     SubscriberGate,
     make_executor,
+    parse_cpus,
+    set_cpu_affinity,
     spin_until,
     start_node,
     steady_clock,
@@ -123,7 +125,10 @@ class ReferenceNode(Node):
             self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
         else:
             self.create_timer(1.0 / p["rate_hz"], self._on_timer, clock=clock)
-        self.get_logger().info(f"mode={self.mode} kind={config.kind} blend={config.blend_time:g} s")
+        affinity = set_cpu_affinity(p["cpus"])
+        self.get_logger().info(
+            f"mode={self.mode} kind={config.kind} blend={config.blend_time:g} s {affinity}"
+        )
 
     def _declare(self) -> dict[str, Any]:
         specs: dict[str, tuple[Any, Any]] = {
@@ -169,6 +174,12 @@ class ReferenceNode(Node):
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
             "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+            "cpus": (
+                "",
+                descriptor(
+                    "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)", read_only=True
+                ),
+            ),
             "min_subscribers": (
                 1,
                 descriptor(
@@ -195,6 +206,10 @@ class ReferenceNode(Node):
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         if values["mode"] not in MODES:
             raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(MODES)}")
+        try:
+            parse_cpus(values["cpus"])
+        except ValueError as err:
+            raise ParameterError(str(err)) from None
         return values
 
     def _on_piston(self, msg: JointState) -> None:

@@ -13,9 +13,12 @@ Side by side in one run, each for ``--duration`` seconds:
 - ``loop-*``: the whole three-process loop in real time (simulator,
   reference, controller), controller variants: ``loop-single`` (rclpy timer,
   SingleThreadedExecutor, GC on), ``loop-events`` (timer, EventsExecutor,
-  gc.freeze: the preset), ``loop-deadline`` (own deadline loop with a busy
-  tail, EventsExecutor, gc.freeze), ``loop-fifo`` (as loop-deadline plus
-  SCHED_FIFO priority 50 when permitted).
+  gc.freeze), ``loop-deadline`` (own deadline loop with a 0.2 ms busy tail,
+  EventsExecutor, gc.freeze: the real-time preset), ``loop-fifo`` (as
+  loop-deadline plus SCHED_FIFO priority 50 when permitted),
+  ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
+  simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
+  (both).
 
 Per variant: fraction of the 1 ms slots that got a tick within 0.5 ms of
 schedule (missing ticks count as late), period jitter |dt - 1 ms| p50/p99/max,
@@ -37,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from eh_bringup.bringup import CONTROLLER, RunOptions, run_stack
+from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py.rosenv import lease_domain
 
@@ -45,12 +48,17 @@ PERIOD = 1e-3
 ON_TIME = 0.5e-3
 FloatArray = npt.NDArray[np.float64]
 
-LOOP_VARIANTS: dict[str, dict[str, object]] = {
-    "loop-single": {"timing": "timer", "executor": "single", "gc_mode": "default"},
-    "loop-events": {"timing": "timer", "executor": "events", "gc_mode": "freeze"},
-    "loop-deadline": {"timing": "loop", "executor": "events", "gc_mode": "freeze"},
-    "loop-fifo": {"timing": "loop", "executor": "events", "gc_mode": "freeze", "fifo_priority": 50},
+_DEADLINE: dict[str, object] = {"timing": "loop", "executor": "events", "gc_mode": "freeze"}
+_PINNED: dict[str, dict[str, object]] = {SIMULATOR.name: {"cpus": "0"}, REFERENCE.name: {"cpus": "0"}}
+LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
+    "loop-single": {CONTROLLER.name: {"timing": "timer", "executor": "single", "gc_mode": "default"}},
+    "loop-events": {CONTROLLER.name: {"timing": "timer", "executor": "events", "gc_mode": "freeze"}},
+    "loop-deadline": {CONTROLLER.name: dict(_DEADLINE)},
+    "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
+    "loop-pinned": {CONTROLLER.name: {**_DEADLINE, "cpus": "1"}, **_PINNED},
+    "loop-pinned-fifo": {CONTROLLER.name: {**_DEADLINE, "cpus": "1", "fifo_priority": 50}, **_PINNED},
 }
+"""Per variant, the parameters of each node over the real-time preset."""
 VARIANTS = ("bare", "busy", "bare-fifo", "naive", *LOOP_VARIANTS)
 
 
@@ -128,7 +136,9 @@ def naive_timer(duration: float) -> tuple[FloatArray, float]:
     return np.asarray(ticks), cpu
 
 
-def full_loop(duration: float, params: dict[str, object]) -> tuple[FloatArray, float, float, float]:
+def full_loop(
+    duration: float, node_params: dict[str, dict[str, object]]
+) -> tuple[FloatArray, float, float, float]:
     """Ticks, latency p50/p99 [s] and controller CPU fraction of the 3-process real-time loop."""
     with tempfile.TemporaryDirectory(prefix="eh_bench_rt_") as tmp:
         result = run_stack(
@@ -138,7 +148,7 @@ def full_loop(duration: float, params: dict[str, object]) -> tuple[FloatArray, f
                 record=False,
                 run_dir=Path(tmp),
                 progress=False,
-                node_params={CONTROLLER.name: dict(params)},
+                node_params={name: dict(params) for name, params in node_params.items()},
             )
         )
         data = np.genfromtxt(result.controller_log, delimiter=",", names=True)
@@ -180,7 +190,7 @@ def main(argv: list[str] | None = None) -> None:
     for name, params in LOOP_VARIANTS.items():
         runners[name] = _loop_runner(args.duration, params)
     print(f"1 kHz loop, {args.duration:g} s per variant, load average {os.getloadavg()[0]:.1f} at start")
-    header = f"{'variant':14s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
+    header = f"{'variant':18s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
     print(header + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s}")
     bare_p99 = math.nan
     for name in chosen:
@@ -190,7 +200,7 @@ def main(argv: list[str] | None = None) -> None:
             bare_p99 = f["p99"]
         ratio = f["p99"] / bare_p99 if math.isfinite(bare_p99) and bare_p99 > 0 else math.nan
         print(
-            f"{name:14s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
+            f"{name:18s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
             f"{f['p99'] * 1e3:6.3f}ms {f['max'] * 1e3:6.2f}ms {p50 * 1e3:6.3f}ms {p99 * 1e3:6.3f}ms "
             f"{cpu * 100:5.0f}%  (p99 jitter {ratio:.2f}x bare)",
             flush=True,
@@ -215,7 +225,7 @@ def _with_fifo(run: Callable[[], tuple[FloatArray, float]]) -> tuple[FloatArray,
 
 
 def _loop_runner(
-    duration: float, params: dict[str, object]
+    duration: float, params: dict[str, dict[str, object]]
 ) -> Callable[[], tuple[FloatArray, float, float, float]]:
     return lambda: full_loop(duration, params)
 
