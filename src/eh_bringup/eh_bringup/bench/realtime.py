@@ -32,17 +32,31 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
-from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, run_stack
+from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, log_metrics, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py.rosenv import lease_domain
+
+
+@dataclass(frozen=True)
+class RunFigures:
+    """What one variant run gives: tick times [s] and, for the ROS loops, latency, CPU, tracking."""
+
+    ticks: FloatArray
+    latency_p50: float = math.nan
+    latency_p99: float = math.nan
+    cpu: float = math.nan
+    rms: float = math.nan
+
 
 PERIOD = 1e-3
 ON_TIME = 0.5e-3
@@ -136,10 +150,8 @@ def naive_timer(duration: float) -> tuple[FloatArray, float]:
     return np.asarray(ticks), cpu
 
 
-def full_loop(
-    duration: float, node_params: dict[str, dict[str, object]]
-) -> tuple[FloatArray, float, float, float]:
-    """Ticks, latency p50/p99 [s] and controller CPU fraction of the 3-process real-time loop."""
+def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> RunFigures:
+    """Ticks, latency p50/p99 [s], controller CPU fraction and tracking RMS [m] of the real-time loop."""
     with tempfile.TemporaryDirectory(prefix="eh_bench_rt_") as tmp:
         result = run_stack(
             RunOptions(
@@ -152,6 +164,9 @@ def full_loop(
             )
         )
         data = np.genfromtxt(result.controller_log, delimiter=",", names=True)
+        last = result.statuses.get(diag.CONTROLLER_STATUS)
+        u_max = (last.number("u_max") if last is not None else None) or math.inf
+        rms = float(log_metrics(result.controller_log, u_max).get("rms_error_m", math.nan))
         ok = np.flatnonzero(data["ok"] > 0)
         ticks = np.asarray(data["t"][ok[0] :] if ok.size else data["t"], dtype=float)
         fifo_note = ""
@@ -164,11 +179,11 @@ def full_loop(
     p50 = float(np.median([s.number(diag.KEY_LATENCY_P50) for s in windows])) if windows else math.nan
     p99 = float(max(s.number(diag.KEY_LATENCY_P99) or 0.0 for s in windows)) if windows else math.nan
     cpu = result.cpu_seconds.get(CONTROLLER.name, math.nan) / max(result.wall_time, 1e-9)
-    return ticks, p50, p99, cpu
+    return RunFigures(ticks, p50, p99, cpu, rms)
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run the variants and print one table."""
+    """Run the variants (``--repeats`` times, alternating) and print one line per run, then medians."""
     parser = argparse.ArgumentParser(
         prog="python -m eh_bringup.bench.realtime", description=__doc__.split("\n")[0]
     )
@@ -176,12 +191,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--variants", default=",".join(VARIANTS), help=f"comma-separated subset of {VARIANTS}"
     )
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="run the variants N times, alternating; medians at the end"
+    )
     args = parser.parse_args(argv)
     chosen = [v.strip() for v in args.variants.split(",") if v.strip()]
     unknown = [v for v in chosen if v not in VARIANTS]
     if unknown:
         parser.error(f"unknown variant {unknown[0]!r}")
-    runners: dict[str, Callable[[], tuple[FloatArray, float, float, float]]] = {
+    runners: dict[str, Callable[[], RunFigures]] = {
         "bare": lambda: _pad(bare_loop(args.duration)),
         "busy": lambda: _pad(bare_loop(args.duration, busy_tail=2e-4)),
         "bare-fifo": lambda: _pad(_with_fifo(lambda: bare_loop(args.duration, busy_tail=2e-4))),
@@ -189,25 +207,43 @@ def main(argv: list[str] | None = None) -> None:
     }
     for name, params in LOOP_VARIANTS.items():
         runners[name] = _loop_runner(args.duration, params)
-    print(f"1 kHz loop, {args.duration:g} s per variant, load average {os.getloadavg()[0]:.1f} at start")
+    print(
+        f"1 kHz loop, {args.duration:g} s per variant, {max(1, args.repeats)} round(s), "
+        f"load average {os.getloadavg()[0]:.1f} at start"
+    )
     header = f"{'variant':18s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
-    print(header + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s}")
-    bare_p99 = math.nan
-    for name in chosen:
-        ticks, p50, p99, cpu = runners[name]()
-        f = tick_figures(ticks)
-        if name == "bare":
-            bare_p99 = f["p99"]
-        ratio = f["p99"] / bare_p99 if math.isfinite(bare_p99) and bare_p99 > 0 else math.nan
-        print(
-            f"{name:18s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
-            f"{f['p99'] * 1e3:6.3f}ms {f['max'] * 1e3:6.2f}ms {p50 * 1e3:6.3f}ms {p99 * 1e3:6.3f}ms "
-            f"{cpu * 100:5.0f}%  (p99 jitter {ratio:.2f}x bare)",
-            flush=True,
-        )
+    print(header + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s} {'RMS':>9s}")
+    rows: dict[str, list[dict[str, float]]] = {name: [] for name in chosen}
+    for _ in range(max(1, args.repeats)):
+        bare_p99 = math.nan
+        for name in chosen:
+            run = runners[name]()
+            f = tick_figures(run.ticks)
+            if name == "bare":
+                bare_p99 = f["p99"]
+            ratio = f["p99"] / bare_p99 if math.isfinite(bare_p99) and bare_p99 > 0 else math.nan
+            row = {**f, "lat50": run.latency_p50, "lat99": run.latency_p99, "cpu": run.cpu}
+            row.update(rms=run.rms, ratio=ratio)
+            rows[name].append(row)
+            _print_row(name, row)
+    if args.repeats > 1:
+        print(f"medians over {args.repeats} rounds (p99 ratio: to the bare loop of the same round):")
+        for name, runs in rows.items():
+            _print_row(name, {key: statistics.median(r[key] for r in runs) for key in runs[0]})
     print("jitter = |tick interval - 1 ms|; on time = 1 ms slots with a tick within 0.5 ms of schedule;")
     print(
         "latency = newest sensor arrival to command publication (controller /diagnostics); CPU 100 % = 1 core"
+    )
+    print("RMS = tracking error of the real-time run from the controller's log (t >= 2 s)")
+
+
+def _print_row(name: str, f: dict[str, float]) -> None:
+    print(
+        f"{name:18s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
+        f"{f['p99'] * 1e3:6.3f}ms {f['max'] * 1e3:6.2f}ms "
+        f"{f['lat50'] * 1e3:6.3f}ms {f['lat99'] * 1e3:6.3f}ms "
+        f"{f['cpu'] * 100:5.0f}% {f['rms'] * 1e3:6.3f}mm  (p99 jitter {f['ratio']:.2f}x bare)",
+        flush=True,
     )
 
 
@@ -224,15 +260,13 @@ def _with_fifo(run: Callable[[], tuple[FloatArray, float]]) -> tuple[FloatArray,
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
-def _loop_runner(
-    duration: float, params: dict[str, dict[str, object]]
-) -> Callable[[], tuple[FloatArray, float, float, float]]:
+def _loop_runner(duration: float, params: dict[str, dict[str, object]]) -> Callable[[], RunFigures]:
     return lambda: full_loop(duration, params)
 
 
-def _pad(result: tuple[FloatArray, float]) -> tuple[FloatArray, float, float, float]:
+def _pad(result: tuple[FloatArray, float]) -> RunFigures:
     ticks, cpu = result
-    return ticks, math.nan, math.nan, cpu
+    return RunFigures(ticks, cpu=cpu)
 
 
 if __name__ == "__main__":
