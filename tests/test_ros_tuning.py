@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from conftest import wait_until  # type: ignore[import-not-found]
 
-from eh_bringup.bringup import CONTROLLER, REFERENCE
+from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, NodeLaunch
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py.executors import parse_cpus
 
@@ -57,11 +57,23 @@ def test_cpus_pins_every_thread_of_a_node(ros_processes: ProcessGroup, tmp_path:
     assert all(cpus == {cpu} for cpus in threads.values()), threads
 
 
-def test_invalid_cpus_stops_the_node_with_a_one_line_reason(
-    ros_processes: ProcessGroup, tmp_path: Path
+@pytest.mark.parametrize(
+    ("node", "params", "message"),
+    [
+        (CONTROLLER, {"cpus": "first"}, "controller_node: cpus: 'first' is not a list like '1' or '0,2-3'"),
+        (REFERENCE, {"cpus": "0-"}, "reference_node: cpus: '0-' is not a list"),
+        (SIMULATOR, {"load_scale": -1.0}, "plant_sim_node: Invalid parameter value (-1.0)"),
+        (CONTROLLER, {"busy_tail_s": 0.001}, "Parameter busy_tail_s out of range"),
+        (CONTROLLER, {"stale_timeout_s": "soon"}, "expecting type 'DOUBLE'"),
+    ],
+)
+def test_invalid_start_parameters_stop_the_node_with_a_one_line_reason(
+    node: NodeLaunch, params: dict[str, object], message: str, ros_processes: ProcessGroup, tmp_path: Path
 ) -> None:
-    params = write_params_file(tmp_path / "params.yaml", {CONTROLLER.name: {"cpus": "first"}})
-    node = ros_processes.start(CONTROLLER.name, ros_argv(CONTROLLER.executable, [params]))
-    assert wait_until(lambda: not node.running(), 60.0), "controller did not stop"
-    assert node.popen.returncode == 2
-    assert "controller_node: cpus: 'first' is not a list like '1' or '0,2-3'" in node.log_text()
+    path = write_params_file(tmp_path / "params.yaml", {node.name: params})
+    process = ros_processes.start(node.name, ros_argv(node.executable, [path]))
+    assert wait_until(lambda: not process.running(), 60.0), f"{node.name} did not stop"
+    assert process.popen.returncode == 2, process.log_text()
+    log = process.log_text()
+    assert message in log, log
+    assert "Traceback" not in log, log

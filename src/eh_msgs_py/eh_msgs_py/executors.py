@@ -31,6 +31,7 @@ import rclpy
 import rclpy.utilities
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
@@ -69,8 +70,10 @@ def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] |
 
     rclpy's own SIGINT handler is off: SIGINT/SIGTERM only set
     :data:`SHUTDOWN`, so shutdown happens after the last callback instead of
-    under it. A :class:`ParameterError` from the node's parameters is a user
-    error: one line ``program: reason`` on stderr and exit status 2.
+    under it. A :class:`ParameterError` from the node's parameters, or a
+    value rclpy refuses at declaration (outside the declared range, wrong
+    type), is a user error: one line ``program: reason`` on stderr and exit
+    status 2.
     """
     rclpy.init(
         args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
@@ -78,7 +81,8 @@ def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] |
     install_shutdown_signals()
     try:
         return factory()
-    except ParameterError as err:
+    except (ParameterError, ParameterException) as err:
+        # ParameterException: rclpy refused a value at declaration (out of range, wrong type).
         print(f"{program}: {err}", file=sys.stderr)
         rclpy.utilities.try_shutdown()
         sys.exit(2)
@@ -138,9 +142,9 @@ def parse_cpus(text: str) -> set[int]:
     for part in (p.strip() for p in text.split(",")):
         if not part:
             continue
-        low, _, high = part.partition("-")
+        low, dash, high = part.partition("-")
         try:
-            first, last = int(low), int(high or low)
+            first, last = int(low), int(high if dash else low)
         except ValueError:
             raise ValueError(f"cpus: {text!r} is not a list like '1' or '0,2-3'") from None
         if first < 0 or last < first:
