@@ -91,6 +91,15 @@ def main(argv: list[str] | None = None) -> None:
             steady = statistics.median(r["steady"] for r in runs)
             overall = statistics.median(r["overall"] for r in runs)
             print(f"median {name}: steady {steady:.2f}x, incl. start-up {overall:.2f}x ({len(runs)} runs)")
+    # The machine's speed drifts between rounds; the ratio within a round is the robust figure.
+    ratios = [
+        one["steady"] / zero["steady"]
+        for zero, one in zip(figures["lookahead 0"], figures["lookahead 1"], strict=True)
+        if zero["steady"] > 0
+    ]
+    if ratios:
+        listed = ", ".join(f"{r:.2f}" for r in ratios)
+        print(f"steady lookahead 1 / lookahead 0 per round: {listed}; median {statistics.median(ratios):.2f}")
     print("x = simulated seconds per wall second; steady = the simulator's figure since its first step")
 
 
