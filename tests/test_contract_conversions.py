@@ -127,3 +127,10 @@ def test_rejection_counter_and_diagnostics_round_trip() -> None:
     assert parsed.level == diag.ERROR
     assert parsed.number(diag.KEY_PERIOD_MEAN) == window[diag.KEY_PERIOD_MEAN]
     assert parsed.number("rejected.joint_states.non_finite") == 2
+    # A late tick counts as missed in real time; in lockstep (no deadlines) nothing does.
+    for deadlines, missed in ((True, 1), (False, 0)):
+        late = diag.LoopStats(1e-3, deadlines=deadlines)
+        for start in (0.0, 0.001, 0.003):
+            late.tick(start, 1e-4)
+        assert late.window()[diag.KEY_MISSED] == missed
+        assert late.missed_total == missed

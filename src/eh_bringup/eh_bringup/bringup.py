@@ -301,6 +301,11 @@ def run_stack(options: RunOptions) -> RunResult:
             name: _cpu_seconds(proc.pid) - cpu_start.get(name, math.nan)
             for name, proc in group.processes.items()
         }
+        plant = monitor.statuses.get(diag.PLANT_STATUS)
+        plant_cpu = plant.number(diag.KEY_PROCESS_CPU) if plant is not None else None
+        if SIMULATOR.name in cpu and math.isnan(cpu[SIMULATOR.name]) and plant_cpu is not None:
+            # Lockstep: the simulator has exited (its /proc entry is gone); its last report has its CPU.
+            cpu[SIMULATOR.name] = plant_cpu - cpu_start.get(SIMULATOR.name, math.nan)
     finally:
         wall = time.monotonic() - begin
         # The loop nodes first; the recorder only once they exited (their last messages acknowledged).

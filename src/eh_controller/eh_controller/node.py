@@ -42,6 +42,7 @@ from __future__ import annotations
 import csv
 import math
 import time
+from array import array
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -154,7 +155,7 @@ class ControllerNode(Node):
         self._invalid: dict[str, conv.Rejection] = {}
         self._arrival = dict.fromkeys(_INPUTS, 0.0)
         self._rejections = RejectionCounter()
-        self.stats = diag.LoopStats(self.period)
+        self.stats = diag.LoopStats(self.period, deadlines=self.mode == "realtime")
 
         # Watchdog state: "init" until the first good tick, "running", or "fault".
         self._state = "init"
@@ -165,7 +166,9 @@ class ControllerNode(Node):
         self._safe_ticks = 0
         self._last_command_ns = -1
         self._last_command: Command | None = None
-        self._log: list[tuple[float, ...]] = []
+        # Flat doubles, LOG_COLUMNS per tick: not GC-tracked, so a long run's log does not make the
+        # collector's full passes (which scan every tuple of a list of rows) ever longer.
+        self._log = array("d")
         self._command_msg = JointState()
 
         ns = p["namespace"]
@@ -492,10 +495,10 @@ class ControllerNode(Node):
     def _log_row(self, now: float, u: float, ok: bool, measurement: Measurement | None) -> None:
         r = self._reference.r if self._reference is not None else math.nan
         if measurement is None:
-            self._log.append((now, r, math.nan, math.nan, math.nan, math.nan, u, float(ok)))
+            self._log.extend((now, r, math.nan, math.nan, math.nan, math.nan, u, float(ok)))
             return
         m = measurement
-        self._log.append(
+        self._log.extend(
             (now, r, m.piston_position, m.piston_velocity, m.load_pressure, m.spool_position, u, float(ok))
         )
 
@@ -515,7 +518,10 @@ class ControllerNode(Node):
         with path.open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
             writer.writerow(LOG_COLUMNS)
-            writer.writerows([repr(v) for v in row[:-1]] + [int(row[-1])] for row in self._log)
+            width = len(LOG_COLUMNS)
+            for start in range(0, len(self._log), width):
+                row = self._log[start : start + width]
+                writer.writerow([repr(v) for v in row[:-1]] + [int(row[-1])])
 
     # --- diagnostics --------------------------------------------------------------------------
 

@@ -53,6 +53,8 @@ KEY_REJECTED_PREFIX = "rejected."
 KEY_SAFE_TICKS_TOTAL = "safe_ticks_total"
 KEY_FAULT = "fault"
 KEY_MODE = "mode"
+KEY_PROCESS_CPU = "process_cpu_s"
+"""CPU time [s] (user + system, all threads) of the reporting process since it started."""
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -70,10 +72,14 @@ class LoopStats:
     newest sensor arrival to its publication. A tick whose compute ends after
     the next tick's nominal start, or that starts more than half a period late
     (relative to the previous start), counts as a missed deadline.
+    ``deadlines=False`` (lockstep: a step comes when the simulator sends it,
+    there is no deadline) counts none; the periods are then the wall time per
+    step.
     """
 
-    def __init__(self, period: float) -> None:
+    def __init__(self, period: float, deadlines: bool = True) -> None:
         self.period = period
+        self.deadlines = deadlines
         self.ticks_total = 0
         self.missed_total = 0
         self._last_start: float | None = None
@@ -92,7 +98,7 @@ class LoopStats:
             missed = missed or interval > 1.5 * self.period
         self._last_start = start
         self._computes.append(compute)
-        if missed:
+        if missed and self.deadlines:
             self._missed += 1
             self.missed_total += 1
 

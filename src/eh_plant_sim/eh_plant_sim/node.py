@@ -31,6 +31,7 @@ No mathematics here: the plant is :class:`eh_plant_sim.core.SimulationPlant`.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from typing import Any
@@ -343,6 +344,8 @@ class PlantSimNode(Node):
             "sim_seconds_per_wall_second": sim / wall if wall > 0 else 0.0,
             "resends_total": self._resends,
             "stale_commands_total": self._stale_commands,
+            # The process's own CPU time, for the bringup's summary after this process has exited.
+            diag.KEY_PROCESS_CPU: sum(os.times()[:2]),
             **values,
         }
         level = diag.WARN if recent else diag.OK

@@ -15,7 +15,8 @@ reference node's ``lookahead_steps``:
 Per run: the steady-state throughput the simulator reports on /diagnostics
 (simulated time over wall time since its first step), the throughput
 including start-up (process start, imports, JIT warm-up, discovery,
-shutdown), and the CPU seconds of the controller and reference processes.
+shutdown), and the CPU seconds of the three processes over the run (the
+simulator's from its last /diagnostics report: it exits first).
 With ``--repeats N`` the variants alternate N times and the medians are
 printed too.
 """
@@ -29,7 +30,7 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from eh_bringup.bringup import CONTROLLER, REFERENCE, RunOptions, run_stack
+from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, run_stack
 from eh_msgs_py import diagnostics as diag
 
 VARIANTS = {"lookahead 0": 0, "lookahead 1": 1}
@@ -57,6 +58,7 @@ def run_once(duration: float, controller: str, lookahead: int) -> dict[str, floa
         "overall": duration / result.wall_time,
         "cpu_controller": result.cpu_seconds.get(CONTROLLER.name, math.nan),
         "cpu_reference": result.cpu_seconds.get(REFERENCE.name, math.nan),
+        "cpu_simulator": result.cpu_seconds.get(SIMULATOR.name, math.nan),
     }
 
 
@@ -74,6 +76,7 @@ def main(argv: list[str] | None = None) -> None:
         f"load average {os.getloadavg()[0]:.1f} at start"
     )
     columns = f"{'steady':>8s} {'incl. start-up':>15s} {'CPU controller':>15s} {'CPU reference':>14s}"
+    columns += f" {'CPU simulator':>14s}"
     print(f"{'variant':12s} {columns}")
     figures: dict[str, list[dict[str, float]]] = {name: [] for name in VARIANTS}
     for _ in range(max(1, args.repeats)):
@@ -83,7 +86,7 @@ def main(argv: list[str] | None = None) -> None:
             note = "" if f["completed"] else "  (did not complete)"
             print(
                 f"{name:12s} {f['steady']:7.2f}x {f['overall']:14.2f}x {f['cpu_controller']:14.1f}s "
-                f"{f['cpu_reference']:13.1f}s{note}",
+                f"{f['cpu_reference']:13.1f}s {f['cpu_simulator']:13.1f}s{note}",
                 flush=True,
             )
     if args.repeats > 1:
