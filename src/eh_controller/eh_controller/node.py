@@ -121,6 +121,11 @@ def build_law(kind: str, preset: str, overrides_text: str, sample_time: float) -
         controller = build_controller(config, sample_time)
     except (ValueError, KeyError, FileNotFoundError) as err:
         raise ParameterError(str(err).strip("'\"")) from None
+    # A throwaway step and hold load (or compile) the law's numba kernels now, not in the first tick
+    # or at the first fault of the run: measured 690 ms for the first step, 7.7 ms for the first hold.
+    controller.step(Measurement(0.0, 0.0, 0.0, 0.0, 0.0), ReferenceSample(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    controller.hold()
+    controller.reset()
     return controller, float(config.u_max)
 
 
@@ -136,9 +141,6 @@ class ControllerNode(Node):
         self._kind: str = p["controller_kind"]
         self._preset: str = p["controller_preset"]
         self._law, self._u_max = build_law(self._kind, self._preset, p["controller_overrides"], self.period)
-        # One throwaway step compiles the law's numba kernels now, not in the first tick of the run.
-        self._law.step(Measurement(0.0, 0.0, 0.0, 0.0, 0.0), ReferenceSample(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
-        self._law.reset()
         self._stale_timeout: float = p["stale_timeout_s"]
         self._recovery_ticks: int = p["recovery_ticks"]
         self._reset_after: float = p["reset_after_s"]
