@@ -69,7 +69,6 @@ from eh_msgs_py.executors import (
     SHUTDOWN,
     apply_process_tuning,
     make_executor,
-    parse_cpus,
     set_cpu_affinity,
     spin_until,
     start_node,
@@ -80,10 +79,13 @@ from eh_msgs_py.params import ParameterError
 from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.validation import (
+    ParamSpecs,
     RejectionCounter,
+    check_node_values,
     dataclass_from_parameters,
     declare_dataclass,
     descriptor,
+    node_specs,
 )
 
 MODES = ("lockstep", "realtime")
@@ -204,12 +206,8 @@ class ControllerNode(Node):
     # --- parameters ---------------------------------------------------------------------------
 
     def _declare(self) -> dict[str, Any]:
-        specs: dict[str, tuple[Any, Any]] = {
-            "mode": ("lockstep", descriptor("time mode", choices=MODES, read_only=True)),
-            "namespace": (
-                topics.DEFAULT_NAMESPACE,
-                descriptor("namespace of the loop topics", read_only=True),
-            ),
+        specs: ParamSpecs = {
+            **node_specs(MODES),
             "controller_kind": ("bcsm-hinf", descriptor("controller type", choices=CONTROLLER_KINDS)),
             "controller_preset": (
                 "",
@@ -258,13 +256,6 @@ class ControllerNode(Node):
             ),
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
             "timing": ("timer", descriptor("realtime tick source", choices=TIMINGS, read_only=True)),
-            "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
-            "cpus": (
-                "",
-                descriptor(
-                    "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)", read_only=True
-                ),
-            ),
             "busy_tail_s": (
                 2e-4,
                 descriptor(
@@ -284,18 +275,10 @@ class ControllerNode(Node):
         }
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())
-        for name, choices in (
-            ("mode", MODES),
-            ("timing", TIMINGS),
-            ("executor", EXECUTORS),
-            ("gc_mode", GC_MODES),
-        ):
+        check_node_values(values, MODES)
+        for name, choices in (("timing", TIMINGS), ("executor", EXECUTORS), ("gc_mode", GC_MODES)):
             if values[name] not in choices:
                 raise ParameterError(f"{name}: {values[name]!r} is not one of {', '.join(choices)}")
-        try:
-            parse_cpus(values["cpus"])
-        except ValueError as err:
-            raise ParameterError(str(err)) from None
         if values["busy_tail_s"] * values["control_rate_hz"] >= 0.9:
             raise ParameterError("busy_tail_s: must be below 0.9 control periods")
         if values["stale_timeout_s"] >= values["max_stamp_age_s"]:

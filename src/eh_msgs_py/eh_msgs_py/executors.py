@@ -133,9 +133,6 @@ def apply_process_tuning(gc_mode: str, fifo_priority: int) -> list[str]:
     return notes
 
 
-CPUS_DESCRIPTION = "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)"
-
-
 def parse_cpus(text: str) -> set[int]:
     """``"1"``, ``"0,2-3"`` -> a set of CPU numbers (empty text: empty set); ValueError with the reason."""
     cpus: set[int] = set()
@@ -196,7 +193,6 @@ def spin_until(node: Node, executor: Executor, done: Callable[[], bool], poll: f
 
 
 __all__ = [
-    "CPUS_DESCRIPTION",
     "EXECUTORS",
     "GC_MODES",
     "SHUTDOWN",

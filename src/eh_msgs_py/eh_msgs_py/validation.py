@@ -17,9 +17,11 @@ from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor  # type: ignore[import-untyped]
 
+from eh_msgs_py import topics
 from eh_msgs_py.conversions import Rejection
 from eh_msgs_py.diagnostics import KEY_REJECTED_PREFIX, KEY_REJECTED_TOTAL
-from eh_msgs_py.params import Spec, field_spec, from_mapping
+from eh_msgs_py.executors import EXECUTORS, parse_cpus
+from eh_msgs_py.params import ParameterError, Spec, field_spec, from_mapping
 
 T = TypeVar("T")
 
@@ -139,10 +141,62 @@ def dataclass_from_parameters(cls: type[T], prefix: str, current: T, changes: di
     return from_mapping(cls, values, prefix=prefix)
 
 
+_CPUS_HELP = "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)"
+ParamSpecs = dict[str, tuple[Any, ParameterDescriptor]]
+"""Parameter name -> (default, descriptor), as the nodes declare them."""
+
+
+def node_specs(modes: tuple[str, ...]) -> ParamSpecs:
+    """What every loop node declares alike: ``mode``, ``namespace``, ``executor``, ``cpus``."""
+    return {
+        "mode": (modes[0], descriptor("time mode", choices=modes, read_only=True)),
+        "namespace": (topics.DEFAULT_NAMESPACE, descriptor("namespace of the loop topics", read_only=True)),
+        "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
+        "cpus": (
+            "",
+            descriptor(
+                "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)", read_only=True
+            ),
+        ),
+    }
+
+
+def lockstep_start_specs() -> ParamSpecs:
+    """The lockstep start gate and exit flush of the publishing nodes (simulator, reference)."""
+    return {
+        "settle_s": (
+            0.4,
+            descriptor("lockstep: wait this long after the subscribers matched [s]", low=0.0, high=10.0),
+        ),
+        "startup_timeout_s": (
+            30.0,
+            descriptor("lockstep: give up when the subscribers did not match in this time [s]", low=0.1),
+        ),
+        "flush_timeout_s": (
+            1.0,
+            descriptor("at exit: wait this long for the last samples to be acknowledged [s]", low=0.0),
+        ),
+    }
+
+
+def check_node_values(values: dict[str, Any], modes: tuple[str, ...]) -> None:
+    """ParameterError with the reason unless ``mode`` is one of ``modes`` and ``cpus`` parses."""
+    if values["mode"] not in modes:
+        raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(modes)}")
+    try:
+        parse_cpus(values["cpus"])
+    except ValueError as err:
+        raise ParameterError(str(err)) from None
+
+
 __all__ = [
+    "ParamSpecs",
     "RejectionCounter",
+    "check_node_values",
     "dataclass_from_parameters",
     "declare_dataclass",
     "descriptor",
+    "lockstep_start_specs",
+    "node_specs",
     "spec_descriptor",
 ]

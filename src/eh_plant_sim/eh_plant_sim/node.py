@@ -46,18 +46,24 @@ from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.executors import (
-    EXECUTORS,
     SubscriberGate,
     make_executor,
-    parse_cpus,
     set_cpu_affinity,
     spin_until,
     start_node,
     steady_clock,
 )
-from eh_msgs_py.params import ParameterError, replace
+from eh_msgs_py.params import replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
-from eh_msgs_py.validation import RejectionCounter, declare_dataclass, descriptor
+from eh_msgs_py.validation import (
+    ParamSpecs,
+    RejectionCounter,
+    check_node_values,
+    declare_dataclass,
+    descriptor,
+    lockstep_start_specs,
+    node_specs,
+)
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
 from eh_plant_sim.sensors import SensorModel, Sensors
 
@@ -150,12 +156,8 @@ class PlantSimNode(Node):
         )
 
     def _declare(self) -> dict[str, Any]:
-        specs: dict[str, tuple[Any, Any]] = {
-            "mode": ("lockstep", descriptor("time mode", choices=MODES, read_only=True)),
-            "namespace": (
-                topics.DEFAULT_NAMESPACE,
-                descriptor("namespace of the loop topics", read_only=True),
-            ),
+        specs: ParamSpecs = {
+            **node_specs(MODES),
             "config_file": (
                 "",
                 descriptor("plant YAML (empty: eh_plant_sim/config/plant.yaml)", read_only=True),
@@ -181,26 +183,8 @@ class PlantSimNode(Node):
                 descriptor("factor on the sinusoidal load amplitude [-]", low=0.0, high=100.0),
             ),
             "friction_scale": (1.0, descriptor("factor on the friction force [-]", low=0.0, high=100.0)),
-            "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
-            "cpus": (
-                "",
-                descriptor(
-                    "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)", read_only=True
-                ),
-            ),
-            "settle_s": (
-                0.4,
-                descriptor("lockstep: wait this long after the subscribers matched [s]", low=0.0, high=10.0),
-            ),
-            "startup_timeout_s": (
-                30.0,
-                descriptor("lockstep: give up when the subscribers did not match in this time [s]", low=0.1),
-            ),
-            "flush_timeout_s": (
-                1.0,
-                descriptor("at exit: wait this long for the last samples to be acknowledged [s]", low=0.0),
-            ),
         }
+        specs.update(lockstep_start_specs())
         for topic in ("joint_states", "load_pressure", "spool", "clock"):
             specs[f"min_subscribers.{topic}"] = (
                 1,
@@ -215,12 +199,7 @@ class PlantSimNode(Node):
         values: dict[str, Any] = {}
         for name, (default, desc) in specs.items():
             values[name] = self.declare_parameter(name, default, desc).value
-        if values["mode"] not in MODES:
-            raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(MODES)}")
-        try:
-            parse_cpus(values["cpus"])
-        except ValueError as err:
-            raise ParameterError(str(err)) from None
+        check_node_values(values, MODES)
         return values
 
     # --- publishing ---------------------------------------------------------------------------

@@ -53,19 +53,24 @@ from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
 from eh_msgs_py.executors import (
-    EXECUTORS,
     SubscriberGate,
     make_executor,
-    parse_cpus,
     set_cpu_affinity,
     spin_until,
     start_node,
     steady_clock,
     steady_now,
 )
-from eh_msgs_py.params import ParameterError, load_yaml, replace
+from eh_msgs_py.params import load_yaml, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
-from eh_msgs_py.validation import RejectionCounter, descriptor
+from eh_msgs_py.validation import (
+    ParamSpecs,
+    RejectionCounter,
+    check_node_values,
+    descriptor,
+    lockstep_start_specs,
+    node_specs,
+)
 from eh_reference.core import KINDS, ReferenceConfig, ReferenceGenerator, make_reference
 
 MODES = ("lockstep", "realtime")
@@ -131,12 +136,8 @@ class ReferenceNode(Node):
         )
 
     def _declare(self) -> dict[str, Any]:
-        specs: dict[str, tuple[Any, Any]] = {
-            "mode": ("lockstep", descriptor("time mode", choices=MODES, read_only=True)),
-            "namespace": (
-                topics.DEFAULT_NAMESPACE,
-                descriptor("namespace of the loop topics", read_only=True),
-            ),
+        specs: ParamSpecs = {
+            **node_specs(MODES),
             "config_file": (
                 "",
                 descriptor("reference YAML (empty: eh_reference/config/reference.yaml)", read_only=True),
@@ -173,13 +174,6 @@ class ReferenceNode(Node):
                 descriptor("realtime: re-engage after a piston data gap longer than this [s]", low=0.001),
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
-            "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
-            "cpus": (
-                "",
-                descriptor(
-                    "CPU affinity of all threads, e.g. '1' or '0,2-3' (empty: leave alone)", read_only=True
-                ),
-            ),
             "min_subscribers": (
                 1,
                 descriptor(
@@ -190,26 +184,10 @@ class ReferenceNode(Node):
                     read_only=True,
                 ),
             ),
-            "settle_s": (
-                0.4,
-                descriptor("lockstep: wait this long after the subscribers matched [s]", low=0.0, high=10.0),
-            ),
-            "startup_timeout_s": (
-                30.0,
-                descriptor("lockstep: give up when the subscribers did not match in this time [s]", low=0.1),
-            ),
-            "flush_timeout_s": (
-                1.0,
-                descriptor("at exit: wait this long for the last samples to be acknowledged [s]", low=0.0),
-            ),
         }
+        specs.update(lockstep_start_specs())
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
-        if values["mode"] not in MODES:
-            raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(MODES)}")
-        try:
-            parse_cpus(values["cpus"])
-        except ValueError as err:
-            raise ParameterError(str(err)) from None
+        check_node_values(values, MODES)
         return values
 
     def _on_piston(self, msg: JointState) -> None:
