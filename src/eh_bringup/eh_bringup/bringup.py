@@ -55,7 +55,7 @@ from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import DomainLease, lease_domain, local_ros_env
 
 PROG = "eh-bringup"
-MODES = ("lockstep", "realtime")
+MODES = topics.TIME_MODES
 STARTUP_TIMEOUT_S = 60.0
 """Longest wait for the nodes to start (imports, JIT compilation, discovery) [s]."""
 METRICS_START = 2.0

@@ -88,7 +88,6 @@ from eh_msgs_py.validation import (
     node_specs,
 )
 
-MODES = ("lockstep", "realtime")
 TIMINGS = ("timer", "loop")
 LOG_COLUMNS = ("t", "r", "x1", "x2", "x3", "x4", "u", "ok")
 """Columns of the per-tick CSV log (``log_path``): time [s], r [m], x1..x4 (SI), u [-], ok (1/0)."""
@@ -207,7 +206,7 @@ class ControllerNode(Node):
 
     def _declare(self) -> dict[str, Any]:
         specs: ParamSpecs = {
-            **node_specs(MODES),
+            **node_specs(),
             "controller_kind": ("bcsm-hinf", descriptor("controller type", choices=CONTROLLER_KINDS)),
             "controller_preset": (
                 "",
@@ -275,7 +274,7 @@ class ControllerNode(Node):
         }
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())
-        check_node_values(values, MODES)
+        check_node_values(values)
         for name, choices in (("timing", TIMINGS), ("executor", EXECUTORS), ("gc_mode", GC_MODES)):
             if values[name] not in choices:
                 raise ParameterError(f"{name}: {values[name]!r} is not one of {', '.join(choices)}")

@@ -31,6 +31,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 DEFAULT_NAMESPACE = "/eh"
+TIME_MODES = ("lockstep", "realtime")
+"""The loop's time modes: the simulator owns sim time and steps on each command, or steady-clock timers."""
 CONTROL_RATE_HZ = 1000.0
 CONTROL_PERIOD_S = 1.0 / CONTROL_RATE_HZ
 

@@ -146,8 +146,9 @@ ParamSpecs = dict[str, tuple[Any, ParameterDescriptor]]
 """Parameter name -> (default, descriptor), as the nodes declare them."""
 
 
-def node_specs(modes: tuple[str, ...]) -> ParamSpecs:
+def node_specs() -> ParamSpecs:
     """What every loop node declares alike: ``mode``, ``namespace``, ``executor``, ``cpus``."""
+    modes = topics.TIME_MODES
     return {
         "mode": (modes[0], descriptor("time mode", choices=modes, read_only=True)),
         "namespace": (topics.DEFAULT_NAMESPACE, descriptor("namespace of the loop topics", read_only=True)),
@@ -179,10 +180,10 @@ def lockstep_start_specs() -> ParamSpecs:
     }
 
 
-def check_node_values(values: dict[str, Any], modes: tuple[str, ...]) -> None:
-    """ParameterError with the reason unless ``mode`` is one of ``modes`` and ``cpus`` parses."""
-    if values["mode"] not in modes:
-        raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(modes)}")
+def check_node_values(values: dict[str, Any]) -> None:
+    """ParameterError with the reason unless ``mode`` is a time mode and ``cpus`` parses."""
+    if values["mode"] not in topics.TIME_MODES:
+        raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(topics.TIME_MODES)}")
     try:
         parse_cpus(values["cpus"])
     except ValueError as err:

@@ -67,8 +67,6 @@ from eh_msgs_py.validation import (
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
 from eh_plant_sim.sensors import SensorModel, Sensors
 
-MODES = ("lockstep", "realtime")
-
 
 class PlantSimNode(Node):
     """The simulated rig: see the module docstring for the two time modes."""
@@ -157,7 +155,7 @@ class PlantSimNode(Node):
 
     def _declare(self) -> dict[str, Any]:
         specs: ParamSpecs = {
-            **node_specs(MODES),
+            **node_specs(),
             "config_file": (
                 "",
                 descriptor("plant YAML (empty: eh_plant_sim/config/plant.yaml)", read_only=True),
@@ -199,7 +197,7 @@ class PlantSimNode(Node):
         values: dict[str, Any] = {}
         for name, (default, desc) in specs.items():
             values[name] = self.declare_parameter(name, default, desc).value
-        check_node_values(values, MODES)
+        check_node_values(values)
         return values
 
     # --- publishing ---------------------------------------------------------------------------

@@ -73,8 +73,6 @@ from eh_msgs_py.validation import (
 )
 from eh_reference.core import KINDS, ReferenceConfig, ReferenceGenerator, make_reference
 
-MODES = ("lockstep", "realtime")
-
 
 class ReferenceNode(Node):
     """Reference publisher; see the module docstring."""
@@ -137,7 +135,7 @@ class ReferenceNode(Node):
 
     def _declare(self) -> dict[str, Any]:
         specs: ParamSpecs = {
-            **node_specs(MODES),
+            **node_specs(),
             "config_file": (
                 "",
                 descriptor("reference YAML (empty: eh_reference/config/reference.yaml)", read_only=True),
@@ -187,7 +185,7 @@ class ReferenceNode(Node):
         }
         specs.update(lockstep_start_specs())
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
-        check_node_values(values, MODES)
+        check_node_values(values)
         return values
 
     def _on_piston(self, msg: JointState) -> None:
