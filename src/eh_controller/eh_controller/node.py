@@ -148,6 +148,7 @@ class ControllerNode(Node):
         self._max_lead: float = p["max_stamp_lead_s"]
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
+        self._align_reference: bool = p["align_reference"]
 
         self._piston: conv.PistonSample | None = None
         self._pressure: conv.PressureSample | None = None
@@ -253,6 +254,13 @@ class ControllerNode(Node):
                 0.1,
                 descriptor("period of /diagnostics [s]", low=0.01, high=10.0, read_only=True),
             ),
+            "align_reference": (
+                True,
+                descriptor(
+                    "realtime: evaluate the newest reference at the measurement's stamp (Taylor series of "
+                    "its derivatives) instead of using it as sampled; the two streams tick independently"
+                ),
+            ),
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
             "timing": ("timer", descriptor("realtime tick source", choices=TIMINGS, read_only=True)),
             "busy_tail_s": (
@@ -310,6 +318,7 @@ class ControllerNode(Node):
         self._max_lead = float(changes.get("max_stamp_lead_s", self._max_lead))
         self._recovery_ticks = int(changes.get("recovery_ticks", self._recovery_ticks))
         self._reset_after = float(changes.get("reset_after_s", self._reset_after))
+        self._align_reference = bool(changes.get("align_reference", self._align_reference))
         if law is not None:
             # A new law starts from a reset state; the next tick uses it.
             self._law, self._u_max, self._kind, self._preset = law
@@ -412,6 +421,7 @@ class ControllerNode(Node):
         start = time.perf_counter()
         fault = self._check(now)
         measurement: Measurement | None = None
+        reference = self._reference
         u, ok, stepped = SAFE_COMMAND, False, False
         if not fault:
             assert self._piston is not None
@@ -419,9 +429,13 @@ class ControllerNode(Node):
             assert self._spool is not None
             assert self._reference is not None
             measurement = conv.combine_measurement(self._piston, self._pressure, self._spool)
+            # The law's z1 = x1 - r (11) needs r at the instant x1 was measured; in real time the
+            # reference ticks on its own, so its newest sample is shifted there. The log always holds
+            # the shifted r, so its error is the tracking error whichever the law used.
+            reference = self._reference if self.mode == "lockstep" else self._reference.at(self._piston.stamp)
             fault = self._recover(now)
             if not fault:
-                out = self._law.step(measurement, self._reference)
+                out = self._law.step(measurement, reference if self._align_reference else self._reference)
                 stepped = True
                 if out.ok and math.isfinite(out.u):
                     u, ok = out.u, True
@@ -441,7 +455,7 @@ class ControllerNode(Node):
         if ok and newest > 0.0:
             self.stats.latency(time.monotonic() - newest)
         if self._log_path:
-            self._log_row(now, u, ok, measurement)
+            self._log_row(now, u, ok, measurement, reference)
 
     def _recover(self, now: float) -> str:
         """Good data after a fault: resume, re-engage, or keep waiting (the returned reason)."""
@@ -476,8 +490,15 @@ class ControllerNode(Node):
         self._fault = fault
         self._safe_ticks += 1
 
-    def _log_row(self, now: float, u: float, ok: bool, measurement: Measurement | None) -> None:
-        r = self._reference.r if self._reference is not None else math.nan
+    def _log_row(
+        self,
+        now: float,
+        u: float,
+        ok: bool,
+        measurement: Measurement | None,
+        reference: ReferenceSample | None,
+    ) -> None:
+        r = reference.r if reference is not None else math.nan
         if measurement is None:
             self._log.extend((now, r, math.nan, math.nan, math.nan, math.nan, u, float(ok)))
             return

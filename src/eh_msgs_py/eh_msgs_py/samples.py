@@ -26,6 +26,25 @@ class ReferenceSample:
     r_d3: float
     r_d4: float
 
+    def at(self, stamp: float) -> ReferenceSample:
+        """The reference at ``stamp`` [s]: the Taylor series of r from its four derivatives.
+
+        Exact for a quartic; for the Chen reference the fifth-derivative term
+        leaves at most 3e-11 m for a 1 ms shift and 8e-10 m for 2 ms (28 s of
+        the record, tests/test_reference_shift.py). A real-time controller
+        uses it to evaluate r at the instant its measurement was taken, since
+        the reference and sensor streams tick independently.
+        """
+        h = stamp - self.stamp
+        if h == 0.0:
+            return self
+        d4 = self.r_d4
+        d3 = self.r_d3 + h * d4
+        d2 = self.r_d2 + h * (self.r_d3 + h * d4 / 2.0)
+        d1 = self.r_d1 + h * (self.r_d2 + h * (self.r_d3 / 2.0 + h * d4 / 6.0))
+        r = self.r + h * (self.r_d1 + h * (self.r_d2 / 2.0 + h * (self.r_d3 / 6.0 + h * d4 / 24.0)))
+        return ReferenceSample(stamp, r, d1, d2, d3, d4)
+
 
 @dataclass(frozen=True, slots=True)
 class Measurement:

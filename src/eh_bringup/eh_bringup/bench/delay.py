@@ -6,6 +6,13 @@ t_k over [t_k, t_k+1): no delay. A real-time loop over DDS adds latency
 each command back by 0..3 whole periods on the offline closed loop and
 prints the tracking error (20 s Chen reference, paper disturbance, errors
 over t >= 2 s).
+
+In real time the reference also ticks on its own timer, so the newest
+reference sample is up to a period (plus its latency) older than the
+measurement. The second table feeds the law a reference sampled a random
+0..``--reference-lag`` before the measurement, used as sampled or moved to
+the measurement's instant (:meth:`ReferenceSample.at`, the controller's
+``align_reference``), with 0 and 1 period of command delay.
 """
 
 from __future__ import annotations
@@ -24,18 +31,28 @@ CONTROL_PERIOD_S = 1e-3
 METRICS_START_S = 2.0
 
 
-def delayed_errors(kind: str, delay_periods: int, duration_s: float) -> tuple[float, float]:
-    """(RMS, max) tracking error [m] with every command applied ``delay_periods`` late."""
+def delayed_errors(
+    kind: str, delay_periods: int, duration_s: float, reference_lag: float = 0.0, align: bool = False
+) -> tuple[float, float]:
+    """(RMS, max) tracking error [m] with every command applied ``delay_periods`` late.
+
+    With ``reference_lag`` > 0 the law gets the reference sampled uniformly 0..reference_lag [s]
+    before the measurement (seeded), shifted back to the measurement's instant if ``align``.
+    """
     plant = SimulationPlant(SimulationConfig())
     reference = make_reference(ReferenceConfig(), start_position=float(plant.state[0]))
     controller = make_controller(kind)
     pending: deque[float] = deque([0.0] * delay_periods)
     errors: list[float] = []
+    lags = np.random.default_rng(0).uniform(0.0, reference_lag, round(duration_s / CONTROL_PERIOD_S))
     for k in range(round(duration_s / CONTROL_PERIOD_S)):
         t = k * CONTROL_PERIOD_S
         x = plant.state
         sample = reference.sample(t)
-        out = controller.step(Measurement(t, x[0], x[1], x[2], x[3]), sample)
+        given = reference.sample(max(t - lags[k], 0.0)) if reference_lag > 0.0 else sample
+        if align:
+            given = given.at(t)
+        out = controller.step(Measurement(t, x[0], x[1], x[2], x[3]), given)
         pending.append(out.u)
         if t >= METRICS_START_S:
             errors.append(float(x[0]) - sample.r)
@@ -49,6 +66,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m eh_bringup.bench.delay", description=__doc__)
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time per run [s]")
     parser.add_argument("--max-delay", type=int, default=3, help="largest delay [periods]")
+    parser.add_argument(
+        "--reference-lag", type=float, default=1e-3, help="largest age of the reference sample [s]"
+    )
     args = parser.parse_args(argv)
     print(f"command delay: {args.duration:g} s Chen reference, paper disturbance, errors over t >= 2 s")
     print(f"{'controller':12s} {'delay ms':>8s} {'rms mm':>8s} {'max mm':>8s}")
@@ -56,6 +76,13 @@ def main(argv: list[str] | None = None) -> None:
         for delay in range(args.max_delay + 1):
             rms, peak = delayed_errors(kind, delay, args.duration)
             print(f"{kind:12s} {delay * CONTROL_PERIOD_S * 1e3:8.0f} {rms * 1e3:8.3f} {peak * 1e3:8.3f}")
+    lag_ms = args.reference_lag * 1e3
+    print(f"reference sampled 0..{lag_ms:g} ms before the measurement: as sampled vs aligned (bcsm-hinf)")
+    print(f"{'reference':12s} {'delay ms':>8s} {'rms mm':>8s} {'max mm':>8s}")
+    for delay in (0, 1):
+        for label, align in (("as sampled", False), ("aligned", True)):
+            rms, peak = delayed_errors("bcsm-hinf", delay, args.duration, args.reference_lag, align)
+            print(f"{label:12s} {delay * CONTROL_PERIOD_S * 1e3:8.0f} {rms * 1e3:8.3f} {peak * 1e3:8.3f}")
 
 
 if __name__ == "__main__":
