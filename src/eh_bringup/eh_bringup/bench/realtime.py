@@ -14,7 +14,10 @@ Side by side in one run, each for ``--duration`` seconds:
   reference, controller), controller variants: ``loop-single`` (rclpy timer,
   SingleThreadedExecutor, GC on), ``loop-events`` (timer, EventsExecutor,
   gc.freeze), ``loop-deadline`` (own deadline loop with a 0.2 ms busy tail,
-  EventsExecutor, gc.freeze: the real-time preset), ``loop-fifo`` (as
+  EventsExecutor, gc.freeze: the real-time preset), ``loop-unaligned`` (as
+  loop-deadline, the law fed the newest reference as sampled instead of
+  shifted to the measurement's stamp: ``align_reference``), ``loop-nobusy``
+  (as loop-deadline without the busy tail: ``busy_tail_s`` 0), ``loop-fifo`` (as
   loop-deadline plus SCHED_FIFO priority 50 when permitted),
   ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
   simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
@@ -23,7 +26,9 @@ Side by side in one run, each for ``--duration`` seconds:
 Per variant: fraction of the 1 ms slots that got a tick within 0.5 ms of
 schedule (missing ticks count as late), period jitter |dt - 1 ms| p50/p99/max,
 sensor-to-command latency p50/p99 (the controller's /diagnostics windows:
-median of p50, max of p99), CPU of the ticking process. Goal (issue 4):
+median of p50, max of p99), CPU of the ticking process and, for the loops,
+of all three processes, the share of ticks after engagement that sent the
+safe command (watchdog), and the tracking RMS. Goal (issue 4):
 >= 99.9 % on time and p99 jitter within 1.5x the bare loop. Nothing is asserted.
 """
 
@@ -56,6 +61,8 @@ class RunFigures:
     latency_p99: float = math.nan
     cpu: float = math.nan
     rms: float = math.nan
+    safe: float = math.nan
+    loop_cpu: float = math.nan
 
 
 PERIOD = 1e-3
@@ -68,6 +75,8 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-single": {CONTROLLER.name: {"timing": "timer", "executor": "single", "gc_mode": "default"}},
     "loop-events": {CONTROLLER.name: {"timing": "timer", "executor": "events", "gc_mode": "freeze"}},
     "loop-deadline": {CONTROLLER.name: dict(_DEADLINE)},
+    "loop-unaligned": {CONTROLLER.name: {**_DEADLINE, "align_reference": False}},
+    "loop-nobusy": {CONTROLLER.name: {**_DEADLINE, "busy_tail_s": 0.0}},
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
     "loop-pinned": {CONTROLLER.name: {**_DEADLINE, "cpus": "1"}, **_PINNED},
     "loop-pinned-fifo": {CONTROLLER.name: {**_DEADLINE, "cpus": "1", "fifo_priority": 50}, **_PINNED},
@@ -169,6 +178,7 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
         rms = float(log_metrics(result.controller_log, u_max).get("rms_error_m", math.nan))
         ok = np.flatnonzero(data["ok"] > 0)
         ticks = np.asarray(data["t"][ok[0] :] if ok.size else data["t"], dtype=float)
+        safe = float(np.mean(data["ok"][ok[0] :] <= 0)) if ok.size else math.nan
         fifo_note = ""
         log = (Path(tmp) / "controller_node.log").read_text(encoding="utf-8", errors="replace")
         if "not permitted" in log:
@@ -178,8 +188,11 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
     windows = [s for s in result.controller_history if s.number(diag.KEY_LATENCY_P50) is not None]
     p50 = float(np.median([s.number(diag.KEY_LATENCY_P50) for s in windows])) if windows else math.nan
     p99 = float(max(s.number(diag.KEY_LATENCY_P99) or 0.0 for s in windows)) if windows else math.nan
-    cpu = result.cpu_seconds.get(CONTROLLER.name, math.nan) / max(result.wall_time, 1e-9)
-    return RunFigures(ticks, p50, p99, cpu, rms)
+    wall = max(result.wall_time, 1e-9)
+    cpu = result.cpu_seconds.get(CONTROLLER.name, math.nan) / wall
+    nodes = (CONTROLLER, SIMULATOR, REFERENCE)
+    loop_cpu = sum(result.cpu_seconds.get(n.name, math.nan) for n in nodes) / wall
+    return RunFigures(ticks, p50, p99, cpu, rms, safe, loop_cpu)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -212,7 +225,7 @@ def main(argv: list[str] | None = None) -> None:
         f"load average {os.getloadavg()[0]:.1f} at start"
     )
     header = f"{'variant':18s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
-    print(header + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s} {'RMS':>9s}")
+    print(header + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s} {'loopCPU':>7s} {'safe':>6s} {'RMS':>9s}")
     rows: dict[str, list[dict[str, float]]] = {name: [] for name in chosen}
     for _ in range(max(1, args.repeats)):
         bare_p99 = math.nan
@@ -223,6 +236,7 @@ def main(argv: list[str] | None = None) -> None:
                 bare_p99 = f["p99"]
             ratio = f["p99"] / bare_p99 if math.isfinite(bare_p99) and bare_p99 > 0 else math.nan
             row = {**f, "lat50": run.latency_p50, "lat99": run.latency_p99, "cpu": run.cpu}
+            row.update(loop_cpu=run.loop_cpu, safe=run.safe)
             row.update(rms=run.rms, ratio=ratio)
             rows[name].append(row)
             _print_row(name, row)
@@ -234,6 +248,7 @@ def main(argv: list[str] | None = None) -> None:
     print(
         "latency = newest sensor arrival to command publication (controller /diagnostics); CPU 100 % = 1 core"
     )
+    print("loopCPU = controller + simulator + reference; safe = ticks after engagement on the safe command")
     print("RMS = tracking error of the real-time run from the controller's log (t >= 2 s)")
 
 
@@ -242,7 +257,8 @@ def _print_row(name: str, f: dict[str, float]) -> None:
         f"{name:18s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
         f"{f['p99'] * 1e3:6.3f}ms {f['max'] * 1e3:6.2f}ms "
         f"{f['lat50'] * 1e3:6.3f}ms {f['lat99'] * 1e3:6.3f}ms "
-        f"{f['cpu'] * 100:5.0f}% {f['rms'] * 1e3:6.3f}mm  (p99 jitter {f['ratio']:.2f}x bare)",
+        f"{f['cpu'] * 100:5.0f}% {f['loop_cpu'] * 100:6.0f}% {f['safe'] * 100:5.1f}% "
+        f"{f['rms'] * 1e3:6.3f}mm  (p99 jitter {f['ratio']:.2f}x bare)",
         flush=True,
     )
 
