@@ -178,12 +178,16 @@ class ControllerNode(Node):
         ns = p["namespace"]
         self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS)
-        self.create_subscription(
-            FluidPressure, topics.LOAD_PRESSURE.resolve(ns), self._on_pressure, CONTROL_QOS
+        # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
+        # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).
+        subscriptions = (
+            (JointState, topics.JOINT_STATES, self._on_piston),
+            (FluidPressure, topics.LOAD_PRESSURE, self._on_pressure),
+            (JointState, topics.SPOOL, self._on_spool),
+            (JointState, topics.REFERENCE, self._on_reference),
         )
-        self.create_subscription(JointState, topics.SPOOL.resolve(ns), self._on_spool, CONTROL_QOS)
-        self.create_subscription(JointState, topics.REFERENCE.resolve(ns), self._on_reference, CONTROL_QOS)
+        for msg_type, topic, callback in subscriptions:
+            self.create_subscription(msg_type, topic.resolve(ns), callback, CONTROL_QOS, raw=True)
         clock = steady_clock()
         self._diagnostics_period = float(p["diagnostics_period_s"])
         self._next_diagnostics = 0.0
@@ -344,29 +348,29 @@ class ControllerNode(Node):
         self._arrival[topic] = time.monotonic()
         return True
 
-    def _on_piston(self, msg: JointState) -> None:
-        parsed = conv.parse_piston(msg, self._limits, self._window())
+    def _on_piston(self, raw: bytes) -> None:
+        parsed = conv.parse_piston(raw, self._limits, self._window())
         if self._accept("joint_states", parsed):
             assert isinstance(parsed, conv.PistonSample)
             self._piston = parsed
             self._lockstep_try(repeat_of=_stamp_ns(parsed.stamp))
 
-    def _on_pressure(self, msg: FluidPressure) -> None:
-        parsed = conv.parse_load_pressure(msg, self._limits, self._window())
+    def _on_pressure(self, raw: bytes) -> None:
+        parsed = conv.parse_load_pressure(raw, self._limits, self._window())
         if self._accept("load_pressure", parsed):
             assert isinstance(parsed, conv.PressureSample)
             self._pressure = parsed
             self._lockstep_try()
 
-    def _on_spool(self, msg: JointState) -> None:
-        parsed = conv.parse_spool(msg, self._limits, self._window())
+    def _on_spool(self, raw: bytes) -> None:
+        parsed = conv.parse_spool(raw, self._limits, self._window())
         if self._accept("spool", parsed):
             assert isinstance(parsed, conv.SpoolSample)
             self._spool = parsed
             self._lockstep_try()
 
-    def _on_reference(self, msg: JointState) -> None:
-        parsed = conv.parse_reference(msg, self._limits, self._window())
+    def _on_reference(self, raw: bytes) -> None:
+        parsed = conv.parse_reference(raw, self._limits, self._window())
         if self._accept("reference", parsed):
             assert isinstance(parsed, ReferenceSample)
             if self.mode == "lockstep":

@@ -3,7 +3,10 @@
 Every parser reads its message through attribute access only
 (``msg.header.stamp.sec``, ``msg.name``, ``msg.position``, ...), so it accepts
 rclpy messages and the message objects rosbags deserialises alike (the bag
-tools reuse these functions). A parser never raises on bad data: it returns
+tools reuse these functions). It also accepts the serialized CDR bytes of a
+``raw=True`` subscription, decoded by :mod:`eh_msgs_py.cdr` (what the 1 kHz
+nodes use: a third of the cost of rclpy's message objects); bytes that are
+not the message are ``malformed``. A parser never raises on bad data: it returns
 either the parsed sample or a :class:`Rejection` naming the reason (one of
 :data:`REJECTION_REASONS`) and what was wrong. Nothing rejected is ever
 passed on to a core.
@@ -36,6 +39,7 @@ from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
+from eh_msgs_py.cdr import CdrError, decode_fluid_pressure, decode_joint_state
 from eh_msgs_py.params import spec, validate_fields
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.topics import PISTON_JOINT, REFERENCE_NAMES, SERVOVALVE_JOINT, SPOOL_JOINT
@@ -168,6 +172,13 @@ def seconds_to_stamp(seconds: float) -> Time:
     return Time(sec=total // _NANOSECONDS, nanosec=total % _NANOSECONDS)
 
 
+_RAW = (bytes, bytearray, memoryview)
+
+
+def _undecodable(err: CdrError) -> Rejection:
+    return Rejection("malformed", f"undecodable CDR: {err}")
+
+
 def _read_stamp(msg: Any) -> float | Rejection:
     try:
         sec = msg.header.stamp.sec
@@ -201,6 +212,11 @@ def _read_joint_state(
 
     ``fields`` must hold one value per name; ``optional`` ones may also be empty.
     """
+    if isinstance(msg, _RAW):
+        try:
+            msg = decode_joint_state(msg)
+        except CdrError as err:
+            return _undecodable(err)
     stamp = _read_stamp(msg)
     if isinstance(stamp, Rejection):
         return stamp
@@ -266,6 +282,11 @@ def parse_load_pressure(
     msg: Any, limits: SensorLimits, window: StampWindow | None = None
 ) -> PressureSample | Rejection:
     """Parse a load_pressure message (FluidPressure, fluid_pressure = x3 [Pa], differential)."""
+    if isinstance(msg, _RAW):
+        try:
+            msg = decode_fluid_pressure(msg)
+        except CdrError as err:
+            return _undecodable(err)
     stamp = _read_stamp(msg)
     if isinstance(stamp, Rejection):
         return stamp

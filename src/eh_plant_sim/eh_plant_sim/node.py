@@ -45,6 +45,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
+from eh_msgs_py.cdr import CdrError, decode_joint_state
 from eh_msgs_py.executors import (
     SubscriberGate,
     make_executor,
@@ -118,8 +119,9 @@ class PlantSimNode(Node):
         )
         self._pub_spool = self.create_publisher(JointState, topics.SPOOL.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
         self.create_subscription(
-            JointState, topics.SERVOVALVE_COMMAND.resolve(ns), self._on_command, CONTROL_QOS
+            JointState, topics.SERVOVALVE_COMMAND.resolve(ns), self._on_command, CONTROL_QOS, raw=True
         )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
@@ -229,12 +231,12 @@ class PlantSimNode(Node):
 
     # --- lockstep -----------------------------------------------------------------------------
 
-    def _on_command(self, msg: JointState) -> None:
-        parsed = conv.parse_command(msg, self._limits)
+    def _on_command(self, raw: bytes) -> None:
+        parsed = conv.parse_command(raw, self._limits)
         if isinstance(parsed, conv.Rejection):
             self._rejections.add("servovalve_command", parsed)
             self.get_logger().warning(f"command rejected: {parsed}", throttle_duration_sec=1.0)
-            if self.mode == "lockstep" and self._stamp_ns(msg) == self._now_ns():
+            if self.mode == "lockstep" and self._stamp_ns(raw) == self._now_ns():
                 # The step must not stall on a bad command: advance with the valve centred.
                 self._advance_lockstep(0.0)
             return
@@ -248,10 +250,12 @@ class PlantSimNode(Node):
         self._advance_lockstep(parsed.u)
 
     @staticmethod
-    def _stamp_ns(msg: Any) -> int | None:
+    def _stamp_ns(raw: bytes) -> int | None:
+        """Stamp [ns] of a (rejected) command's bytes, None if even the header is unreadable."""
         try:
+            msg = decode_joint_state(raw)
             return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-        except (AttributeError, TypeError, ValueError):
+        except (CdrError, TypeError, ValueError):
             return None
 
     def _advance_lockstep(self, u: float) -> None:

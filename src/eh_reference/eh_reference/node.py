@@ -112,8 +112,9 @@ class ReferenceNode(Node):
         ns = p["namespace"]
         self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
         self._sub_piston = self.create_subscription(
-            JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS
+            JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS, raw=True
         )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
@@ -188,8 +189,8 @@ class ReferenceNode(Node):
         check_node_values(values)
         return values
 
-    def _on_piston(self, msg: JointState) -> None:
-        parsed = conv.parse_piston(msg, self._limits)
+    def _on_piston(self, raw: bytes) -> None:
+        parsed = conv.parse_piston(raw, self._limits)
         if isinstance(parsed, conv.Rejection):
             self._rejections.add("joint_states", parsed)
             return
