@@ -54,6 +54,15 @@ KEY_SAFE_TICKS_TOTAL = "safe_ticks_total"
 KEY_FAULT = "fault"
 KEY_MODE = "mode"
 KEY_PROCESS_CPU = "process_cpu_s"
+COMMAND_DELAY_KEYS = (
+    "command_delay_0_total",
+    "command_delay_1_total",
+    "command_delay_2_total",
+    "command_delay_3plus_total",
+)
+"""Plant (real time): periods integrated with a command answering the sample 0, 1, 2, 3+ periods older
+than the period's start. 0 is the timing of lockstep and the offline loop; each period more is a
+period of command delay (``python -m eh_bringup.bench.delay``)."""
 """CPU time [s] (user + system, all threads) of the reporting process since it started."""
 
 

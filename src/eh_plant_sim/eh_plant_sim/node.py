@@ -106,6 +106,10 @@ class PlantSimNode(Node):
 
         self._u = 0.0
         self._last_command_wall = -1.0
+        # Real time: the stamp of the sample the held command answers, and per step how many whole
+        # periods older than the step's start that sample was (0: the timing of lockstep and eh-sim).
+        self._u_stamp_ns = -1
+        self._command_delays = [0] * len(diag.COMMAND_DELAY_KEYS)
         self._steps = 0
         self._resends = 0
         self._stale_commands = 0
@@ -242,6 +246,7 @@ class PlantSimNode(Node):
             return
         if self.mode == "realtime":
             self._u = parsed.u
+            self._u_stamp_ns = round(parsed.stamp * 1e9)
             self._last_command_wall = time.monotonic()
             return
         if round(parsed.stamp * 1e9) != self._now_ns():
@@ -295,9 +300,13 @@ class PlantSimNode(Node):
         due = (time.monotonic_ns() - self._start_ns) // self._period_ns
         if time.monotonic() - self._last_command_wall > self._command_timeout:
             self._u = 0.0
+            self._u_stamp_ns = -1
         # Catch up at most 100 periods per tick; beyond that the sim time slips (counted).
         behind = due - self._steps
         for _ in range(min(behind, 100)):
+            if self._u_stamp_ns >= 0:
+                late = (self._now_ns() - self._u_stamp_ns) // self._period_ns
+                self._command_delays[max(0, min(late, len(diag.COMMAND_DELAY_KEYS) - 1))] += 1
             self._step(self._u)
         if behind > 100:
             self._start_ns += (behind - 100) * self._period_ns
@@ -325,6 +334,7 @@ class PlantSimNode(Node):
             "sim_seconds_per_wall_second": sim / wall if wall > 0 else 0.0,
             "resends_total": self._resends,
             "stale_commands_total": self._stale_commands,
+            **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),
             **values,

@@ -17,7 +17,9 @@ Side by side in one run, each for ``--duration`` seconds:
   EventsExecutor, gc.freeze: the real-time preset), ``loop-unaligned`` (as
   loop-deadline, the law fed the newest reference as sampled instead of
   shifted to the measurement's stamp: ``align_reference``), ``loop-nobusy``
-  (as loop-deadline without the busy tail: ``busy_tail_s`` 0), ``loop-fifo`` (as
+  (as loop-deadline without the busy tail: ``busy_tail_s`` 0),
+  ``loop-freerun`` (as loop-deadline, the deadlines not phase-locked to the
+  sensor stream: ``sensor_phase_s`` 0), ``loop-fifo`` (as
   loop-deadline plus SCHED_FIFO priority 50 when permitted),
   ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
   simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
@@ -63,10 +65,14 @@ class RunFigures:
     rms: float = math.nan
     safe: float = math.nan
     loop_cpu: float = math.nan
+    fresh: float = math.nan
+    prompt: float = math.nan
 
 
 PERIOD = 1e-3
 ON_TIME = 0.5e-3
+LOCK_IN = 0.5
+"""Loop variants are measured from this long [s] after the controller's first tick that ran the law."""
 FloatArray = npt.NDArray[np.float64]
 
 _DEADLINE: dict[str, object] = {"timing": "loop", "executor": "events", "gc_mode": "freeze"}
@@ -77,6 +83,7 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-deadline": {CONTROLLER.name: dict(_DEADLINE)},
     "loop-unaligned": {CONTROLLER.name: {**_DEADLINE, "align_reference": False}},
     "loop-nobusy": {CONTROLLER.name: {**_DEADLINE, "busy_tail_s": 0.0}},
+    "loop-freerun": {CONTROLLER.name: {**_DEADLINE, "sensor_phase_s": 0.0}},
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
     "loop-pinned": {CONTROLLER.name: {**_DEADLINE, "cpus": "1"}, **_PINNED},
     "loop-pinned-fifo": {CONTROLLER.name: {**_DEADLINE, "cpus": "1", "fifo_priority": 50}, **_PINNED},
@@ -177,8 +184,12 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
         u_max = (last.number("u_max") if last is not None else None) or math.inf
         rms = float(log_metrics(result.controller_log, u_max).get("rms_error_m", math.nan))
         ok = np.flatnonzero(data["ok"] > 0)
-        ticks = np.asarray(data["t"][ok[0] :] if ok.size else data["t"], dtype=float)
-        safe = float(np.mean(data["ok"][ok[0] :] <= 0)) if ok.size else math.nan
+        # From LOCK_IN after the first tick that ran the law: the phase lock settles in 0.1 s.
+        first = int(np.searchsorted(data["t"], data["t"][ok[0]] + LOCK_IN)) if ok.size else 0
+        ticks = np.asarray(data["t"][first:], dtype=float)
+        safe = float(np.mean(data["ok"][first:] <= 0)) if ok.size else math.nan
+        age = data["t"][first:] - data["stamp"][first:]
+        fresh = float(np.mean(age[data["ok"][first:] > 0] < PERIOD)) if ok.size else math.nan
         fifo_note = ""
         log = (Path(tmp) / "controller_node.log").read_text(encoding="utf-8", errors="replace")
         if "not permitted" in log:
@@ -192,7 +203,11 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
     cpu = result.cpu_seconds.get(CONTROLLER.name, math.nan) / wall
     nodes = (CONTROLLER, SIMULATOR, REFERENCE)
     loop_cpu = sum(result.cpu_seconds.get(n.name, math.nan) for n in nodes) / wall
-    return RunFigures(ticks, p50, p99, cpu, rms, safe, loop_cpu)
+    plant = result.statuses.get(diag.PLANT_STATUS)
+    delays = [plant.number(key) if plant is not None else None for key in diag.COMMAND_DELAY_KEYS]
+    counted = [d for d in delays if d is not None]
+    prompt = (counted[0] / sum(counted)) if len(counted) == len(delays) and sum(counted) > 0 else math.nan
+    return RunFigures(ticks, p50, p99, cpu, rms, safe, loop_cpu, fresh, prompt)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -225,7 +240,11 @@ def main(argv: list[str] | None = None) -> None:
         f"load average {os.getloadavg()[0]:.1f} at start"
     )
     header = f"{'variant':18s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
-    print(header + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s} {'loopCPU':>7s} {'safe':>6s} {'RMS':>9s}")
+    print(
+        header
+        + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s} {'loopCPU':>7s}"
+        + f" {'safe':>6s} {'fresh':>6s} {'prompt':>6s} {'RMS':>9s}"
+    )
     rows: dict[str, list[dict[str, float]]] = {name: [] for name in chosen}
     for _ in range(max(1, args.repeats)):
         bare_p99 = math.nan
@@ -236,7 +255,7 @@ def main(argv: list[str] | None = None) -> None:
                 bare_p99 = f["p99"]
             ratio = f["p99"] / bare_p99 if math.isfinite(bare_p99) and bare_p99 > 0 else math.nan
             row = {**f, "lat50": run.latency_p50, "lat99": run.latency_p99, "cpu": run.cpu}
-            row.update(loop_cpu=run.loop_cpu, safe=run.safe)
+            row.update(loop_cpu=run.loop_cpu, safe=run.safe, fresh=run.fresh, prompt=run.prompt)
             row.update(rms=run.rms, ratio=ratio)
             rows[name].append(row)
             _print_row(name, row)
@@ -248,7 +267,14 @@ def main(argv: list[str] | None = None) -> None:
     print(
         "latency = newest sensor arrival to command publication (controller /diagnostics); CPU 100 % = 1 core"
     )
-    print("loopCPU = controller + simulator + reference; safe = ticks after engagement on the safe command")
+    print("loopCPU = controller + simulator + reference; safe = ticks after engagement on the safe command;")
+    print(
+        "fresh = law ticks whose joint_states sample was less than a period old; prompt = simulator periods"
+    )
+    print(
+        "integrated with the command answering the sample at their start (no delay); loops from 0.5 s after"
+    )
+    print("the first law tick")
     print("RMS = tracking error of the real-time run from the controller's log (t >= 2 s)")
 
 
@@ -257,7 +283,8 @@ def _print_row(name: str, f: dict[str, float]) -> None:
         f"{name:18s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
         f"{f['p99'] * 1e3:6.3f}ms {f['max'] * 1e3:6.2f}ms "
         f"{f['lat50'] * 1e3:6.3f}ms {f['lat99'] * 1e3:6.3f}ms "
-        f"{f['cpu'] * 100:5.0f}% {f['loop_cpu'] * 100:6.0f}% {f['safe'] * 100:5.1f}% "
+        f"{f['cpu'] * 100:5.0f}% {f['loop_cpu'] * 100:6.0f}% "
+        f"{f['safe'] * 100:5.1f}% {f['fresh'] * 100:5.1f}% {f['prompt'] * 100:5.1f}% "
         f"{f['rms'] * 1e3:6.3f}mm  (p99 jitter {f['ratio']:.2f}x bare)",
         flush=True,
     )
