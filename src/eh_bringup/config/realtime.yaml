@@ -43,7 +43,6 @@ controller_node:
     diagnostics_period_s: 0.1        # [s]
     timing: loop                     # own deadline loop with a busy tail (measured best: make bench)
     busy_tail_s: 0.0002              # [s] busy wait before each deadline
-    sensor_phase_s: 0.0002           # [s] ticks phase-locked 0.2 ms after the sensors arrive (0: free)
     executor: events
     gc_mode: freeze
     fifo_priority: 0                 # SCHED_FIFO priority if permitted (0: off); try 50 on the rig, see README

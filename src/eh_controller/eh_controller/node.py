@@ -151,7 +151,6 @@ class ControllerNode(Node):
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
         self._align_reference: bool = p["align_reference"]
-        self.sensor_phase: float = p["sensor_phase_s"]
 
         self._piston: conv.PistonSample | None = None
         self._pressure: conv.PressureSample | None = None
@@ -274,17 +273,6 @@ class ControllerNode(Node):
                 2e-4,
                 descriptor(
                     "timing loop: busy-wait this long before each deadline [s]",
-                    low=0.0,
-                    high=9e-4,
-                    read_only=True,
-                ),
-            ),
-            "sensor_phase_s": (
-                2e-4,
-                descriptor(
-                    "timing loop: phase-lock the ticks to the sensor stream, each tick this long after "
-                    "the sensors arrive, so that every command answers a fresh sample and reaches the "
-                    "plant before its next period [s] (0: free-running)",
                     low=0.0,
                     high=9e-4,
                     read_only=True,
@@ -559,19 +547,6 @@ class ControllerNode(Node):
 
     # --- diagnostics --------------------------------------------------------------------------
 
-    def sensor_age(self, now: float) -> float | None:
-        """How long before ``now`` [s] the newest sensor sample arrived, if phase locking is on.
-
-        ``now`` on the monotonic clock of the arrival times; the newest of the three sensor topics
-        counts (the one that completes the sample). None when ``sensor_phase_s`` is 0 or the
-        sensors are not streaming (nothing yet, or older than the watchdog allows).
-        """
-        if self.sensor_phase <= 0.0:
-            return None
-        arrival = max(self._arrival["joint_states"], self._arrival["load_pressure"], self._arrival["spool"])
-        age = now - arrival
-        return age if arrival > 0.0 and 0.0 <= age <= self._stale_timeout else None
-
     def after_tick(self) -> None:
         """Deadline loop: the /diagnostics report when due, in the slack right after a tick."""
         now = time.monotonic()
@@ -608,24 +583,6 @@ class ControllerNode(Node):
         self._pub_diag.publish(diag.make_array(stamp, [status]))
 
 
-PHASE_GAIN = 0.1
-"""Share of the phase error removed per tick by the sensor phase lock."""
-PHASE_MAX_SHIFT_NS = 20_000
-"""Largest deadline shift per tick [ns] of the phase lock: 2 % of the period, so the lock takes some
-50-100 ticks and the tick period never changes by more than that."""
-
-
-def phase_correction_ns(age: float, target: float, period_ns: int) -> int:
-    """Deadline shift [ns] (positive: later) for a tick ``age`` [s] after the newest sensor arrival.
-
-    The phase error age - target is wrapped into [-period/2, period/2) (a tick 0.9 ms after an
-    arrival is 0.1 ms before the next one), a tenth of it is removed, at most PHASE_MAX_SHIFT_NS.
-    """
-    period = period_ns * 1e-9
-    error = (age - target + 0.5 * period) % period - 0.5 * period
-    return -max(-PHASE_MAX_SHIFT_NS, min(PHASE_MAX_SHIFT_NS, round(PHASE_GAIN * error * 1e9)))
-
-
 def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float) -> None:
     """Tick ``node`` on absolute steady-clock deadlines, doing executor work in between.
 
@@ -638,15 +595,6 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
     on about 1 % of the deadlines. A deadline missed by more than a period is
     skipped, not caught up (a burst of late commands is worse than one
     missing one).
-
-    With ``sensor_phase_s`` > 0 the deadlines are phase-locked to the
-    sensor arrivals (:func:`phase_correction_ns`), each tick that long after
-    the newest sample arrived. A plant (the simulator, a driver's cycle)
-    applies a command at its next period: a tick just before a sample arrives
-    answers data almost a period old, and its command may miss that period
-    (each period of delay costs tracking: 0.035 / 0.17 / 0.71 mm RMS at 0 /
-    1 / 2 periods, ``bench.delay``). Free-running, where a run's ticks fall
-    depends on the phase the processes happened to start at.
     """
     period_ns = round(node.period * 1e9)
     tail_ns = round(busy_tail * 1e9)
@@ -661,11 +609,8 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
             while now < deadline:
                 now = time.monotonic_ns()
             node.realtime_tick()
-            age = node.sensor_age(now * 1e-9)
             node.after_tick()
             deadline += period_ns
-            if age is not None:
-                deadline += phase_correction_ns(age, node.sensor_phase, period_ns)
             if now - deadline > period_ns:
                 node.stats.restart_period()
                 deadline = now + period_ns

@@ -18,8 +18,7 @@ Side by side in one run, each for ``--duration`` seconds:
   loop-deadline, the law fed the newest reference as sampled instead of
   shifted to the measurement's stamp: ``align_reference``), ``loop-nobusy``
   (as loop-deadline without the busy tail: ``busy_tail_s`` 0),
-  ``loop-freerun`` (as loop-deadline, the deadlines not phase-locked to the
-  sensor stream: ``sensor_phase_s`` 0), ``loop-fifo`` (as
+  ``loop-fifo`` (as
   loop-deadline plus SCHED_FIFO priority 50 when permitted),
   ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
   simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
@@ -71,8 +70,6 @@ class RunFigures:
 
 PERIOD = 1e-3
 ON_TIME = 0.5e-3
-LOCK_IN = 0.5
-"""Loop variants are measured from this long [s] after the controller's first tick that ran the law."""
 FloatArray = npt.NDArray[np.float64]
 
 _DEADLINE: dict[str, object] = {"timing": "loop", "executor": "events", "gc_mode": "freeze"}
@@ -83,7 +80,6 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-deadline": {CONTROLLER.name: dict(_DEADLINE)},
     "loop-unaligned": {CONTROLLER.name: {**_DEADLINE, "align_reference": False}},
     "loop-nobusy": {CONTROLLER.name: {**_DEADLINE, "busy_tail_s": 0.0}},
-    "loop-freerun": {CONTROLLER.name: {**_DEADLINE, "sensor_phase_s": 0.0}},
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
     "loop-pinned": {CONTROLLER.name: {**_DEADLINE, "cpus": "1"}, **_PINNED},
     "loop-pinned-fifo": {CONTROLLER.name: {**_DEADLINE, "cpus": "1", "fifo_priority": 50}, **_PINNED},
@@ -184,8 +180,7 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
         u_max = (last.number("u_max") if last is not None else None) or math.inf
         rms = float(log_metrics(result.controller_log, u_max).get("rms_error_m", math.nan))
         ok = np.flatnonzero(data["ok"] > 0)
-        # From LOCK_IN after the first tick that ran the law: the phase lock settles in 0.1 s.
-        first = int(np.searchsorted(data["t"], data["t"][ok[0]] + LOCK_IN)) if ok.size else 0
+        first = int(ok[0]) if ok.size else 0
         ticks = np.asarray(data["t"][first:], dtype=float)
         safe = float(np.mean(data["ok"][first:] <= 0)) if ok.size else math.nan
         age = data["t"][first:] - data["stamp"][first:]
