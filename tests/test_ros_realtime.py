@@ -2,11 +2,13 @@
 
 Timing on this shared machine is noisy, so the bounds are loose and the
 timing figures themselves are the benchmark's business. The tracking run
-uses the PID baseline: on a loaded 2-core box without SCHED_FIFO the loop
-sees several milliseconds of delay and stale data, which the PID tolerates
-and the sliding-mode design (tuned for the 1 ms zero-delay loop) does not;
-the fault tests use a 50 ms watchdog so that scheduling hiccups of other
-work do not read as faults.
+is made with the preset's sensor-triggered timing and the sliding-mode law,
+and with the deadline loop and the PID baseline: on a loaded 2-core box
+without SCHED_FIFO the deadline loop sees several milliseconds of delay
+and stale data, which the PID tolerates and the sliding-mode design (tuned
+for the 1 ms zero-delay loop) does not. The fault tests (preset timing)
+use a 50 ms watchdog so that scheduling hiccups of other work do not read
+as faults.
 """
 
 from __future__ import annotations
@@ -43,7 +45,10 @@ STALE_TIMEOUT = 0.05
 CONTROLLER_PARAMS = {"stale_timeout_s": STALE_TIMEOUT, "reset_after_s": 0.1, "fifo_priority": 0}
 
 
-def test_realtime_run_tracks_and_reports_loop_statistics(tmp_path: Path, ros_domain: int) -> None:
+@pytest.mark.parametrize(("timing", "controller"), [("sensor", "bcsm-hinf"), ("loop", "pid")])
+def test_realtime_run_tracks_and_reports_loop_statistics(
+    tmp_path: Path, ros_domain: int, timing: str, controller: str
+) -> None:
     result = run_stack(
         RunOptions(
             mode="realtime",
@@ -52,8 +57,8 @@ def test_realtime_run_tracks_and_reports_loop_statistics(tmp_path: Path, ros_dom
             run_dir=tmp_path,
             progress=False,
             domain_id=ros_domain,
-            controller="pid",
-            node_params={CONTROLLER.name: {"fifo_priority": 0}},
+            controller=controller,
+            node_params={CONTROLLER.name: {"fifo_priority": 0, "timing": timing}},
         )
     )
     assert result.completed, f"run did not complete; logs in {tmp_path}"
@@ -66,8 +71,14 @@ def test_realtime_run_tracks_and_reports_loop_statistics(tmp_path: Path, ros_dom
     assert 0.9e-3 < float(np.median([p for p in periods if p is not None])) < 5e-3
     last = result.statuses[diag.CONTROLLER_STATUS]
     assert (last.number(diag.KEY_TICKS_TOTAL) or 0) > 2500
+    assert f"timing={timing}" in (tmp_path / "controller_node.log").read_text(encoding="utf-8")
+    # The simulator counts, per period, how stale the command it applied was.
+    plant = result.statuses[diag.PLANT_STATUS]
+    delays = [plant.number(key) for key in diag.COMMAND_DELAY_KEYS]
+    assert all(d is not None for d in delays), delays
+    assert sum(d or 0.0 for d in delays) > 2500
     metrics = log_metrics(result.controller_log, last.number("u_max") or math.inf)
-    print(f"real-time tracking: {metrics}")
+    print(f"real-time tracking ({timing}, {controller}): {metrics}, command delays 0/1/2/3+: {delays}")
     # Loose: the Chen reference spans +-43 mm (RMS 17 mm); lockstep tracks to 0.5 mm with this law.
     assert metrics["rms_error_m"] < 0.030
 

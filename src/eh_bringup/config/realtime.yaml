@@ -41,8 +41,8 @@ controller_node:
     max_stamp_lead_s: 0.002          # [s]
     max_stamp_age_s: 1.0             # [s]
     diagnostics_period_s: 0.1        # [s]
-    timing: loop                     # own deadline loop with a busy tail (measured best: make bench)
-    busy_tail_s: 0.0002              # [s] busy wait before each deadline
+    timing: sensor                   # a step on each new sensor sample, the 1 kHz timer as fallback (make bench)
+    busy_tail_s: 0.0002              # [s] timing loop: busy wait before each deadline
     executor: events
     gc_mode: freeze
     fifo_priority: 0                 # SCHED_FIFO priority if permitted (0: off); try 50 on the rig, see README

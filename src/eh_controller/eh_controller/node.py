@@ -88,7 +88,7 @@ from eh_msgs_py.validation import (
     node_specs,
 )
 
-TIMINGS = ("timer", "loop")
+TIMINGS = ("timer", "loop", "sensor")
 LOG_COLUMNS = ("t", "stamp", "r", "x1", "x2", "x3", "x4", "u", "ok")
 """Per tick: tick time t and the joint_states stamp [s] (their difference is the data's age), r (at the
 stamp in real time), the measurement, the command and whether the law produced it."""
@@ -199,6 +199,12 @@ class ControllerNode(Node):
             self.create_timer(self._diagnostics_period, self.publish_diagnostics, clock=clock)
         if self.mode == "realtime" and self.timing == "timer":
             self.create_timer(self.period, self.realtime_tick, clock=clock)
+        # timing sensor: a step as soon as a new sensor sample is complete; the timer only fills in
+        # (watchdog, safe command) when none came for 1.5 periods.
+        self._answered_ns = -1
+        self._last_sensor_step = 0.0
+        if self.mode == "realtime" and self.timing == "sensor":
+            self.create_timer(self.period, self._sensor_watchdog, clock=clock)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         notes = apply_process_tuning(p["gc_mode"], p["fifo_priority"])
         if affinity := set_cpu_affinity(p["cpus"]):
@@ -268,7 +274,15 @@ class ControllerNode(Node):
                 ),
             ),
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
-            "timing": ("timer", descriptor("realtime tick source", choices=TIMINGS, read_only=True)),
+            "timing": (
+                "timer",
+                descriptor(
+                    "realtime tick source: timer (rclpy timer), loop (own deadline loop), sensor (a step "
+                    "on each complete new sensor sample, the timer filling in when they stop)",
+                    choices=TIMINGS,
+                    read_only=True,
+                ),
+            ),
             "busy_tail_s": (
                 2e-4,
                 descriptor(
@@ -385,6 +399,8 @@ class ControllerNode(Node):
 
     def _lockstep_try(self, repeat_of: int | None = None) -> None:
         if self.mode != "lockstep":
+            if self.timing == "sensor":
+                self._sensor_try()
             return
         if repeat_of is not None and repeat_of == self._last_command_ns and self._last_command is not None:
             self._pub_cmd.publish(conv.command_msg(self._last_command))
@@ -396,6 +412,29 @@ class ControllerNode(Node):
         if same and t_ns > self._last_command_ns and t_ns in self._references:
             self._reference = self._references[t_ns]
             self.control_step(self._piston.stamp)
+
+    def _sensor_try(self) -> None:
+        """Real time, timing sensor: one step as soon as the three samples of a new stamp are in.
+
+        The command then answers the newest sample within the round trip through this node (a
+        plant that applies commands at its next period gets it before that period far more often
+        than from a free-running tick, whose phase to the sensor stream is left to chance).
+        """
+        if self._piston is None or self._pressure is None or self._spool is None:
+            return
+        t_ns = _stamp_ns(self._piston.stamp)
+        if t_ns <= self._answered_ns:
+            return
+        if _stamp_ns(self._pressure.stamp) != t_ns or _stamp_ns(self._spool.stamp) != t_ns:
+            return
+        self._answered_ns = t_ns
+        self._last_sensor_step = time.monotonic()
+        self.control_step(steady_now())
+
+    def _sensor_watchdog(self) -> None:
+        """timing sensor: the 1 kHz timer steps (watchdog included) only when the sensors fell silent."""
+        if time.monotonic() - self._last_sensor_step > 1.5 * self.period:
+            self.control_step(steady_now())
 
     # --- the control step ---------------------------------------------------------------------
 

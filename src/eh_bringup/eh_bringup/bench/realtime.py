@@ -18,7 +18,9 @@ Side by side in one run, each for ``--duration`` seconds:
   loop-deadline, the law fed the newest reference as sampled instead of
   shifted to the measurement's stamp: ``align_reference``), ``loop-nobusy``
   (as loop-deadline without the busy tail: ``busy_tail_s`` 0),
-  ``loop-fifo`` (as
+  ``loop-sensor`` (a control step on each complete new sensor sample, the
+  timer filling in when they stop: ``timing: sensor``), ``loop-sensor-fifo``
+  (the same under SCHED_FIFO 50), ``loop-fifo`` (as
   loop-deadline plus SCHED_FIFO priority 50 when permitted),
   ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
   simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
@@ -81,6 +83,10 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-unaligned": {CONTROLLER.name: {**_DEADLINE, "align_reference": False}},
     "loop-nobusy": {CONTROLLER.name: {**_DEADLINE, "busy_tail_s": 0.0}},
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
+    "loop-sensor": {CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze"}},
+    "loop-sensor-fifo": {
+        CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze", "fifo_priority": 50}
+    },
     "loop-pinned": {CONTROLLER.name: {**_DEADLINE, "cpus": "1"}, **_PINNED},
     "loop-pinned-fifo": {CONTROLLER.name: {**_DEADLINE, "cpus": "1", "fifo_priority": 50}, **_PINNED},
 }
@@ -263,13 +269,9 @@ def main(argv: list[str] | None = None) -> None:
         "latency = newest sensor arrival to command publication (controller /diagnostics); CPU 100 % = 1 core"
     )
     print("loopCPU = controller + simulator + reference; safe = ticks after engagement on the safe command;")
-    print(
-        "fresh = law ticks whose joint_states sample was less than a period old; prompt = simulator periods"
-    )
-    print(
-        "integrated with the command answering the sample at their start (no delay); loops from 0.5 s after"
-    )
-    print("the first law tick")
+    print("fresh = law ticks whose joint_states sample was less than a period old;")
+    print("prompt = simulator periods integrated with the command answering the sample at their start")
+    print("(no delay); loops from the controller's first tick that ran the law")
     print("RMS = tracking error of the real-time run from the controller's log (t >= 2 s)")
 
 
