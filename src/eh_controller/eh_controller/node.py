@@ -16,8 +16,15 @@ what calls it depends on the mode:
   for t_k and the command is stamped t_k. A repeated sample for an
   already answered t_k (the simulator re-sending during discovery) gets the
   same command again; the law is not stepped twice.
-- ``realtime``: a steady-clock tick at ``control_rate_hz`` uses the newest
-  samples. ``timing = timer`` uses an rclpy timer; ``timing = loop`` runs
+- ``realtime``, ``timing = sensor`` (the preset): the step runs as soon as
+  the three sensor samples of a new stamp are in, with the newest reference
+  moved to that stamp (``align_reference``); a steady-clock timer at
+  ``control_rate_hz`` fills in (the watchdog, the safe command) when no
+  such step came for 1.5 periods. A plant applies a command at its next
+  period, so this answers each sample within its period far more often
+  than a free-running tick (README, "The ROS loop").
+- ``realtime``, ``timing = timer`` or ``loop``: a steady-clock tick at
+  ``control_rate_hz`` uses the newest samples, from an rclpy timer or from
   a dedicated deadline loop (message handling until ``busy_tail_s`` before
   the deadline, then a busy wait), see :func:`run_deadline_loop`.
 

@@ -14,13 +14,14 @@ Side by side in one run, each for ``--duration`` seconds:
   reference, controller), controller variants: ``loop-single`` (rclpy timer,
   SingleThreadedExecutor, GC on), ``loop-events`` (timer, EventsExecutor,
   gc.freeze), ``loop-deadline`` (own deadline loop with a 0.2 ms busy tail,
-  EventsExecutor, gc.freeze: the real-time preset), ``loop-unaligned`` (as
+  EventsExecutor, gc.freeze), ``loop-unaligned`` (as
   loop-deadline, the law fed the newest reference as sampled instead of
   shifted to the measurement's stamp: ``align_reference``), ``loop-nobusy``
   (as loop-deadline without the busy tail: ``busy_tail_s`` 0),
   ``loop-sensor`` (a control step on each complete new sensor sample, the
   timer filling in when they stop: ``timing: sensor``), ``loop-sensor-fifo``
-  (the same under SCHED_FIFO 50), ``loop-fifo`` (as
+  (the same under SCHED_FIFO 50; ``timing: sensor`` is the real-time
+  preset), ``loop-fifo`` (as
   loop-deadline plus SCHED_FIFO priority 50 when permitted),
   ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
   simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
