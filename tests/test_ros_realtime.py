@@ -219,3 +219,64 @@ def test_simulator_killed_gives_safe_command_and_error_then_recovers(
     assert wait_until(lambda: any(u != 0.0 for u in _commands(commands, restarted)), 5.0)
     recovered = [s for s in _controller_statuses(status, restarted) if s.level == diag.OK]
     assert (recovered[-1].number("faults_total") or 0) >= 1
+
+
+def _drive(
+    ros_probe: RosProbe, publishers: tuple[Any, Any, Any], seconds: float, spool_offset_ns: int
+) -> None:
+    """Act as a hardware driver at about 200 Hz: the three sensor topics, the spool stamped with an offset."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        now_ns = time.monotonic_ns()
+        msgs = [
+            JointState(name=["piston"], position=[0.0], velocity=[0.0]),
+            FluidPressure(fluid_pressure=0.0),
+            JointState(name=["spool"], position=[0.0], velocity=[0.0]),
+        ]
+        for msg, offset in zip(msgs, (0, 0, spool_offset_ns), strict=True):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns + offset, 1_000_000_000)
+        for publisher, msg in zip(publishers, msgs, strict=True):
+            publisher.publish(msg)
+        time.sleep(0.005)
+
+
+def test_sensor_timing_falls_back_to_the_timer_and_says_why(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    # The test is the hardware driver (no simulator): first with one stamp on all three topics,
+    # then with the spool stamped 1 us later, so that no sample is ever complete.
+    status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    params = build_params(
+        RunOptions(mode="realtime", record=False, node_params={CONTROLLER.name: CONTROLLER_PARAMS}),
+        tmp_path,
+        None,
+    )
+    path = write_params_file(tmp_path / "params.yaml", params)
+    for node in (CONTROLLER, REFERENCE):
+        ros_processes.start(node.name, ros_argv(node.executable, [path]))
+    publishers = (
+        ros_probe.publisher(JointState, topics.JOINT_STATES.resolve(), CONTROL_QOS),
+        ros_probe.publisher(FluidPressure, topics.LOAD_PRESSURE.resolve(), CONTROL_QOS),
+        ros_probe.publisher(JointState, topics.SPOOL.resolve(), CONTROL_QOS),
+    )
+    warning = "no new sample with one stamp"
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and not _wait_tracking(status, 0.01):
+        _drive(ros_probe, publishers, 0.2, 0)
+    assert _wait_tracking(status, 0.5), "controller never reported OK with a matched-stamp driver"
+    _drive(ros_probe, publishers, 1.0, 0)
+    assert warning not in ros_processes[CONTROLLER.name].log_text()
+    matched_commands = {msg.header.stamp.nanosec for msg in commands.since(time.monotonic() - 0.5)}
+
+    before = _controller_statuses(status)[-1].number(diag.KEY_TIMER_STEPS_TOTAL) or 0.0
+    start = time.monotonic()
+    _drive(ros_probe, publishers, 1.5, 1000)
+    assert wait_until(lambda: warning in ros_processes[CONTROLLER.name].log_text(), 5.0)
+    after = _controller_statuses(status)[-1].number(diag.KEY_TIMER_STEPS_TOTAL) or 0.0
+    # The timer kept stepping at about 1 kHz (at least a few hundred steps in 1.5 s) ...
+    assert after - before > 300, (before, after)
+    # ... so commands kept coming, and the law kept running on the fresh data.
+    assert len(_commands(commands, start)) > 300
+    assert _wait_tracking(status, 1.0)
+    assert len(matched_commands) > 20, "no commands while the driver's stamps matched"

@@ -210,6 +210,8 @@ class ControllerNode(Node):
         # (watchdog, safe command) when none came for 1.5 periods.
         self._answered_ns = -1
         self._last_sensor_step = 0.0
+        self._timer_steps = 0
+        self._sensor_arrivals = 0
         if self.mode == "realtime" and self.timing == "sensor":
             self.create_timer(self.period, self._sensor_watchdog, clock=clock)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -369,6 +371,8 @@ class ControllerNode(Node):
             return False
         self._invalid.pop(topic, None)
         self._arrival[topic] = time.monotonic()
+        if topic != "reference":
+            self._sensor_arrivals += 1
         return True
 
     def _on_piston(self, raw: bytes) -> None:
@@ -436,12 +440,24 @@ class ControllerNode(Node):
             return
         self._answered_ns = t_ns
         self._last_sensor_step = time.monotonic()
+        self._sensor_arrivals = 0
         self.control_step(steady_now())
 
     def _sensor_watchdog(self) -> None:
         """timing sensor: the 1 kHz timer steps (watchdog included) only when the sensors fell silent."""
-        if time.monotonic() - self._last_sensor_step > 1.5 * self.period:
-            self.control_step(steady_now())
+        if time.monotonic() - self._last_sensor_step <= 1.5 * self.period:
+            return
+        now = steady_now()
+        self._timer_steps += 1
+        if self._state == "running" and self._sensor_arrivals >= 3 and not self._check(now):
+            # Sensor messages keep coming but never three with one stamp: a driver stamping its
+            # topics differently (a driver slower than the control rate does not land here).
+            self.get_logger().warning(
+                "no new sample with one stamp on joint_states, load_pressure and spool for 1.5 periods; "
+                "stepping on the timer (a driver must stamp all three with the sampling time)",
+                throttle_duration_sec=5.0,
+            )
+        self.control_step(now)
 
     # --- the control step ---------------------------------------------------------------------
 
@@ -618,6 +634,7 @@ class ControllerNode(Node):
             diag.KEY_FAULT: self._fault,
             "faults_total": self._faults_total,
             diag.KEY_SAFE_TICKS_TOTAL: self._safe_ticks,
+            **({diag.KEY_TIMER_STEPS_TOTAL: self._timer_steps} if self.timing == "sensor" else {}),
             **self.stats.window(),
             **rejected,
         }

@@ -54,6 +54,8 @@ KEY_SAFE_TICKS_TOTAL = "safe_ticks_total"
 KEY_FAULT = "fault"
 KEY_MODE = "mode"
 KEY_PROCESS_CPU = "process_cpu_s"
+KEY_TIMER_STEPS_TOTAL = "timer_steps_total"
+"""Controller, ``timing: sensor``: steps the fallback timer made because no new complete sample came."""
 COMMAND_DELAY_KEYS = (
     "command_delay_0_total",
     "command_delay_1_total",
