@@ -380,21 +380,21 @@ class ControllerNode(Node):
         if self._accept("joint_states", parsed):
             assert isinstance(parsed, conv.PistonSample)
             self._piston = parsed
-            self._lockstep_try(repeat_of=_stamp_ns(parsed.stamp))
+            self._try_step(repeat_of=_stamp_ns(parsed.stamp))
 
     def _on_pressure(self, raw: bytes) -> None:
         parsed = conv.parse_load_pressure(raw, self._limits, self._window())
         if self._accept("load_pressure", parsed):
             assert isinstance(parsed, conv.PressureSample)
             self._pressure = parsed
-            self._lockstep_try()
+            self._try_step()
 
     def _on_spool(self, raw: bytes) -> None:
         parsed = conv.parse_spool(raw, self._limits, self._window())
         if self._accept("spool", parsed):
             assert isinstance(parsed, conv.SpoolSample)
             self._spool = parsed
-            self._lockstep_try()
+            self._try_step()
 
     def _on_reference(self, raw: bytes) -> None:
         parsed = conv.parse_reference(raw, self._limits, self._window())
@@ -406,21 +406,30 @@ class ControllerNode(Node):
                     del self._references[next(iter(self._references))]
             else:
                 self._reference = parsed
-            self._lockstep_try()
+            self._try_step()
 
-    def _lockstep_try(self, repeat_of: int | None = None) -> None:
-        if self.mode != "lockstep":
-            if self.timing == "sensor":
-                self._sensor_try()
-            return
+    def _complete_stamp(self) -> int | None:
+        """The stamp [ns] of the piston, pressure and spool samples when all three share it, else None."""
+        if self._piston is None or self._pressure is None or self._spool is None:
+            return None
+        t_ns = _stamp_ns(self._piston.stamp)
+        same = _stamp_ns(self._pressure.stamp) == t_ns and _stamp_ns(self._spool.stamp) == t_ns
+        return t_ns if same else None
+
+    def _try_step(self, repeat_of: int | None = None) -> None:
+        """After an input: the event-driven step of lockstep or of ``timing: sensor``, if it is due."""
+        if self.mode == "lockstep":
+            self._lockstep_try(repeat_of)
+        elif self.timing == "sensor":
+            self._sensor_try()
+
+    def _lockstep_try(self, repeat_of: int | None) -> None:
         if repeat_of is not None and repeat_of == self._last_command_ns and self._last_command is not None:
             self._pub_cmd.publish(conv.command_msg(self._last_command))
             return
-        if self._piston is None or self._pressure is None or self._spool is None:
-            return
-        t_ns = _stamp_ns(self._piston.stamp)
-        same = _stamp_ns(self._pressure.stamp) == t_ns and _stamp_ns(self._spool.stamp) == t_ns
-        if same and t_ns > self._last_command_ns and t_ns in self._references:
+        t_ns = self._complete_stamp()
+        if t_ns is not None and t_ns > self._last_command_ns and t_ns in self._references:
+            assert self._piston is not None
             self._reference = self._references[t_ns]
             self.control_step(self._piston.stamp)
 
@@ -431,12 +440,8 @@ class ControllerNode(Node):
         plant that applies commands at its next period gets it before that period far more often
         than from a free-running tick, whose phase to the sensor stream is left to chance).
         """
-        if self._piston is None or self._pressure is None or self._spool is None:
-            return
-        t_ns = _stamp_ns(self._piston.stamp)
-        if t_ns <= self._answered_ns:
-            return
-        if _stamp_ns(self._pressure.stamp) != t_ns or _stamp_ns(self._spool.stamp) != t_ns:
+        t_ns = self._complete_stamp()
+        if t_ns is None or t_ns <= self._answered_ns:
             return
         self._answered_ns = t_ns
         self._last_sensor_step = time.monotonic()

@@ -31,7 +31,7 @@ encoding lives in one file.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,7 +39,7 @@ from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
-from eh_msgs_py.cdr import CdrError, decode_fluid_pressure, decode_joint_state
+from eh_msgs_py.cdr import Buffer, CdrError, decode_fluid_pressure, decode_joint_state
 from eh_msgs_py.params import spec, validate_fields
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.topics import PISTON_JOINT, REFERENCE_NAMES, SERVOVALVE_JOINT, SPOOL_JOINT
@@ -172,11 +172,14 @@ def seconds_to_stamp(seconds: float) -> Time:
     return Time(sec=total // _NANOSECONDS, nanosec=total % _NANOSECONDS)
 
 
-_RAW = (bytes, bytearray, memoryview)
-
-
-def _undecodable(err: CdrError) -> Rejection:
-    return Rejection("malformed", f"undecodable CDR: {err}")
+def _as_message(msg: Any, decode: Callable[[Buffer], Any]) -> Any:
+    """``msg`` itself, or the view ``decode`` makes of its CDR bytes (a Rejection if it cannot)."""
+    if not isinstance(msg, (bytes, bytearray, memoryview)):
+        return msg
+    try:
+        return decode(msg)
+    except CdrError as err:
+        return Rejection("malformed", f"undecodable CDR: {err}")
 
 
 def _read_stamp(msg: Any) -> float | Rejection:
@@ -212,11 +215,9 @@ def _read_joint_state(
 
     ``fields`` must hold one value per name; ``optional`` ones may also be empty.
     """
-    if isinstance(msg, _RAW):
-        try:
-            msg = decode_joint_state(msg)
-        except CdrError as err:
-            return _undecodable(err)
+    msg = _as_message(msg, decode_joint_state)
+    if isinstance(msg, Rejection):
+        return msg
     stamp = _read_stamp(msg)
     if isinstance(stamp, Rejection):
         return stamp
@@ -282,11 +283,9 @@ def parse_load_pressure(
     msg: Any, limits: SensorLimits, window: StampWindow | None = None
 ) -> PressureSample | Rejection:
     """Parse a load_pressure message (FluidPressure, fluid_pressure = x3 [Pa], differential)."""
-    if isinstance(msg, _RAW):
-        try:
-            msg = decode_fluid_pressure(msg)
-        except CdrError as err:
-            return _undecodable(err)
+    msg = _as_message(msg, decode_fluid_pressure)
+    if isinstance(msg, Rejection):
+        return msg
     stamp = _read_stamp(msg)
     if isinstance(stamp, Rejection):
         return stamp

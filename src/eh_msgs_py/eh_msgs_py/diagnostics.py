@@ -54,6 +54,7 @@ KEY_SAFE_TICKS_TOTAL = "safe_ticks_total"
 KEY_FAULT = "fault"
 KEY_MODE = "mode"
 KEY_PROCESS_CPU = "process_cpu_s"
+"""CPU time [s] (user + system, all threads) of the reporting process since it started."""
 KEY_TIMER_STEPS_TOTAL = "timer_steps_total"
 """Controller, ``timing: sensor``: steps the fallback timer made because no new complete sample came."""
 COMMAND_DELAY_KEYS = (
@@ -65,7 +66,6 @@ COMMAND_DELAY_KEYS = (
 """Plant (real time): periods integrated with a command answering the sample 0, 1, 2, 3+ periods older
 than the period's start. 0 is the timing of lockstep and the offline loop; each period more is a
 period of command delay (``python -m eh_bringup.bench.delay``)."""
-"""CPU time [s] (user + system, all threads) of the reporting process since it started."""
 
 
 def _percentile(values: list[float], q: float) -> float:

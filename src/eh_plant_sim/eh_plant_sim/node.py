@@ -258,10 +258,10 @@ class PlantSimNode(Node):
     def _stamp_ns(raw: bytes) -> int | None:
         """Stamp [ns] of a (rejected) command's bytes, None if even the header is unreadable."""
         try:
-            msg = decode_joint_state(raw)
-            return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-        except (CdrError, TypeError, ValueError):
+            stamp = decode_joint_state(raw).header.stamp
+        except CdrError:
             return None
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
 
     def _advance_lockstep(self, u: float) -> None:
         if self.done:

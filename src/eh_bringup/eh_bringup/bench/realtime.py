@@ -207,8 +207,8 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
     loop_cpu = sum(result.cpu_seconds.get(n.name, math.nan) for n in nodes) / wall
     plant = result.statuses.get(diag.PLANT_STATUS)
     delays = [plant.number(key) if plant is not None else None for key in diag.COMMAND_DELAY_KEYS]
-    counted = [d for d in delays if d is not None]
-    prompt = (counted[0] / sum(counted)) if len(counted) == len(delays) and sum(counted) > 0 else math.nan
+    total = sum(d or 0.0 for d in delays)
+    prompt = (delays[0] or 0.0) / total if None not in delays and total > 0 else math.nan
     return RunFigures(ticks, p50, p99, cpu, rms, safe, loop_cpu, fresh, prompt)
 
 
