@@ -31,7 +31,7 @@ controller_node:
     mode: realtime
     namespace: /eh
     controller_kind: bcsm-hinf
-    controller_preset: ""            # empty: the kind's default preset
+    controller_preset: realtime      # bcsm-hinf tuned for 0-4 periods of command delay ("tuned": lockstep)
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
     control_rate_hz: 1000.0          # [Hz]
     stale_timeout_s: 0.01            # [s] watchdog: 10 control periods (3-5 on a dedicated machine)

@@ -152,7 +152,11 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
     if options.mode == "lockstep":
         params[SIMULATOR.name]["duration_s"] = float(options.duration)
     if options.controller:
-        params[CONTROLLER.name]["controller_kind"] = options.controller
+        controller = params[CONTROLLER.name]
+        if options.preset is None and options.controller != controller.get("controller_kind", "bcsm-hinf"):
+            # The file's preset belongs to the file's kind (realtime.yaml: bcsm-hinf 'realtime').
+            controller["controller_preset"] = ""
+        controller["controller_kind"] = options.controller
     if options.preset is not None:
         params[CONTROLLER.name]["controller_preset"] = options.preset
     if options.overrides:

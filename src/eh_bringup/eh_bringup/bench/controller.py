@@ -18,6 +18,11 @@ the RMS error on the nominal plant and on four hard corners of the
 robustness box, so no design is tuned onto a stability edge; candidates
 whose control variation exceeds CHATTER_LIMIT on either rank last), and prints
 the ranking; the presets in ``src/eh_controller/config`` hold its winners.
+It also ranks the bcsm-hinf ``realtime`` preset: the same weight family,
+each command held back by a random 0..4 periods (``bench.delay.BUSY``, a
+live histogram of a loaded host), score the worst of the nominal plant and
+the hard corners under that jitter and the nominal plant with every command
+two periods late.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from eh_bag.metrics import tracking_metrics
+from eh_bringup.bench.delay import BUSY
 from eh_bringup.bench.robustness import (
     control_variation,
     controller_arrays,
@@ -165,6 +171,71 @@ def _score(
     return rms[0], max(rms[1:]), max(variation)
 
 
+def _score_realtime(
+    overrides: dict[str, Any], references: np.ndarray, config: SimulationConfig
+) -> tuple[float, float, float, float]:
+    """bcsm-hinf under delay: (RMS nominal busy jitter, worst corner busy jitter, nominal 2 periods late,
+    worst control variation) [m, m, m, 1/s] on compiled runs."""
+    law_id, constants, size = controller_arrays("bcsm-hinf", None, overrides)
+    jitter = BUSY.schedule(references.shape[0])
+    rms = []
+    variation = []
+    for plant in (config, *(perturbed(config, corner) for corner in HARD_CORNERS)):
+        errors, commands, done = simulate(law_id, constants, size, plant, references, jitter)
+        rms.append(rms_after(errors, done, plant.control_period))
+        variation.append(control_variation(commands, done, plant.control_period))
+    late = np.full(references.shape[0], 2, dtype=np.int64)
+    errors, _, done = simulate(law_id, constants, size, config, references, late)
+    return rms[0], max(rms[1:]), rms_after(errors, done, config.control_period), max(variation)
+
+
+def _hinf_weights(w1: float, w3: float, wd: float) -> dict[str, float]:
+    """Riccati weights of the tuned family: block 1 ~ (w1^6, 0.1 w1^4, 0.01 w1^2), block 3 ~ (w3^4, w3^2)."""
+    return {
+        "block1.q01": w1**6,
+        "block1.q1": 0.1 * w1**4,
+        "block1.q2": 0.01 * w1**2,
+        "block3.q03": w3**4,
+        "block3.q3": w3**2,
+        "law.pressure_observer_bandwidth": wd,
+    }
+
+
+def tune_realtime(duration: float) -> None:
+    """Rank the bcsm-hinf weights for a real-time loop (module docstring); prints the best five."""
+    config = load_simulation_config()
+    references = reference_table(config, duration)
+    ranked = []
+    for w1, w3, wd in itertools.product(
+        (150.0, 175.0, 200.0, 225.0, 250.0, 300.0), (20.0, 35.0, 50.0, 70.0), (300.0, 1000.0, 3000.0)
+    ):
+        nominal, corner, late, variation = _score_realtime(_hinf_weights(w1, w3, wd), references, config)
+        ranked.append(
+            (
+                variation > CHATTER_LIMIT,
+                max(nominal, corner, late),
+                nominal,
+                corner,
+                late,
+                variation,
+                w1,
+                w3,
+                wd,
+            )
+        )
+    ranked.sort(key=lambda row: (row[0], row[1]))
+    print(
+        f"\ntuning bcsm-hinf realtime: {len(ranked)} candidates, score = max(busy jitter nominal, "
+        "busy jitter hard corners, 2 periods late nominal) RMS, "
+        f"control variation <= {CHATTER_LIMIT:g} /s first; best five:"
+    )
+    for _, score, nominal, corner, late, variation, w1, w3, wd in ranked[:5]:
+        print(
+            f"  score {score * 1e3:8.4f} mm  jitter {nominal * 1e3:8.4f}  corners {corner * 1e3:8.4f}  "
+            f"late2 {late * 1e3:8.4f}  du/s {variation:6.3f}  w1 {w1:g} w3 {w3:g} wd {wd:g}"
+        )
+
+
 def tune(duration: float) -> None:
     """Grid searches behind the presets (see the module docstring); prints the best of each."""
     config = load_simulation_config()
@@ -182,16 +253,7 @@ def tune(duration: float) -> None:
     for w1, w3, wd in itertools.product(
         (150.0, 200.0, 250.0, 300.0, 400.0), (50.0, 100.0, 150.0, 200.0), (500.0, 1000.0, 2000.0, 3000.0)
     ):
-        candidates["bcsm-hinf"].append(
-            {
-                "block1.q01": w1**6,
-                "block1.q1": 0.1 * w1**4,
-                "block1.q2": 0.01 * w1**2,
-                "block3.q03": w3**4,
-                "block3.q3": w3**2,
-                "law.pressure_observer_bandwidth": wd,
-            }
-        )
+        candidates["bcsm-hinf"].append(_hinf_weights(w1, w3, wd))
     for kind, grid in candidates.items():
         ranked = []
         for overrides in grid:
@@ -223,6 +285,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.tune:
         tune(args.duration)
+        tune_realtime(args.duration)
         return
     design = make_controller("bcsm-hinf")
     if isinstance(design, BcsmController) and design.block1 is not None and design.block3 is not None:

@@ -7,6 +7,13 @@ each command back by 0..3 whole periods on the offline closed loop and
 prints the tracking error (20 s Chen reference, paper disturbance, errors
 over t >= 2 s).
 
+The jitter table holds each command back by a random number of periods
+drawn from a :class:`DelayProfile` (seeded), the plant applying the newest
+command that has arrived (the compiled loop of ``bench.robustness``), for
+each shipped preset: the profiles are the real-time simulator's
+``command_delay_<n>_total`` histograms of live runs, and ``bench.controller
+--tune`` ranks the ``realtime`` preset on them.
+
 In real time the reference also ticks on its own timer, so the newest
 reference sample is up to a period (plus its latency) older than the
 measurement. The second table feeds the law a reference sampled a random
@@ -19,16 +26,49 @@ from __future__ import annotations
 
 import argparse
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
-from eh_controller.core.registry import CONTROLLER_KINDS, make_controller
+from eh_bringup.bench.robustness import controller_arrays, reference_table, rms_after, simulate
+from eh_controller.core.registry import CONTROLLER_KINDS, PRESETS, make_controller
 from eh_msgs_py.samples import Measurement
 from eh_plant_sim.core import SimulationConfig, SimulationPlant
+from eh_plant_sim.core.parameters import load_simulation_config
 from eh_reference.core import ReferenceConfig, make_reference
 
 CONTROL_PERIOD_S = 1e-3
 METRICS_START_S = 2.0
+
+
+@dataclass(frozen=True)
+class DelayProfile:
+    """How many whole periods a command takes from its sample to the plant: P(0), P(1), ..."""
+
+    name: str
+    probabilities: tuple[float, ...]
+
+    def schedule(self, periods: int, seed: int = 1) -> npt.NDArray[np.int64]:
+        """Per period, the delay of its command [periods], drawn independently (seeded)."""
+        weights = np.asarray(self.probabilities, dtype=float)
+        rng = np.random.default_rng(seed)
+        return rng.choice(weights.size, size=periods, p=weights / weights.sum()).astype(np.int64)
+
+
+QUIET = DelayProfile("quiet", (0.75, 0.21, 0.02, 0.02))
+"""Live, ``timing: sensor`` on a quiet host: the simulator's delay histogram 0.68-0.77 / 0.18-0.24 /
+0.02-0.06 / 0.02-0.05 (0 / 1 / 2 / 3+ periods, 15 s runs of 2026-12-15)."""
+BUSY = DelayProfile("busy", (0.30, 0.38, 0.17, 0.10, 0.05))
+"""Live, ``timing: sensor`` on a loaded host (the bare sleep loop 92-98 % on time): 0.30 / 0.38 /
+0.17 / 0.14 (3+), the 3+ share split over 3 and 4 periods."""
+DELAY_PROFILES = (
+    DelayProfile("none", (1.0,)),
+    DelayProfile("1 period", (0.0, 1.0)),
+    DelayProfile("2 periods", (0.0, 0.0, 1.0)),
+    QUIET,
+    BUSY,
+)
 
 
 def delayed_errors(
@@ -61,6 +101,20 @@ def delayed_errors(
     return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
 
 
+def jitter_errors(
+    kind: str, preset: str, profiles: tuple[DelayProfile, ...], duration_s: float
+) -> list[float]:
+    """RMS tracking error [m] of ``kind``/``preset`` per delay profile (compiled loop, nominal plant)."""
+    config = load_simulation_config()
+    references = reference_table(config, duration_s)
+    arrays = controller_arrays(kind, preset, {})
+    result = []
+    for profile in profiles:
+        errors, _, done = simulate(*arrays, config, references, profile.schedule(references.shape[0]))
+        result.append(rms_after(errors, done, config.control_period))
+    return result
+
+
 def main(argv: list[str] | None = None) -> None:
     """Print RMS and max error per controller and delay."""
     parser = argparse.ArgumentParser(prog="python -m eh_bringup.bench.delay", description=__doc__)
@@ -76,6 +130,14 @@ def main(argv: list[str] | None = None) -> None:
         for delay in range(args.max_delay + 1):
             rms, peak = delayed_errors(kind, delay, args.duration)
             print(f"{kind:12s} {delay * CONTROL_PERIOD_S * 1e3:8.0f} {rms * 1e3:8.3f} {peak * 1e3:8.3f}")
+    print("delay jitter: RMS mm per preset and delay profile (P(0), P(1), ... periods; compiled loop)")
+    for profile in DELAY_PROFILES:
+        print(f"  {profile.name:10s} {profile.probabilities}")
+    print(f"{'preset':22s}" + "".join(f"{p.name:>11s}" for p in DELAY_PROFILES))
+    for kind in CONTROLLER_KINDS:
+        for preset in PRESETS[kind]:
+            rms_values = jitter_errors(kind, preset, DELAY_PROFILES, args.duration)
+            print(f"{kind + '/' + preset:22s}" + "".join(f"{v * 1e3:11.3f}" for v in rms_values))
     lag_ms = args.reference_lag * 1e3
     print(f"reference sampled 0..{lag_ms:g} ms before the measurement: as sampled vs aligned (bcsm-hinf)")
     print(f"{'reference':12s} {'delay ms':>8s} {'rms mm':>8s} {'max mm':>8s}")

@@ -21,7 +21,8 @@ Side by side in one run, each for ``--duration`` seconds:
   ``loop-sensor`` (a control step on each complete new sensor sample, the
   timer filling in when they stop: ``timing: sensor``), ``loop-sensor-fifo``
   (the same under SCHED_FIFO 50; ``timing: sensor`` is the real-time
-  preset), ``loop-fifo`` (as
+  preset), ``loop-sensor-tuned`` (as loop-sensor with the lockstep law,
+  bcsm-hinf ``tuned``, instead of the preset's ``realtime``), ``loop-fifo`` (as
   loop-deadline plus SCHED_FIFO priority 50 when permitted),
   ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
   simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
@@ -85,6 +86,14 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-nobusy": {CONTROLLER.name: {**_DEADLINE, "busy_tail_s": 0.0}},
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
     "loop-sensor": {CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze"}},
+    "loop-sensor-tuned": {
+        CONTROLLER.name: {
+            "timing": "sensor",
+            "executor": "events",
+            "gc_mode": "freeze",
+            "controller_preset": "tuned",
+        }
+    },
     "loop-sensor-fifo": {
         CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze", "fifo_priority": 50}
     },

@@ -40,6 +40,7 @@ from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_confi
 from eh_plant_sim.core.plant import disturbance_array, plant_array
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 LAW_BCSM = 0
 LAW_PID = 1
@@ -68,14 +69,22 @@ def closed_loop(
     references: FloatArray,
     errors: FloatArray,
     commands: FloatArray,
+    delays: IntArray,
 ) -> int:
     """Run one closed loop in place; return the periods completed (fewer if it diverged).
 
     ``references`` is (n, 6): t, r, r_d1..r_d4. The plant state ``x`` (5
     values) advances with u held for one ``period`` per row; ``errors`` and
     ``commands`` receive x1 - r and u at each t_k.
+
+    ``delays[k]`` is the number of whole periods the command computed at t_k
+    takes to reach the plant (all zero: the offline loop, no latency). Over
+    each period the plant applies the newest command that has arrived and
+    holds the previous one until then, as the real-time simulator does
+    (``eh_plant_sim`` applies the newest command it holds at each period).
     """
     n = int(references.shape[0])
+    applied = -1
     for k in range(n):
         t = references[k, 0]
         r = references[k, 1]
@@ -111,7 +120,12 @@ def closed_loop(
         commands[k] = u
         if not abs(errors[k]) < BLOW_UP:
             return k
-        if not plant_kernels.advance(x, memory, u, t, substeps, substep, per_sample, p, d, design_model):
+        newest = k
+        while newest > applied and newest + delays[newest] > k:
+            newest -= 1
+        applied = max(applied, newest)
+        held = commands[applied] if applied >= 0 else 0.0
+        if not plant_kernels.advance(x, memory, held, t, substeps, substep, per_sample, p, d, design_model):
             return k
     return n
 
@@ -144,9 +158,17 @@ def controller_arrays(
 
 
 def simulate(
-    law_id: int, constants: FloatArray, state_size: int, config: SimulationConfig, references: FloatArray
+    law_id: int,
+    constants: FloatArray,
+    state_size: int,
+    config: SimulationConfig,
+    references: FloatArray,
+    delays: IntArray | None = None,
 ) -> tuple[FloatArray, FloatArray, int]:
-    """One compiled closed loop from the config's initial state: (errors, commands, periods completed)."""
+    """One compiled closed loop from the config's initial state: (errors, commands, periods completed).
+
+    ``delays``: per period, how many periods late its command reaches the plant (None: none).
+    """
     state = np.zeros(state_size)
     if law_id == LAW_BCSM:
         state[law.S_SPOOL] = math.nan
@@ -156,6 +178,9 @@ def simulate(
     n = references.shape[0]
     errors = np.full(n, np.nan)
     commands = np.full(n, np.nan)
+    late = np.zeros(n, dtype=np.int64) if delays is None else np.asarray(delays, dtype=np.int64)
+    if late.shape != (n,) or (late < 0).any():
+        raise ValueError(f"delays must be {n} non-negative whole periods")
     done: int = closed_loop(
         law_id,
         constants,
@@ -172,6 +197,7 @@ def simulate(
         references,
         errors,
         commands,
+        late,
     )
     return errors, commands, int(done)
 

@@ -1,0 +1,50 @@
+# bcsm-hinf, preset 'realtime': the 'tuned' design with slower Riccati weights, for a real-time loop
+# whose commands reach the plant 0-4 periods after their sample (the real-time preset of the node
+# stack loads it). Offline it tracks 4x worse than 'tuned' without delay and 6x better with the
+# delay jitter of a loaded host; see docs/controller.md ("The realtime preset").
+# Every key is required; unknown keys are rejected. SI units. See docs/controller.md.
+u_max: 0.02             # [-] bound |u| <= u_max (the 20 s Chen run needs |u| up to about 0.0104)
+integral: true
+gain_source: riccati
+model:                 # the controller's nominal design model, eq. (8): its belief, not the plant
+  m: 24.0               # [kg]
+  ks: 16010.0           # [N/m]  the paper prints "16 010" (one public model file has 1610)
+  bd: 310.0             # [N/(m/s)]
+  La: 3.26e-4           # [m^2]
+  alpha: 1.51e+10        # [N/m^3]
+  beta: 1.0             # [1/s]  digit lost in the extracted text; 1 as in the public model files
+  gamma: 7.28e+8         # [sqrt(kg)/(m s^2 sqrt(m))]
+  Ps: 1.03e+7            # [Pa]
+  Ka: 0.947             # [-]
+  tau: 0.0017           # [s]
+# Weights: chosen by python -m eh_bringup.bench.controller --tune, ranking 'bcsm-hinf realtime' (worst of
+# nominal and hard-corner RMS with each command 0-4 periods late, bench.delay.BUSY, and of the nominal
+# plant with every command 2 periods late; chattering candidates last), see docs/controller.md.
+block1:                 # (17): Q1 = C1'C1 + eps1 I + diag(q01, q1, q2), xi1 = (z01, z1, z2)
+  m01: 0.0              # [1/s^3]
+  eps1: 1.0
+  gamma1: 0.1           # attainable level is 1/m = 0.0417 (B11 = B12 / m)
+  q01: 6.4e+13           # ~ w1^6 with w1 = 200 rad/s ('tuned': 300)
+  q1: 1.6e+8             # ~ 0.1 w1^4
+  q2: 400.0             # ~ 0.01 w1^2
+block3:                 # (26): Q3 = C3'C3 + eps3 I + diag(q03, q3), xi3 = (z03, z3)
+  m03: 0.0              # [1/s^2]
+  m3: 0.0               # [1/s]
+  eps3: 1.0
+  gamma3: 50.0          # attainable level is k2/m (about 19 with block 1 above)
+  q03: 1.6e+5            # ~ w3^4 with w3 = 20 rad/s ('tuned': 50)
+  q3: 400.0             # ~ w3^2
+gains:                  # unused with gain_source riccati
+  K01: 0.0
+  k1: 0.0
+  k2: 0.0
+  K03: 0.0
+  K3: 1.0
+law:
+  kind: discrete        # discrete-time equivalent control on z4 through the observer, saturated at u_max
+  u0: 6.5e+7             # used by kind sampled-sign only
+  observer_gain: 10.0   # [1/s] l1 of the Sec. IV observer (the paper's value)
+  contraction: 0.0      # z4[k+1] = contraction z4[k] on the observer (deadbeat)
+  spool_lead: 0.0       # [s]
+  pressure_observer_bandwidth: 3000.0  # [rad/s] estimate of the pressure-equation error (departure)
+  pressure_floor: 1.0e+5 # [Pa]
