@@ -22,7 +22,8 @@ Side by side in one run, each for ``--duration`` seconds:
   timer filling in when they stop: ``timing: sensor``), ``loop-sensor-fifo``
   (the same under SCHED_FIFO 50; ``timing: sensor`` is the real-time
   preset), ``loop-sensor-tuned`` (as loop-sensor with the lockstep law,
-  bcsm-hinf ``tuned``, instead of the preset's ``realtime``), ``loop-fifo`` (as
+  bcsm-hinf ``tuned``, instead of the preset's ``realtime``),
+  ``loop-sensor-fifo-tuned`` (both), ``loop-fifo`` (as
   loop-deadline plus SCHED_FIFO priority 50 when permitted),
   ``loop-pinned`` (as loop-deadline, the controller's threads on CPU 1, the
   simulator's and the reference's on CPU 0: ``cpus``), ``loop-pinned-fifo``
@@ -70,6 +71,7 @@ class RunFigures:
     loop_cpu: float = math.nan
     fresh: float = math.nan
     prompt: float = math.nan
+    saturated: float = math.nan
 
 
 PERIOD = 1e-3
@@ -96,6 +98,15 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     },
     "loop-sensor-fifo": {
         CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze", "fifo_priority": 50}
+    },
+    "loop-sensor-fifo-tuned": {
+        CONTROLLER.name: {
+            "timing": "sensor",
+            "executor": "events",
+            "gc_mode": "freeze",
+            "fifo_priority": 50,
+            "controller_preset": "tuned",
+        }
     },
     "loop-pinned": {CONTROLLER.name: {**_DEADLINE, "cpus": "1"}, **_PINNED},
     "loop-pinned-fifo": {CONTROLLER.name: {**_DEADLINE, "cpus": "1", "fifo_priority": 50}, **_PINNED},
@@ -194,7 +205,9 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
         data = np.genfromtxt(result.controller_log, delimiter=",", names=True)
         last = result.statuses.get(diag.CONTROLLER_STATUS)
         u_max = (last.number("u_max") if last is not None else None) or math.inf
-        rms = float(log_metrics(result.controller_log, u_max).get("rms_error_m", math.nan))
+        metrics = log_metrics(result.controller_log, u_max)
+        rms = float(metrics.get("rms_error_m", math.nan))
+        saturated = float(metrics.get("saturated_fraction", math.nan))
         ok = np.flatnonzero(data["ok"] > 0)
         first = int(ok[0]) if ok.size else 0
         ticks = np.asarray(data["t"][first:], dtype=float)
@@ -218,7 +231,7 @@ def full_loop(duration: float, node_params: dict[str, dict[str, object]]) -> Run
     delays = [plant.number(key) if plant is not None else None for key in diag.COMMAND_DELAY_KEYS]
     total = sum(d or 0.0 for d in delays)
     prompt = (delays[0] or 0.0) / total if None not in delays and total > 0 else math.nan
-    return RunFigures(ticks, p50, p99, cpu, rms, safe, loop_cpu, fresh, prompt)
+    return RunFigures(ticks, p50, p99, cpu, rms, safe, loop_cpu, fresh, prompt, saturated)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -250,11 +263,11 @@ def main(argv: list[str] | None = None) -> None:
         f"1 kHz loop, {args.duration:g} s per variant, {max(1, args.repeats)} round(s), "
         f"load average {os.getloadavg()[0]:.1f} at start"
     )
-    header = f"{'variant':18s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
+    header = f"{'variant':22s} {'ticks':>7s} {'on time':>8s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s}"
     print(
         header
         + f" {'lat p50':>8s} {'lat p99':>8s} {'CPU':>6s} {'loopCPU':>7s}"
-        + f" {'safe':>6s} {'fresh':>6s} {'prompt':>6s} {'RMS':>9s}"
+        + f" {'safe':>6s} {'fresh':>6s} {'prompt':>6s} {'sat':>6s} {'RMS':>9s}"
     )
     rows: dict[str, list[dict[str, float]]] = {name: [] for name in chosen}
     for _ in range(max(1, args.repeats)):
@@ -267,7 +280,7 @@ def main(argv: list[str] | None = None) -> None:
             ratio = f["p99"] / bare_p99 if math.isfinite(bare_p99) and bare_p99 > 0 else math.nan
             row = {**f, "lat50": run.latency_p50, "lat99": run.latency_p99, "cpu": run.cpu}
             row.update(loop_cpu=run.loop_cpu, safe=run.safe, fresh=run.fresh, prompt=run.prompt)
-            row.update(rms=run.rms, ratio=ratio)
+            row.update(saturated=run.saturated, rms=run.rms, ratio=ratio)
             rows[name].append(row)
             _print_row(name, row)
     if args.repeats > 1:
@@ -282,16 +295,18 @@ def main(argv: list[str] | None = None) -> None:
     print("fresh = law ticks whose joint_states sample was less than a period old;")
     print("prompt = simulator periods integrated with the command answering the sample at their start")
     print("(no delay); loops from the controller's first tick that ran the law")
+    print("sat = law ticks with |u| at u_max (a saturated limit cycle when the law cannot take the delay);")
     print("RMS = tracking error of the real-time run from the controller's log (t >= 2 s)")
 
 
 def _print_row(name: str, f: dict[str, float]) -> None:
     print(
-        f"{name:18s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
+        f"{name:22s} {f['ticks']:7.0f} {f['on_time'] * 100:7.2f}% {f['p50'] * 1e3:6.3f}ms "
         f"{f['p99'] * 1e3:6.3f}ms {f['max'] * 1e3:6.2f}ms "
         f"{f['lat50'] * 1e3:6.3f}ms {f['lat99'] * 1e3:6.3f}ms "
         f"{f['cpu'] * 100:5.0f}% {f['loop_cpu'] * 100:6.0f}% "
         f"{f['safe'] * 100:5.1f}% {f['fresh'] * 100:5.1f}% {f['prompt'] * 100:5.1f}% "
+        f"{f['saturated'] * 100:5.1f}% "
         f"{f['rms'] * 1e3:6.3f}mm  (p99 jitter {f['ratio']:.2f}x bare)",
         flush=True,
     )
