@@ -35,6 +35,7 @@ controller_node:
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
     control_rate_hz: 1000.0          # [Hz]
     stale_timeout_s: 0.01            # [s] watchdog: 10 control periods (3-5 on a dedicated machine)
+    stale_recheck: true              # confirm a sample turned stale at the next check (+<= 1 period)
     reset_after_s: 0.2               # [s] longer faults reset the law; shorter ones resume with it held
     recovery_ticks: 20               # good ticks before re-engaging after a long fault
     align_reference: true            # evaluate the reference at the measurement's stamp (Taylor shift)

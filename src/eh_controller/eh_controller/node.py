@@ -31,7 +31,12 @@ what calls it depends on the mode:
 Watchdog: a missing, invalid or stale (older than ``stale_timeout_s``)
 sample, or a law that reports a non-finite step, makes the tick publish the
 safe command (u = 0, spool centred) with the law's integrators held, and
-/diagnostics report ERROR with the reason. When the data is good again:
+/diagnostics report ERROR with the reason. In real time a sample that has
+just turned stale is confirmed at the next check first (``stale_recheck``,
+at most one period later): when this process was held up, the fresh samples
+wait in its queue behind the tick that finds the old ones stale, and they
+are handled before the next check; that tick publishes nothing (the plant
+holds the last command). Measured, README "The ROS loop". When the data is good again:
 after a fault of at most ``reset_after_s`` (a scheduling glitch of a few
 periods) the law resumes at once with its held integrators; after a longer
 one it waits ``recovery_ticks`` good ticks, then is reset and re-engaged
@@ -158,6 +163,7 @@ class ControllerNode(Node):
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
         self._align_reference: bool = p["align_reference"]
+        self._stale_recheck: bool = p["stale_recheck"] and self.mode == "realtime"
 
         self._piston: conv.PistonSample | None = None
         self._pressure: conv.PressureSample | None = None
@@ -177,6 +183,10 @@ class ControllerNode(Node):
         self._fault_since = 0.0
         self._faults_total = 0
         self._safe_ticks = 0
+        # Real time: a stale sample found by the previous check, waiting to be confirmed.
+        self._stale_pending = False
+        self._stale_rechecks = 0
+        self._stale_cleared = 0
         self._last_command_ns = -1
         self._last_command: Command | None = None
         # Flat doubles, LOG_COLUMNS per tick: not GC-tracked, so a long run's log does not make the
@@ -282,6 +292,14 @@ class ControllerNode(Node):
                     "its derivatives) instead of using it as sampled; the two streams tick independently"
                 ),
             ),
+            "stale_recheck": (
+                True,
+                descriptor(
+                    "realtime: confirm a sample that just turned stale at the next check (at most a period "
+                    "later, the last command held) before the safe command; fresh samples queued behind "
+                    "the tick after this process was held up are handled first"
+                ),
+            ),
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
             "timing": (
                 "timer",
@@ -348,6 +366,8 @@ class ControllerNode(Node):
         self._recovery_ticks = int(changes.get("recovery_ticks", self._recovery_ticks))
         self._reset_after = float(changes.get("reset_after_s", self._reset_after))
         self._align_reference = bool(changes.get("align_reference", self._align_reference))
+        recheck = bool(changes.get("stale_recheck", self.get_parameter("stale_recheck").value))
+        self._stale_recheck = recheck and self.mode == "realtime"
         if law is not None:
             # A new law starts from a reset state; the next tick uses it.
             self._law, self._u_max, self._kind, self._preset = law
@@ -489,10 +509,31 @@ class ControllerNode(Node):
                 return f"{topic} stale: {age * 1e3:.1f} ms old > {self._stale_timeout * 1e3:.1f} ms"
         return ""
 
+    def _defer_stale(self, fault: str) -> bool:
+        """True when this tick only found a sample turned stale and the next check confirms it first."""
+        if not fault:
+            if self._stale_pending:
+                self._stale_cleared += 1
+            self._stale_pending = False
+            return False
+        # A second stale check in a row, or any other fault, goes to the safe command.
+        defer = self._stale_recheck and self._state == "running" and " stale: " in fault
+        defer = defer and not self._stale_pending
+        self._stale_pending = defer
+        self._stale_rechecks += defer
+        return defer
+
     def control_step(self, now: float) -> None:
         """Compute and publish the command for ``now`` [s] (sim or steady time); never raises on data."""
         start = time.perf_counter()
         fault = self._check(now)
+        if self._defer_stale(fault):
+            # Nothing published: the plant holds the last command until the next check.
+            self.stats.tick(start, time.perf_counter() - start)
+            if self._log_path:
+                held = self._last_command.u if self._last_command is not None else SAFE_COMMAND
+                self._log_row(now, held, False, None, self._reference)
+            return
         measurement: Measurement | None = None
         reference = self._reference
         u, ok, stepped = SAFE_COMMAND, False, False
@@ -639,6 +680,14 @@ class ControllerNode(Node):
             diag.KEY_FAULT: self._fault,
             "faults_total": self._faults_total,
             diag.KEY_SAFE_TICKS_TOTAL: self._safe_ticks,
+            **(
+                {
+                    diag.KEY_STALE_RECHECKS_TOTAL: self._stale_rechecks,
+                    diag.KEY_STALE_CLEARED_TOTAL: self._stale_cleared,
+                }
+                if self.mode == "realtime"
+                else {}
+            ),
             **({diag.KEY_TIMER_STEPS_TOTAL: self._timer_steps} if self.timing == "sensor" else {}),
             **self.stats.window(),
             **rejected,

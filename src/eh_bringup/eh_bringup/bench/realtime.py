@@ -18,6 +18,9 @@ Side by side in one run, each for ``--duration`` seconds:
   loop-deadline, the law fed the newest reference as sampled instead of
   shifted to the measurement's stamp: ``align_reference``), ``loop-nobusy``
   (as loop-deadline without the busy tail: ``busy_tail_s`` 0),
+  ``loop-deadline-norecheck`` and ``loop-sensor-norecheck`` (as loop-deadline
+  and loop-sensor, a stale sample sending the safe command at once:
+  ``stale_recheck`` off),
   ``loop-sensor`` (a control step on each complete new sensor sample, the
   timer filling in when they stop: ``timing: sensor``), ``loop-sensor-fifo``
   (the same under SCHED_FIFO 50; ``timing: sensor`` is the real-time
@@ -86,8 +89,17 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-deadline": {CONTROLLER.name: dict(_DEADLINE)},
     "loop-unaligned": {CONTROLLER.name: {**_DEADLINE, "align_reference": False}},
     "loop-nobusy": {CONTROLLER.name: {**_DEADLINE, "busy_tail_s": 0.0}},
+    "loop-deadline-norecheck": {CONTROLLER.name: {**_DEADLINE, "stale_recheck": False}},
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
     "loop-sensor": {CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze"}},
+    "loop-sensor-norecheck": {
+        CONTROLLER.name: {
+            "timing": "sensor",
+            "executor": "events",
+            "gc_mode": "freeze",
+            "stale_recheck": False,
+        }
+    },
     "loop-sensor-tuned": {
         CONTROLLER.name: {
             "timing": "sensor",

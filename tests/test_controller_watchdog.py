@@ -1,0 +1,116 @@
+"""The controller node's stale recheck, on a real rclpy node in this process, fed through its callbacks.
+
+A sample that has just turned stale is confirmed at the next check before
+the safe command (``stale_recheck``): the first stale tick publishes
+nothing and holds, fresh data by the next check clears it without a fault,
+a second stale check in a row goes to the safe command, and with the
+recheck off the first stale check does. The watchdog end to end (the
+simulator killed, restarted) is in tests/test_ros_realtime.py.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+
+from eh_msgs_py import conversions as conv
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py.executors import steady_now
+from eh_msgs_py.samples import ReferenceSample
+
+pytestmark = pytest.mark.ros
+
+STALE = 0.01
+
+
+@pytest.fixture
+def node(ros_domain: int) -> Iterator[Any]:
+    import rclpy
+    import rclpy.utilities
+
+    from eh_controller.node import ControllerNode
+
+    args = ["--ros-args", "-p", "mode:=realtime", "-p", f"stale_timeout_s:={STALE}"]
+    # Samples stamped up to 10 s ahead are accepted, so the test sets the time of every check.
+    args += ["-p", "max_stamp_lead_s:=10.0", "-p", "max_stamp_age_s:=100.0"]
+    rclpy.init(args=args, domain_id=ros_domain)
+    controller = ControllerNode()
+    try:
+        yield controller
+    finally:
+        controller.destroy_node()
+        rclpy.utilities.try_shutdown()
+
+
+def _feed(node: Any, stamp: float) -> None:
+    """One complete sample (piston, pressure, spool, reference) stamped ``stamp``, as raw CDR bytes."""
+    node._on_reference(serialize_message(conv.reference_msg(ReferenceSample(stamp, 0.0, 0.0, 0.0, 0.0, 0.0))))
+    node._on_piston(serialize_message(conv.piston_msg(conv.PistonSample(stamp, 0.0, 0.0))))
+    node._on_pressure(serialize_message(conv.load_pressure_msg(conv.PressureSample(stamp, 1.0e5))))
+    node._on_spool(serialize_message(conv.spool_msg(conv.SpoolSample(stamp, 0.0, 0.0))))
+
+
+def _status(node: Any, monkeypatch: pytest.MonkeyPatch) -> diag.StatusReport:
+    """The controller's status in the /diagnostics message it would publish now."""
+    sent: list[Any] = []
+    monkeypatch.setattr(node._pub_diag, "publish", sent.append)
+    node.publish_diagnostics()
+    monkeypatch.undo()
+    (status,) = diag.parse_diagnostics(sent[-1])
+    return status
+
+
+def _counts(node: Any, monkeypatch: pytest.MonkeyPatch) -> tuple[str, int, int, int, int]:
+    """(state, faults, safe ticks, rechecks, cleared) as /diagnostics reports them."""
+    status = _status(node, monkeypatch)
+    return (
+        node._state,
+        int(status.number("faults_total") or 0),
+        int(status.number(diag.KEY_SAFE_TICKS_TOTAL) or 0),
+        int(status.number(diag.KEY_STALE_RECHECKS_TOTAL) or 0),
+        int(status.number(diag.KEY_STALE_CLEARED_TOTAL) or 0),
+    )
+
+
+def test_a_stale_sample_is_confirmed_once_before_the_safe_command(
+    node: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    t0 = steady_now() + 1.0
+    _feed(node, t0)
+    node.control_step(t0 + 0.0005)
+    assert _counts(node, monkeypatch) == ("running", 0, 0, 0, 0)
+
+    # Stale at this check: held for one more check, nothing published, no fault.
+    node.control_step(t0 + STALE + 0.001)
+    assert _counts(node, monkeypatch) == ("running", 0, 0, 1, 0)
+    assert node._last_command.stamp == pytest.approx(t0)
+
+    # The fresh sample was waiting behind that tick: the next check finds it and carries on.
+    _feed(node, t0 + STALE + 0.0005)
+    node.control_step(t0 + STALE + 0.002)
+    assert _counts(node, monkeypatch) == ("running", 0, 0, 1, 1)
+    assert node._last_command.stamp == pytest.approx(t0 + STALE + 0.0005)
+
+    # Still stale at the next check too: the safe command, ERROR, one fault.
+    t1 = t0 + STALE + 0.0005
+    node.control_step(t1 + STALE + 0.001)
+    node.control_step(t1 + STALE + 0.002)
+    assert _counts(node, monkeypatch) == ("fault", 1, 1, 2, 1)
+    assert node._last_command.u == 0.0
+    assert _status(node, monkeypatch).level == diag.ERROR
+
+
+def test_without_the_recheck_the_first_stale_check_is_a_fault(
+    node: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    result = node.set_parameters([Parameter("stale_recheck", Parameter.Type.BOOL, False)])
+    assert result[0].successful
+    t0 = steady_now() + 1.0
+    _feed(node, t0)
+    node.control_step(t0 + 0.0005)
+    node.control_step(t0 + STALE + 0.001)
+    assert _counts(node, monkeypatch) == ("fault", 1, 1, 0, 0)
