@@ -84,6 +84,7 @@ ROWS: tuple[tuple[str, str, str | None, dict[str, Any]], ...] = (
     ("bcsm-hinf tuned, observer bypassed (l1 = 5000/s)", "bcsm-hinf", "tuned", {"law.observer_gain": 5000.0}),
     ("bcsm-hinf tuned, u_max 0.008 (valve authority)", "bcsm-hinf", "tuned", {"u_max": 0.008}),
     ("bcsm-hinf tuned, contraction 0.5 (slower reaching)", "bcsm-hinf", "tuned", {"law.contraction": 0.5}),
+    ("bcsm-hinf realtime (the real-time preset's law)", "bcsm-hinf", "realtime", {}),
     ("bcsm-hinf paper (published gains and law)", "bcsm-hinf", "paper", {}),
     ("bcsm-hinf paper gains, 1 kHz discrete law", "bcsm-hinf", "paper", {"law.kind": "discrete"}),
     ("bcsm-ref13 tuned (baseline)", "bcsm-ref13", "tuned", {}),
