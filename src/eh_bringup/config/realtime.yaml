@@ -44,6 +44,7 @@ controller_node:
     diagnostics_period_s: 0.1        # [s]
     timing: sensor                   # a step on each new sensor sample, the 1 kHz timer as fallback (make bench)
     busy_tail_s: 0.0002              # [s] timing loop: busy wait before each deadline
+    poll_period_s: 0.0001            # [s] timing loop: sleep + non-blocking polls between deadlines (0: block)
     executor: events
     gc_mode: freeze
     fifo_priority: 0                 # SCHED_FIFO priority if permitted (0: off); try 50 on the rig, see README

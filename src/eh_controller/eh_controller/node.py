@@ -319,6 +319,17 @@ class ControllerNode(Node):
                     read_only=True,
                 ),
             ),
+            "poll_period_s": (
+                1e-4,
+                descriptor(
+                    "timing loop: between deadlines, sleep this long between non-blocking executor polls "
+                    "instead of blocking in the executor, whose timeout overshoots by 0.4-1 ms in 0.5-1.7 % "
+                    "of its calls (0: block in the executor) [s]",
+                    low=0.0,
+                    high=5e-4,
+                    read_only=True,
+                ),
+            ),
             "gc_mode": ("freeze", descriptor("Python GC during the run", choices=GC_MODES, read_only=True)),
             "fifo_priority": (
                 0,
@@ -700,13 +711,18 @@ class ControllerNode(Node):
         self._pub_diag.publish(diag.make_array(stamp, [status]))
 
 
-def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float) -> None:
+def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float, poll: float = 0.0) -> None:
     """Tick ``node`` on absolute steady-clock deadlines, doing executor work in between.
 
     Until ``busy_tail`` [s] before the deadline the executor handles incoming
-    messages (blocking with a timeout, no CPU spent idle); the tail is a busy
-    wait, which absorbs the wake-up latency of the OS and the executor's
-    timeout overshoot (EventsExecutor.spin_once: 65-130 us when idle). Right
+    messages: with ``poll`` > 0 by non-blocking ``spin_once(0)`` calls with
+    ``time.sleep(poll)`` between them, else blocking in ``spin_once`` with a
+    timeout. The blocking wait is cheaper, but its timeout overshoots (p50
+    15-66 us, p99 0.3-0.5 ms, and beyond 0.4 ms in 0.5-1.7 % of the calls
+    with a 1 kHz subscription, SCHED_FIFO or not: it sometimes returns only
+    with the next message), which makes a tick late; sleeping 0.1 ms and
+    polling returned within 58 us of its target in 99.9 % of the steps. The
+    tail is a busy wait, which absorbs the wake-up latency of the OS. Right
     after the tick comes the /diagnostics report when due
     (:meth:`ControllerNode.after_tick`): as a timer callback its 0.4 ms landed
     on about 1 % of the deadlines. A deadline missed by more than a period is
@@ -715,13 +731,20 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
     """
     period_ns = round(node.period * 1e9)
     tail_ns = round(busy_tail * 1e9)
+    poll_ns = round(poll * 1e9)
     deadline = time.monotonic_ns() + period_ns
     executor.add_node(node)
     try:
         while rclpy.utilities.ok() and not SHUTDOWN.is_set():
             now = time.monotonic_ns()
             while now < deadline - tail_ns:
-                executor.spin_once(timeout_sec=(deadline - tail_ns - now) * 1e-9)
+                if poll_ns:
+                    executor.spin_once(timeout_sec=0.0)
+                    now = time.monotonic_ns()
+                    if now < deadline - tail_ns:
+                        time.sleep(min(poll_ns, deadline - tail_ns - now) * 1e-9)
+                else:
+                    executor.spin_once(timeout_sec=(deadline - tail_ns - now) * 1e-9)
                 now = time.monotonic_ns()
             while now < deadline:
                 now = time.monotonic_ns()
@@ -747,7 +770,8 @@ def main(args: list[str] | None = None) -> None:
     executor = make_executor(str(node.get_parameter("executor").value))
     try:
         if node.mode == "realtime" and node.timing == "loop":
-            run_deadline_loop(node, executor, float(node.get_parameter("busy_tail_s").value))
+            tail = float(node.get_parameter("busy_tail_s").value)
+            run_deadline_loop(node, executor, tail, float(node.get_parameter("poll_period_s").value))
             node.destroy_node()
             rclpy.utilities.try_shutdown()
         else:

@@ -18,6 +18,9 @@ Side by side in one run, each for ``--duration`` seconds:
   loop-deadline, the law fed the newest reference as sampled instead of
   shifted to the measurement's stamp: ``align_reference``), ``loop-nobusy``
   (as loop-deadline without the busy tail: ``busy_tail_s`` 0),
+  ``loop-blocking`` and ``loop-fifo-blocking`` (as loop-deadline and
+  loop-fifo, waiting between deadlines blocked in the executor instead of
+  sleeping and polling: ``poll_period_s`` 0),
   ``loop-deadline-norecheck`` and ``loop-sensor-norecheck`` (as loop-deadline
   and loop-sensor, a stale sample sending the safe command at once:
   ``stale_recheck`` off),
@@ -91,6 +94,8 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-nobusy": {CONTROLLER.name: {**_DEADLINE, "busy_tail_s": 0.0}},
     "loop-deadline-norecheck": {CONTROLLER.name: {**_DEADLINE, "stale_recheck": False}},
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
+    "loop-fifo-blocking": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50, "poll_period_s": 0.0}},
+    "loop-blocking": {CONTROLLER.name: {**_DEADLINE, "poll_period_s": 0.0}},
     "loop-sensor": {CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze"}},
     "loop-sensor-norecheck": {
         CONTROLLER.name: {
