@@ -173,6 +173,8 @@ class ControllerNode(Node):
         self._references: dict[int, ReferenceSample] = {}
         self._invalid: dict[str, conv.Rejection] = {}
         self._arrival = dict.fromkeys(_INPUTS, 0.0)
+        self.inputs_handled = 0
+        """Input messages taken so far (the deadline loop polls again at once while this grows)."""
         self._rejections = RejectionCounter()
         self.stats = diag.LoopStats(self.period, deadlines=self.mode == "realtime")
 
@@ -407,6 +409,7 @@ class ControllerNode(Node):
         return True
 
     def _on_piston(self, raw: bytes) -> None:
+        self.inputs_handled += 1
         parsed = conv.parse_piston(raw, self._limits, self._window())
         if self._accept("joint_states", parsed):
             assert isinstance(parsed, conv.PistonSample)
@@ -414,6 +417,7 @@ class ControllerNode(Node):
             self._try_step(repeat_of=_stamp_ns(parsed.stamp))
 
     def _on_pressure(self, raw: bytes) -> None:
+        self.inputs_handled += 1
         parsed = conv.parse_load_pressure(raw, self._limits, self._window())
         if self._accept("load_pressure", parsed):
             assert isinstance(parsed, conv.PressureSample)
@@ -421,6 +425,7 @@ class ControllerNode(Node):
             self._try_step()
 
     def _on_spool(self, raw: bytes) -> None:
+        self.inputs_handled += 1
         parsed = conv.parse_spool(raw, self._limits, self._window())
         if self._accept("spool", parsed):
             assert isinstance(parsed, conv.SpoolSample)
@@ -428,6 +433,7 @@ class ControllerNode(Node):
             self._try_step()
 
     def _on_reference(self, raw: bytes) -> None:
+        self.inputs_handled += 1
         parsed = conv.parse_reference(raw, self._limits, self._window())
         if self._accept("reference", parsed):
             assert isinstance(parsed, ReferenceSample)
@@ -739,9 +745,11 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
             now = time.monotonic_ns()
             while now < deadline - tail_ns:
                 if poll_ns:
+                    # spin_once(0) takes at most one event: poll again at once while inputs come in.
+                    handled = node.inputs_handled
                     executor.spin_once(timeout_sec=0.0)
                     now = time.monotonic_ns()
-                    if now < deadline - tail_ns:
+                    if node.inputs_handled == handled and now < deadline - tail_ns:
                         time.sleep(min(poll_ns, deadline - tail_ns - now) * 1e-9)
                 else:
                     executor.spin_once(timeout_sec=(deadline - tail_ns - now) * 1e-9)
