@@ -71,6 +71,11 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
     assert 0.9e-3 < float(np.median([p for p in periods if p is not None])) < 5e-3
     last = result.statuses[diag.CONTROLLER_STATUS]
     assert (last.number(diag.KEY_TICKS_TOTAL) or 0) > 2500
+    # A loop that falls behind its inputs sits on the safe command (stale data); this one must not.
+    ok = np.genfromtxt(result.controller_log, delimiter=",", names=True)["ok"]
+    engaged = ok[int(np.argmax(ok > 0)) :]
+    assert engaged.size > 1000
+    assert np.mean(engaged <= 0) < 0.5, f"{np.mean(engaged <= 0):.1%} of the ticks on the safe command"
     assert f"timing={timing}" in (tmp_path / "controller_node.log").read_text(encoding="utf-8")
     # The simulator counts, per period, how stale the command it applied was.
     plant = result.statuses[diag.PLANT_STATUS]
