@@ -397,6 +397,7 @@ class ControllerNode(Node):
         return conv.StampWindow(steady_now(), self._max_age, self._max_lead)
 
     def _accept(self, topic: str, parsed: Any) -> bool:
+        self.inputs_handled += 1
         if isinstance(parsed, conv.Rejection):
             self._rejections.add(topic, parsed)
             self._invalid[topic] = parsed
@@ -409,7 +410,6 @@ class ControllerNode(Node):
         return True
 
     def _on_piston(self, raw: bytes) -> None:
-        self.inputs_handled += 1
         parsed = conv.parse_piston(raw, self._limits, self._window())
         if self._accept("joint_states", parsed):
             assert isinstance(parsed, conv.PistonSample)
@@ -417,7 +417,6 @@ class ControllerNode(Node):
             self._try_step(repeat_of=_stamp_ns(parsed.stamp))
 
     def _on_pressure(self, raw: bytes) -> None:
-        self.inputs_handled += 1
         parsed = conv.parse_load_pressure(raw, self._limits, self._window())
         if self._accept("load_pressure", parsed):
             assert isinstance(parsed, conv.PressureSample)
@@ -425,7 +424,6 @@ class ControllerNode(Node):
             self._try_step()
 
     def _on_spool(self, raw: bytes) -> None:
-        self.inputs_handled += 1
         parsed = conv.parse_spool(raw, self._limits, self._window())
         if self._accept("spool", parsed):
             assert isinstance(parsed, conv.SpoolSample)
@@ -433,7 +431,6 @@ class ControllerNode(Node):
             self._try_step()
 
     def _on_reference(self, raw: bytes) -> None:
-        self.inputs_handled += 1
         parsed = conv.parse_reference(raw, self._limits, self._window())
         if self._accept("reference", parsed):
             assert isinstance(parsed, ReferenceSample)

@@ -159,14 +159,19 @@ def step_cost(controller: Controller, duration: float = 5.0) -> float:
 
 
 def _score(
-    kind: str, overrides: dict[str, Any], references: np.ndarray, config: SimulationConfig
+    kind: str,
+    overrides: dict[str, Any],
+    references: np.ndarray,
+    config: SimulationConfig,
+    delays: np.ndarray | None = None,
 ) -> tuple[float, float, float]:
-    """(nominal RMS [m], worst hard-corner RMS [m], worst control variation [1/s]) on compiled runs."""
+    """(nominal RMS [m], worst hard-corner RMS [m], worst control variation [1/s]) on compiled runs,
+    each command ``delays`` periods late (None: none)."""
     law_id, constants, size = controller_arrays(kind, None, overrides)
     rms = []
     variation = []
     for plant in (config, *(perturbed(config, corner) for corner in HARD_CORNERS)):
-        errors, commands, done = simulate(law_id, constants, size, plant, references)
+        errors, commands, done = simulate(law_id, constants, size, plant, references, delays)
         rms.append(rms_after(errors, done, plant.control_period))
         variation.append(control_variation(commands, done, plant.control_period))
     return rms[0], max(rms[1:]), max(variation)
@@ -177,17 +182,12 @@ def _score_realtime(
 ) -> tuple[float, float, float, float]:
     """bcsm-hinf under delay: (RMS nominal busy jitter, worst corner busy jitter, nominal 2 periods late,
     worst control variation) [m, m, m, 1/s] on compiled runs."""
-    law_id, constants, size = controller_arrays("bcsm-hinf", None, overrides)
-    jitter = BUSY.schedule(references.shape[0])
-    rms = []
-    variation = []
-    for plant in (config, *(perturbed(config, corner) for corner in HARD_CORNERS)):
-        errors, commands, done = simulate(law_id, constants, size, plant, references, jitter)
-        rms.append(rms_after(errors, done, plant.control_period))
-        variation.append(control_variation(commands, done, plant.control_period))
+    nominal, corner, variation = _score(
+        "bcsm-hinf", overrides, references, config, BUSY.schedule(references.shape[0])
+    )
     late = np.full(references.shape[0], 2, dtype=np.int64)
-    errors, _, done = simulate(law_id, constants, size, config, references, late)
-    return rms[0], max(rms[1:]), rms_after(errors, done, config.control_period), max(variation)
+    errors, _, done = simulate(*controller_arrays("bcsm-hinf", None, overrides), config, references, late)
+    return nominal, corner, rms_after(errors, done, config.control_period), variation
 
 
 def _hinf_weights(w1: float, w3: float, wd: float) -> dict[str, float]:

@@ -102,11 +102,14 @@ def delayed_errors(
 
 
 def jitter_errors(
-    kind: str, preset: str, profiles: tuple[DelayProfile, ...], duration_s: float
+    kind: str,
+    preset: str,
+    profiles: tuple[DelayProfile, ...],
+    config: SimulationConfig,
+    references: npt.NDArray[np.float64],
 ) -> list[float]:
-    """RMS tracking error [m] of ``kind``/``preset`` per delay profile (compiled loop, nominal plant)."""
-    config = load_simulation_config()
-    references = reference_table(config, duration_s)
+    """RMS tracking error [m] of ``kind``/``preset`` per delay profile on ``config``'s plant and
+    ``references`` (:func:`reference_table`), compiled loop."""
     arrays = controller_arrays(kind, preset, {})
     result = []
     for profile in profiles:
@@ -134,9 +137,11 @@ def main(argv: list[str] | None = None) -> None:
     for profile in DELAY_PROFILES:
         print(f"  {profile.name:10s} {profile.probabilities}")
     print(f"{'preset':22s}" + "".join(f"{p.name:>11s}" for p in DELAY_PROFILES))
+    config = load_simulation_config()
+    references = reference_table(config, args.duration)
     for kind in CONTROLLER_KINDS:
         for preset in PRESETS[kind]:
-            rms_values = jitter_errors(kind, preset, DELAY_PROFILES, args.duration)
+            rms_values = jitter_errors(kind, preset, DELAY_PROFILES, config, references)
             print(f"{kind + '/' + preset:22s}" + "".join(f"{v * 1e3:11.3f}" for v in rms_values))
     lag_ms = args.reference_lag * 1e3
     print(f"reference sampled 0..{lag_ms:g} ms before the measurement: as sampled vs aligned (bcsm-hinf)")

@@ -85,6 +85,7 @@ ON_TIME = 0.5e-3
 FloatArray = npt.NDArray[np.float64]
 
 _DEADLINE: dict[str, object] = {"timing": "loop", "executor": "events", "gc_mode": "freeze"}
+_SENSOR: dict[str, object] = {"timing": "sensor", "executor": "events", "gc_mode": "freeze"}
 _PINNED: dict[str, dict[str, object]] = {SIMULATOR.name: {"cpus": "0"}, REFERENCE.name: {"cpus": "0"}}
 LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-single": {CONTROLLER.name: {"timing": "timer", "executor": "single", "gc_mode": "default"}},
@@ -96,34 +97,12 @@ LOOP_VARIANTS: dict[str, dict[str, dict[str, object]]] = {
     "loop-fifo": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50}},
     "loop-fifo-blocking": {CONTROLLER.name: {**_DEADLINE, "fifo_priority": 50, "poll_period_s": 0.0}},
     "loop-blocking": {CONTROLLER.name: {**_DEADLINE, "poll_period_s": 0.0}},
-    "loop-sensor": {CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze"}},
-    "loop-sensor-norecheck": {
-        CONTROLLER.name: {
-            "timing": "sensor",
-            "executor": "events",
-            "gc_mode": "freeze",
-            "stale_recheck": False,
-        }
-    },
-    "loop-sensor-tuned": {
-        CONTROLLER.name: {
-            "timing": "sensor",
-            "executor": "events",
-            "gc_mode": "freeze",
-            "controller_preset": "tuned",
-        }
-    },
-    "loop-sensor-fifo": {
-        CONTROLLER.name: {"timing": "sensor", "executor": "events", "gc_mode": "freeze", "fifo_priority": 50}
-    },
+    "loop-sensor": {CONTROLLER.name: dict(_SENSOR)},
+    "loop-sensor-norecheck": {CONTROLLER.name: {**_SENSOR, "stale_recheck": False}},
+    "loop-sensor-tuned": {CONTROLLER.name: {**_SENSOR, "controller_preset": "tuned"}},
+    "loop-sensor-fifo": {CONTROLLER.name: {**_SENSOR, "fifo_priority": 50}},
     "loop-sensor-fifo-tuned": {
-        CONTROLLER.name: {
-            "timing": "sensor",
-            "executor": "events",
-            "gc_mode": "freeze",
-            "fifo_priority": 50,
-            "controller_preset": "tuned",
-        }
+        CONTROLLER.name: {**_SENSOR, "fifo_priority": 50, "controller_preset": "tuned"}
     },
     "loop-pinned": {CONTROLLER.name: {**_DEADLINE, "cpus": "1"}, **_PINNED},
     "loop-pinned-fifo": {CONTROLLER.name: {**_DEADLINE, "cpus": "1", "fifo_priority": 50}, **_PINNED},
