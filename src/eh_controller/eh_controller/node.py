@@ -28,20 +28,20 @@ what calls it depends on the mode:
   a dedicated deadline loop (message handling until ``busy_tail_s`` before
   the deadline, then a busy wait), see :func:`run_deadline_loop`.
 
-Watchdog: a missing, invalid or stale (older than ``stale_timeout_s``)
-sample, or a law that reports a non-finite step, makes the tick publish the
-safe command (u = 0, spool centred) with the law's integrators held, and
-/diagnostics report ERROR with the reason. In real time a sample that has
-just turned stale is confirmed at the next check first (``stale_recheck``,
-at most one period later): when this process was held up, the fresh samples
-wait in its queue behind the tick that finds the old ones stale, and they
-are handled before the next check; that tick publishes nothing (the plant
-holds the last command). Measured, README "The ROS loop". When the data is good again:
-after a fault of at most ``reset_after_s`` (a scheduling glitch of a few
-periods) the law resumes at once with its held integrators; after a longer
-one it waits ``recovery_ticks`` good ticks, then is reset and re-engaged
-(the reference node re-engages from the current position when the piston
-data resumes after the same gap, so the error starts small).
+Watchdog: :class:`eh_controller.core.watchdog.Watchdog`, a pure state
+machine (its module docstring has the states and the reasons). Every tick
+the node gives it the four inputs' stamps and the inputs whose last message
+was rejected, and acts on its decision: step the law (after a reset when a
+long fault has ended), publish the safe command (u = 0, spool centred) with
+the law's integrators held, or, in real time, publish nothing for one check
+while a sample that has just turned stale is confirmed (``stale_recheck``;
+measured, README "The ROS loop"). A missing, invalid or stale (older than
+``stale_timeout_s``) sample, or a law that reports a non-finite step, is a
+fault: /diagnostics report ERROR with the reason. When the data is good
+again, a fault of at most ``reset_after_s`` resumes at once with the held
+integrators; a longer one waits ``recovery_ticks`` good ticks, then resets
+and re-engages the law. The node logs the transitions the watchdog reports
+and puts its counters on /diagnostics; the parameter callback reconfigures it.
 
 Parameters are declared with descriptions and ranges and validated when
 set: an invalid value (or a controller kind/preset/override the core
@@ -72,6 +72,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_controller.core.base import SAFE_COMMAND, Controller
 from eh_controller.core.registry import CONTROLLER_KINDS, build_controller, load_controller_config
+from eh_controller.core.watchdog import Action, Event, State, Watchdog, WatchdogConfig
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
@@ -156,14 +157,19 @@ class ControllerNode(Node):
         self._kind: str = p["controller_kind"]
         self._preset: str = p["controller_preset"]
         self._law, self._u_max = build_law(self._kind, self._preset, p["controller_overrides"], self.period)
-        self._stale_timeout: float = p["stale_timeout_s"]
-        self._recovery_ticks: int = p["recovery_ticks"]
-        self._reset_after: float = p["reset_after_s"]
+        self._watchdog = Watchdog(
+            WatchdogConfig(
+                stale_timeout_s=float(p["stale_timeout_s"]),
+                recovery_ticks=int(p["recovery_ticks"]),
+                reset_after_s=float(p["reset_after_s"]),
+                # The recheck is for samples queued behind a held-up process; lockstep has no such wait.
+                stale_recheck=bool(p["stale_recheck"]) and self.mode == "realtime",
+            )
+        )
         self._max_lead: float = p["max_stamp_lead_s"]
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
         self._align_reference: bool = p["align_reference"]
-        self._stale_recheck: bool = p["stale_recheck"] and self.mode == "realtime"
 
         self._piston: conv.PistonSample | None = None
         self._pressure: conv.PressureSample | None = None
@@ -178,17 +184,6 @@ class ControllerNode(Node):
         self._rejections = RejectionCounter()
         self.stats = diag.LoopStats(self.period, deadlines=self.mode == "realtime")
 
-        # Watchdog state: "init" until the first good tick, "running", or "fault".
-        self._state = "init"
-        self._fault = "waiting for data"
-        self._good_streak = 0
-        self._fault_since = 0.0
-        self._faults_total = 0
-        self._safe_ticks = 0
-        # Real time: a stale sample found by the previous check, waiting to be confirmed.
-        self._stale_pending = False
-        self._stale_rechecks = 0
-        self._stale_cleared = 0
         self._last_command_ns = -1
         self._last_command: Command | None = None
         # Flat doubles, LOG_COLUMNS per tick: not GC-tracked, so a long run's log does not make the
@@ -232,7 +227,7 @@ class ControllerNode(Node):
             notes.append(affinity)
         self.get_logger().info(
             f"mode={self.mode} timing={self.timing} law={self._kind}/{self._preset} "
-            f"rate={1.0 / self.period:g} Hz stale_timeout={self._stale_timeout:g} s "
+            f"rate={1.0 / self.period:g} Hz stale_timeout={self._watchdog.config.stale_timeout_s:g} s "
             + (", ".join(notes) if notes else "")
         )
 
@@ -357,7 +352,15 @@ class ControllerNode(Node):
         changes = {param.name: param.value for param in params}
         try:
             limits = dataclass_from_parameters(conv.SensorLimits, "limits.", self._limits, changes)
-            stale = float(changes.get("stale_timeout_s", self._stale_timeout))
+            current = self._watchdog.config
+            recheck = bool(changes.get("stale_recheck", self.get_parameter("stale_recheck").value))
+            watchdog = WatchdogConfig(
+                stale_timeout_s=float(changes.get("stale_timeout_s", current.stale_timeout_s)),
+                recovery_ticks=int(changes.get("recovery_ticks", current.recovery_ticks)),
+                reset_after_s=float(changes.get("reset_after_s", current.reset_after_s)),
+                stale_recheck=recheck and self.mode == "realtime",
+            )
+            stale = watchdog.stale_timeout_s
             age = float(changes.get("max_stamp_age_s", self._max_age))
             if stale >= age:
                 raise ParameterError(f"stale_timeout_s: {stale:g} s must be below max_stamp_age_s {age:g} s")
@@ -373,14 +376,11 @@ class ControllerNode(Node):
             self.get_logger().warning(f"parameter change rejected: {err}")
             return SetParametersResult(successful=False, reason=str(err))
         self._limits = limits
-        self._stale_timeout = stale
+        # The watchdog keeps its state (a fault or a recovery in progress goes on under the new settings).
+        self._watchdog.reconfigure(watchdog)
         self._max_age = age
         self._max_lead = float(changes.get("max_stamp_lead_s", self._max_lead))
-        self._recovery_ticks = int(changes.get("recovery_ticks", self._recovery_ticks))
-        self._reset_after = float(changes.get("reset_after_s", self._reset_after))
         self._align_reference = bool(changes.get("align_reference", self._align_reference))
-        recheck = bool(changes.get("stale_recheck", self.get_parameter("stale_recheck").value))
-        self._stale_recheck = recheck and self.mode == "realtime"
         if law is not None:
             # A new law starts from a reset state; the next tick uses it.
             self._law, self._u_max, self._kind, self._preset = law
@@ -488,7 +488,7 @@ class ControllerNode(Node):
             return
         now = steady_now()
         self._timer_steps += 1
-        if self._state == "running" and self._sensor_arrivals >= 3 and not self._check(now):
+        if self._state is State.RUNNING and self._sensor_arrivals >= 3 and not self._check(now):
             # Sensor messages keep coming but never three with one stamp: a driver stamping its
             # topics differently (a driver slower than the control rate does not land here).
             self.get_logger().warning(
@@ -504,44 +504,39 @@ class ControllerNode(Node):
         """One real-time tick on the steady clock."""
         self.control_step(steady_now())
 
-    def _check(self, now: float) -> str:
-        """Why the data cannot be used at ``now`` (empty string: it can)."""
-        if self._invalid:
-            topic, rejection = next(iter(self._invalid.items()))
-            return f"invalid {topic}: {rejection}"
-        samples = {
-            "joint_states": self._piston,
-            "load_pressure": self._pressure,
-            "spool": self._spool,
-            "reference": self._reference,
+    def _stamps(self) -> dict[str, float | None]:
+        """What the watchdog checks: each input's newest stamp [s] (None: none yet)."""
+        piston, pressure, spool, reference = self._piston, self._pressure, self._spool, self._reference
+        return {
+            "joint_states": None if piston is None else piston.stamp,
+            "load_pressure": None if pressure is None else pressure.stamp,
+            "spool": None if spool is None else spool.stamp,
+            "reference": None if reference is None else reference.stamp,
         }
-        for topic, sample in samples.items():
-            if sample is None:
-                return f"no {topic} yet"
-            age = now - sample.stamp
-            if age > self._stale_timeout:
-                return f"{topic} stale: {age * 1e3:.1f} ms old > {self._stale_timeout * 1e3:.1f} ms"
-        return ""
 
-    def _defer_stale(self, fault: str) -> bool:
-        """True when this tick only found a sample turned stale and the next check confirms it first."""
-        if not fault:
-            if self._stale_pending:
-                self._stale_cleared += 1
-            self._stale_pending = False
-            return False
-        # A second stale check in a row, or any other fault, goes to the safe command.
-        defer = self._stale_recheck and self._state == "running" and " stale: " in fault
-        defer = defer and not self._stale_pending
-        self._stale_pending = defer
-        self._stale_rechecks += defer
-        return defer
+    def _check(self, now: float) -> str:
+        """Why the data cannot be used at ``now`` (empty string: it can); the watchdog's check."""
+        return self._watchdog.check(now, self._stamps(), self._invalid)
+
+    @property
+    def _state(self) -> State:
+        """The watchdog's state (init, running, fault)."""
+        return self._watchdog.state
+
+    def _log_event(self, event: Event | None, note: str) -> None:
+        """Log a transition the watchdog reported (faults as errors, at most once a second)."""
+        if event is Event.FAULT:
+            self.get_logger().error(note, throttle_duration_sec=1.0)
+        elif event is Event.RESUMED:
+            self.get_logger().info(note, throttle_duration_sec=1.0)
+        elif event is Event.RESET:
+            self.get_logger().info(note)
 
     def control_step(self, now: float) -> None:
         """Compute and publish the command for ``now`` [s] (sim or steady time); never raises on data."""
         start = time.perf_counter()
-        fault = self._check(now)
-        if self._defer_stale(fault):
+        decision = self._watchdog.tick(now, self._stamps(), self._invalid)
+        if decision.action is Action.DEFER:
             # Nothing published: the plant holds the last command until the next check.
             self.stats.tick(start, time.perf_counter() - start)
             if self._log_path:
@@ -550,8 +545,9 @@ class ControllerNode(Node):
             return
         measurement: Measurement | None = None
         reference = self._reference
-        u, ok, stepped = SAFE_COMMAND, False, False
-        if not fault:
+        law_input: tuple[Measurement, ReferenceSample] | None = None
+        u, ok = SAFE_COMMAND, False
+        if decision.data_good:
             assert self._piston is not None
             assert self._pressure is not None
             assert self._spool is not None
@@ -561,17 +557,21 @@ class ControllerNode(Node):
             # reference ticks on its own, so its newest sample is shifted there. The log always holds
             # the shifted r, so its error is the tracking error whichever the law used.
             reference = self._reference if self.mode == "lockstep" else self._reference.at(self._piston.stamp)
-            fault = self._recover(now)
-            if not fault:
-                out = self._law.step(measurement, reference if self._align_reference else self._reference)
-                stepped = True
-                if out.ok and math.isfinite(out.u):
-                    u, ok = out.u, True
-                    self._state, self._fault, self._good_streak = "running", "", 0
-                else:
-                    fault = f"law fell back: {out.reason or 'non-finite command'}"
-        if fault:
-            self._enter_fault(fault, stepped, now)
+            law_input = (measurement, reference if self._align_reference else self._reference)
+        if decision.action is Action.STEP:
+            assert law_input is not None
+            self._log_event(decision.event, decision.note)
+            if decision.reset:
+                self._law.reset()
+            out = self._law.step(*law_input)
+            good = out.ok and math.isfinite(out.u)
+            decision = self._watchdog.law_result(now, good, out.reason)
+            if good:
+                u, ok = out.u, True
+        if decision.action is Action.SAFE:
+            self._log_event(decision.event, decision.note)
+            if decision.hold:
+                self._law.hold()
         stamp = now if self.mode == "lockstep" or measurement is None else measurement.stamp
         command = Command(stamp, u)
         self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
@@ -584,39 +584,6 @@ class ControllerNode(Node):
             self.stats.latency(time.monotonic() - newest)
         if self._log_path:
             self._log_row(now, u, ok, measurement, reference)
-
-    def _recover(self, now: float) -> str:
-        """Good data after a fault: resume, re-engage, or keep waiting (the returned reason)."""
-        if self._state != "fault":
-            return ""
-        if now - self._fault_since <= self._reset_after:
-            # A glitch of a few periods: the held integrators are still right, carry on.
-            self.get_logger().info(
-                "data good again after a brief fault: law resumed, integrators held",
-                throttle_duration_sec=1.0,
-            )
-            return ""
-        self._good_streak += 1
-        if self._good_streak < self._recovery_ticks:
-            return f"recovering ({self._good_streak}/{self._recovery_ticks} good ticks)"
-        self._law.reset()
-        self.get_logger().info(f"data good for {self._recovery_ticks} ticks: law reset and re-engaged")
-        return ""
-
-    def _enter_fault(self, fault: str, stepped: bool, now: float) -> None:
-        """A safe-command tick: integrators held (unless the law already held them), reason kept."""
-        if not fault.startswith("recovering"):
-            self._good_streak = 0
-            if self._state == "running":
-                self._faults_total += 1
-                self._fault_since = now
-                self.get_logger().error(f"safe command: {fault}", throttle_duration_sec=1.0)
-            if self._state != "init":
-                self._state = "fault"
-        if self._state == "fault" and not stepped:
-            self._law.hold()
-        self._fault = fault
-        self._safe_ticks += 1
 
     def _log_row(
         self,
@@ -679,10 +646,11 @@ class ControllerNode(Node):
     def publish_diagnostics(self) -> None:
         """One /diagnostics report: watchdog state and the loop statistics of the window."""
         recent, rejected = self._rejections.window()
-        if self._state == "fault":
-            level, message = diag.ERROR, f"safe command: {self._fault}"
-        elif self._state == "init":
-            level, message = diag.WARN, f"safe command: {self._fault}"
+        watchdog = self._watchdog
+        if watchdog.state is State.FAULT:
+            level, message = diag.ERROR, f"safe command: {watchdog.reason}"
+        elif watchdog.state is State.INIT:
+            level, message = diag.WARN, f"safe command: {watchdog.reason}"
         elif recent:
             level, message = diag.WARN, f"{recent} rejected messages"
         else:
@@ -691,13 +659,13 @@ class ControllerNode(Node):
             diag.KEY_MODE: self.mode,
             "controller": f"{self._kind}/{self._preset}",
             "u_max": self._u_max,
-            diag.KEY_FAULT: self._fault,
-            "faults_total": self._faults_total,
-            diag.KEY_SAFE_TICKS_TOTAL: self._safe_ticks,
+            diag.KEY_FAULT: watchdog.reason,
+            "faults_total": watchdog.faults_total,
+            diag.KEY_SAFE_TICKS_TOTAL: watchdog.safe_ticks,
             **(
                 {
-                    diag.KEY_STALE_RECHECKS_TOTAL: self._stale_rechecks,
-                    diag.KEY_STALE_CLEARED_TOTAL: self._stale_cleared,
+                    diag.KEY_STALE_RECHECKS_TOTAL: watchdog.stale_rechecks,
+                    diag.KEY_STALE_CLEARED_TOTAL: watchdog.stale_cleared,
                 }
                 if self.mode == "realtime"
                 else {}
