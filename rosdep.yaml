@@ -1,0 +1,23 @@
+# rosdep keys of the workspace's pip-only dependencies: Python packages that the code imports and that
+# rosdistro's rosdep/python.yaml has no key for (checked by tests/test_workspace_dependencies.py; the
+# versions are pinned in requirements.txt). To let `rosdep install --from-paths src` resolve them:
+#
+#   echo "yaml file://$PWD/rosdep.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-eh-stack.list
+#   rosdep update
+#
+# The other pip-only imports have rosdistro keys: rosbags (python3-rosbags-pip) and mcap_ros2
+# (mcap-ros2-support, tests only).
+python3-mcap-pip:
+  debian:
+    pip:
+      packages: [mcap]
+  ubuntu:
+    pip:
+      packages: [mcap]
+python3-backports-zstd-pip:
+  debian:
+    pip:
+      packages: [backports.zstd]
+  ubuntu:
+    pip:
+      packages: [backports.zstd]
