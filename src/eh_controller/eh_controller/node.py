@@ -674,7 +674,9 @@ class ControllerNode(Node):
             **self.stats.window(),
             **rejected,
         }
-        status = diag.make_status(diag.CONTROLLER_STATUS, level, message, values)
+        status = diag.make_status(
+            diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values
+        )
         if self._last_command is not None:
             stamp = self._last_command.stamp
         else:

@@ -1,8 +1,17 @@
 """What the nodes report on /diagnostics, and how to read it back.
 
 Each node publishes one diagnostic_msgs/DiagnosticStatus per report
-(default 10 Hz, on the steady clock) named after its role
-(:data:`CONTROLLER_STATUS`, :data:`PLANT_STATUS`, :data:`REFERENCE_STATUS`).
+(default 10 Hz, on the steady clock) named the diagnostic_updater way,
+``<node name>: <task>`` (:func:`status_name`; with the default node names
+:data:`CONTROLLER_STATUS` ``controller_node: Control Loop``,
+:data:`PLANT_STATUS` ``plant_sim_node: Plant Simulation``,
+:data:`REFERENCE_STATUS` ``reference_node: Reference``), with ``hardware_id``
+set: :data:`HARDWARE_ID_NONE` (``none``) for the nodes that drive no device,
+:data:`PLANT_HARDWARE_ID` for the simulator standing in for the rig (a
+hardware driver reports its device there). Statuses of bags recorded before
+this naming (``eh_controller``, ``eh_plant_sim``, ``eh_reference``) are read
+under the new names (:data:`LEGACY_STATUS_NAMES`), so the committed
+reference bag still reads.
 ``level`` is OK, WARN (for example rejected messages in the window) or ERROR
 (the watchdog holds the safe command; ``message`` says why). ``values``
 carry the loop statistics under the keys below, in SI units (seconds),
@@ -26,9 +35,30 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from eh_msgs_py.conversions import seconds_to_stamp
 
-CONTROLLER_STATUS = "eh_controller"
-PLANT_STATUS = "eh_plant_sim"
-REFERENCE_STATUS = "eh_reference"
+CONTROLLER_TASK = "Control Loop"
+PLANT_TASK = "Plant Simulation"
+REFERENCE_TASK = "Reference"
+
+
+def status_name(node_name: str, task: str) -> str:
+    """``<node name>: <task>``, as diagnostic_updater names a task's status (without use_fqn)."""
+    return f"{node_name}: {task}"
+
+
+CONTROLLER_STATUS = status_name("controller_node", CONTROLLER_TASK)
+PLANT_STATUS = status_name("plant_sim_node", PLANT_TASK)
+REFERENCE_STATUS = status_name("reference_node", REFERENCE_TASK)
+LEGACY_STATUS_NAMES = {
+    "eh_controller": CONTROLLER_STATUS,
+    "eh_plant_sim": PLANT_STATUS,
+    "eh_reference": REFERENCE_STATUS,
+}
+"""Status names before the diagnostic_updater naming (older bags) -> the names of today."""
+
+HARDWARE_ID_NONE = "none"
+"""``hardware_id`` of a status that concerns no device (diagnostic_updater's convention)."""
+PLANT_HARDWARE_ID = "eh_plant_sim"
+"""``hardware_id`` of the simulator's status: the simulated rig."""
 
 OK = 0
 WARN = 1
@@ -158,9 +188,14 @@ def _format(value: object) -> str:
 
 
 def make_status(
-    name: str, level: int, message: str, values: Mapping[str, object], hardware_id: str = ""
+    name: str, level: int, message: str, values: Mapping[str, object], hardware_id: str = HARDWARE_ID_NONE
 ) -> DiagnosticStatus:
-    """A DiagnosticStatus with ``values`` as key/value strings (floats exact via repr)."""
+    """A DiagnosticStatus with ``values`` as key/value strings (floats exact via repr).
+
+    ``name`` as :func:`status_name` makes it; ``hardware_id`` is never empty.
+    """
+    if not hardware_id:
+        raise ValueError(f"{name}: hardware_id must not be empty ({HARDWARE_ID_NONE!r} without a device)")
     status = DiagnosticStatus()
     status.level = bytes([level])
     status.name = name
@@ -186,6 +221,7 @@ class StatusReport:
     level: int
     message: str
     values: dict[str, str]
+    hardware_id: str = ""
 
     def number(self, key: str) -> float | None:
         """``values[key]`` as a float, None when absent or not a number."""
@@ -202,13 +238,14 @@ def _level(raw: Any) -> int:
 
 
 def parse_diagnostics(msg: Any) -> list[StatusReport]:
-    """The statuses of a DiagnosticArray (rclpy or rosbags message object)."""
+    """The statuses of a DiagnosticArray (rclpy or rosbags message object); old names as today's."""
     return [
         StatusReport(
-            name=str(status.name),
+            name=LEGACY_STATUS_NAMES.get(str(status.name), str(status.name)),
             level=_level(status.level),
             message=str(status.message),
             values={str(kv.key): str(kv.value) for kv in status.values},
+            hardware_id=str(status.hardware_id),
         )
         for status in msg.status
     ]
@@ -216,15 +253,22 @@ def parse_diagnostics(msg: Any) -> list[StatusReport]:
 
 __all__ = [
     "CONTROLLER_STATUS",
+    "CONTROLLER_TASK",
     "ERROR",
+    "HARDWARE_ID_NONE",
+    "LEGACY_STATUS_NAMES",
     "LEVEL_NAMES",
     "OK",
+    "PLANT_HARDWARE_ID",
     "PLANT_STATUS",
+    "PLANT_TASK",
     "REFERENCE_STATUS",
+    "REFERENCE_TASK",
     "WARN",
     "LoopStats",
     "StatusReport",
     "make_array",
     "make_status",
     "parse_diagnostics",
+    "status_name",
 ]

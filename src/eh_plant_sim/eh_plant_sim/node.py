@@ -341,7 +341,13 @@ class PlantSimNode(Node):
         }
         level = diag.WARN if recent else diag.OK
         message = f"{recent} rejected messages" if recent else "running"
-        status = diag.make_status(diag.PLANT_STATUS, level, message, status_values)
+        status = diag.make_status(
+            diag.status_name(self.get_name(), diag.PLANT_TASK),
+            level,
+            message,
+            status_values,
+            hardware_id=diag.PLANT_HARDWARE_ID,
+        )
         self._pub_diag.publish(diag.make_array(self._now_ns() * 1e-9, [status]))
 
 

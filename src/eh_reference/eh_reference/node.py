@@ -288,7 +288,9 @@ class ReferenceNode(Node):
             "published_total": self._published,
             **values,
         }
-        status = diag.make_status(diag.REFERENCE_STATUS, level, message, status_values)
+        status = diag.make_status(
+            diag.status_name(self.get_name(), diag.REFERENCE_TASK), level, message, status_values
+        )
         stamp = self._latest_stamp if self.mode == "lockstep" else steady_now()
         self._pub_diag.publish(diag.make_array(stamp, [status]))
 
