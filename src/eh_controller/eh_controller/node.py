@@ -560,9 +560,9 @@ class ControllerNode(Node):
             law_input = (measurement, reference if self._align_reference else self._reference)
         if decision.action is Action.STEP:
             assert law_input is not None
-            self._log_event(decision.event, decision.note)
             if decision.reset:
                 self._law.reset()
+            self._log_event(decision.event, decision.note)
             out = self._law.step(*law_input)
             good = out.ok and math.isfinite(out.u)
             decision = self._watchdog.law_result(now, good, out.reason)
