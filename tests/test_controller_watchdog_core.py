@@ -11,6 +11,8 @@ tests/test_controller_watchdog.py and, end to end, in tests/test_ros_realtime.py
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 from typing import Any
 
 import pytest
@@ -412,3 +414,9 @@ def test_state_reads_as_the_string_diagnostics_reports() -> None:
     # Equal to its string, as callers that compare with "running" expect.
     expected: object = "running"
     assert expected == State.RUNNING
+
+
+def test_the_watchdog_imports_no_rclpy() -> None:
+    """A pure core: importable (and testable, and usable offline) without ROS."""
+    code = "import sys, eh_controller.core.watchdog; sys.exit('rclpy' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
