@@ -51,6 +51,17 @@ def test_reused_message_is_refilled() -> None:
     assert conv.parse_piston(msg, LIMITS) == conv.PistonSample(2.0, 0.3, 0.4)
 
 
+def test_piston_without_velocity_sensor_round_trips_and_gives_nan_x2() -> None:
+    # A rig without a velocity sensor publishes an empty velocity[]; the controller estimates x2.
+    sample = conv.PistonSample(2.0, 0.3, None)
+    msg = conv.piston_msg(sample)
+    assert list(msg.velocity) == []
+    assert conv.parse_piston(msg, LIMITS) == sample
+    m = conv.combine_measurement(sample, conv.PressureSample(2.0, 1e5), conv.SpoolSample(2.0, 1e-4, None))
+    assert math.isnan(m.piston_velocity)
+    assert m.piston_position == 0.3
+
+
 @pytest.mark.parametrize(
     ("msg", "reason"),
     [
@@ -59,7 +70,7 @@ def test_reused_message_is_refilled() -> None:
         (_joint(["rod"], position=[0.0], velocity=[0.0]), "unknown_name"),
         (_joint(["piston", "spool"], position=[0.0, 0.0], velocity=[0.0, 0.0]), "unknown_name"),
         (_joint(["piston"], position=[0.0, 1.0], velocity=[0.0]), "wrong_length"),
-        (_joint(["piston"], position=[0.0], velocity=[]), "wrong_length"),
+        (_joint(["piston"], position=[0.0], velocity=[0.0, 1.0]), "wrong_length"),
         (_joint(["piston"], position=[0.6], velocity=[0.0]), "out_of_range"),
         (_joint(["piston"], position=["x"], velocity=[0.0]), "malformed"),
         (SimpleNamespace(name=["piston"], position=[0.0], velocity=[0.0]), "malformed"),

@@ -187,6 +187,8 @@ def test_bound_and_anti_windup_while_saturated(kind: str) -> None:
 )
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_non_finite_input_gives_the_safe_command(kind: str, field: str, bad: float) -> None:
+    if field == "piston_velocity" and math.isnan(bad):
+        pytest.skip("NaN x2 means 'not measured': the law estimates it (tests/test_controller_estimator.py)")
     controller = make_controller(kind)
     good_m = Measurement(0.0, 0.001, 0.01, 2.0e6, 1e-4)
     good_r = ReferenceSample(0.0, 0.0, 0.02, 0.1, 1.0, 10.0)

@@ -176,7 +176,7 @@ def _parse(
         piston = conv.parse_piston(msg, limits)
         if isinstance(piston, conv.Rejection):
             return piston.reason
-        return piston.stamp, (piston.position, piston.velocity)
+        return piston.stamp, (piston.position, math.nan if piston.velocity is None else piston.velocity)
     if topic is contract.LOAD_PRESSURE:
         pressure = conv.parse_load_pressure(msg, limits)
         if isinstance(pressure, conv.Rejection):

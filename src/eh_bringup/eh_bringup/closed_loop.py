@@ -4,13 +4,17 @@ One row per control period k, at t_k = t_0 + k T:
 
 1. the reference is sampled at t_k;
 2. the controller reads the plant state at t_k (x1..x4, the measured
-   states; x5 is not measured) and the reference sample, and returns u_k
-   (or the open-loop input function gives u_k = u(t_k));
+   states; x5 is not measured), through the sensor model when one is
+   given (``eh_plant_sim.sensors``, the simulator's own; without a
+   velocity sensor x2 reaches the controller as NaN, as an empty JointState
+   velocity does through the nodes), and the reference sample, and returns
+   u_k (or the open-loop input function gives u_k = u(t_k));
 3. the row (t_k, reference, state at t_k, u_k) is recorded;
 4. the plant advances from t_k to t_k + T with u_k held (zero-order hold).
 
-No randomness and no wall-clock dependence: the same inputs give the same
-trace, bit for bit.
+No wall-clock dependence and only seeded randomness (the sensor noise):
+the same inputs give the same trace, bit for bit. The trace holds the true
+state; the errors are those of the true x1.
 """
 
 from __future__ import annotations
@@ -72,6 +76,16 @@ class Reference(Protocol):
         ...
 
 
+class SensorReader(Protocol):
+    """What the loop needs of a sensor model (:class:`eh_plant_sim.sensors.Sensors`)."""
+
+    def read(
+        self, period: int, x1: float, x2: float, x3: float, x4: float
+    ) -> tuple[float, float, float, float]:
+        """Readings of x1 [m], x2 [m/s], x3 [Pa], x4 [m] in control period ``period``."""
+        ...
+
+
 OpenLoopInput = Callable[[float], float]
 """An open-loop servovalve input u(t) [-] of time [s]."""
 
@@ -129,6 +143,8 @@ def run(
     controller_or_open_loop_input: Controller | OpenLoopInput,
     duration: float,
     progress: bool = True,
+    sensors: SensorReader | None = None,
+    piston_velocity: bool = True,
 ) -> Trace:
     """Run the loop for ``duration`` [s] from the plant's current time and state.
 
@@ -136,7 +152,9 @@ def run(
     :class:`eh_controller.core.base.Controller` protocol, stepped once per
     period) or a function u(t). The number of rows is round(duration / T).
     ``progress`` shows a tqdm bar on stderr when it is a terminal and the run
-    has at least 10 000 periods.
+    has at least 10 000 periods. ``sensors`` turns the true x1..x4 into the
+    controller's readings (None: exact); ``piston_velocity`` False gives the
+    controller x2 = NaN (no velocity sensor: it estimates x2).
     """
     period = plant.control_period
     if not (math.isfinite(duration) and duration > 0.0):
@@ -161,7 +179,8 @@ def run(
         t = start + k * period
         ref = reference.sample(t)
         if controller is not None:
-            out = controller.step(Measurement(t, x[0], x[1], x[2], x[3]), ref)
+            m1, m2, m3, m4 = x[:4] if sensors is None else sensors.read(k, x[0], x[1], x[2], x[3])
+            out = controller.step(Measurement(t, m1, m2 if piston_velocity else math.nan, m3, m4), ref)
             u = out.u
             saturated[k] = out.saturated
             fallback[k] = not out.ok
@@ -195,4 +214,4 @@ class _Bar(Protocol):
     def close(self) -> None: ...
 
 
-__all__ = ["CSV_COLUMNS", "OpenLoopInput", "Plant", "Reference", "Trace", "run"]
+__all__ = ["CSV_COLUMNS", "OpenLoopInput", "Plant", "Reference", "SensorReader", "Trace", "run"]

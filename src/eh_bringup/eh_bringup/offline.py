@@ -30,11 +30,12 @@ from eh_bringup.closed_loop import Trace, run
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import ParameterError, load_yaml, replace
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
+from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
 
 PROG = "eh-sim"
 OPEN_LOOP = "open-loop"
 CONTROLLER_CHOICES = (OPEN_LOOP, "bcsm-hinf", "bcsm-ref13", "pid")
-REFERENCE_CHOICES = ("chen", "hold", "step", "sine", "multisine")
+REFERENCE_CHOICES = ("chen", "hold", "step", "sine", "multisine", "excitation")
 METRICS_START = 2.0
 """Start of the metrics window [s] (after the engagement transient), as in the issue's goals."""
 
@@ -79,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
             "  eh-sim --controller pid --set kp=0.8 --set ki=40 --no-disturbance\n"
             "  eh-sim --controller bcsm-hinf --compare bcsm-ref13 --compare pid --plot compare.png\n"
             "  eh-sim --controller open-loop --reference hold --duration 5 --csv plant.csv\n"
+            "  eh-sim --sensors rig --no-velocity-sensor --compare pid\n"
             f"The open-loop input is a small multisine valve command (amplitudes {OPEN_LOOP_AMPLITUDES}, "
             f"frequencies {OPEN_LOOP_FREQUENCIES} Hz).\n"
             f"Metrics (--json and the summary) are taken over t >= {METRICS_START:g} s by default."
@@ -126,6 +128,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--no-disturbance", action="store_true", help="switch off the external load and the friction (w = 0)"
+    )
+    parser.add_argument(
+        "--sensors",
+        default="ideal",
+        metavar="PRESET",
+        help="sensor model: a preset of eh_plant_sim (ideal, rig, poor) or a YAML file of its fields "
+        "(default ideal: exact readings); the simulator node's own implementation, seeded",
+    )
+    parser.add_argument(
+        "--no-velocity-sensor",
+        action="store_true",
+        help="publish no piston velocity (as the simulator's publish_piston_velocity: false): "
+        "the controller estimates x2",
     )
     parser.add_argument(
         "--metrics-start",
@@ -206,8 +221,29 @@ def _make_input(spec: _Run, sample_time: float) -> tuple[Any, float]:
     return controller, float(bound)
 
 
+def sensor_overrides(kind: str, model: SensorModel, overrides: dict[str, Any]) -> dict[str, Any]:
+    """``overrides`` plus the pressure noise the sensors give a bcsm law (unless set explicitly).
+
+    The law lowers its pressure-error estimate's bandwidth for it (docs/controller.md, sensors);
+    on the rig the same figure is the driver's FluidPressure.variance.
+    """
+    if (
+        not kind.startswith("bcsm")
+        or "law.pressure_noise" in overrides
+        or model.load_pressure_variance == 0.0
+    ):
+        return overrides
+    return {**overrides, "law.pressure_noise": math.sqrt(model.load_pressure_variance)}
+
+
 def _simulate(
-    spec: _Run, plant_config: SimulationConfig, reference_config: Any, duration: float, progress: bool
+    spec: _Run,
+    plant_config: SimulationConfig,
+    reference_config: Any,
+    duration: float,
+    progress: bool,
+    sensors: SensorModel,
+    piston_velocity: bool,
 ) -> tuple[Trace, float, float]:
     """Run one loop; return the trace, its input bound and the wall time [s]."""
     from eh_plant_sim.core.plant import SimulationPlant  # noqa: PLC0415 - numba only once arguments are valid
@@ -215,9 +251,19 @@ def _simulate(
 
     plant = SimulationPlant(plant_config)
     reference = make_reference(reference_config, start_position=float(plant.state[0]), start_time=plant.time)
+    if spec.kind != OPEN_LOOP:
+        spec = _Run(spec.kind, spec.preset, sensor_overrides(spec.kind, sensors, spec.overrides))
     drive, bound = _make_input(spec, plant.control_period)
     begin = time.perf_counter()
-    trace = run(plant, reference, drive, duration, progress=progress)
+    trace = run(
+        plant,
+        reference,
+        drive,
+        duration,
+        progress=progress,
+        sensors=None if sensors == SensorModel() else Sensors(sensors),
+        piston_velocity=piston_velocity,
+    )
     return trace, bound, time.perf_counter() - begin
 
 
@@ -253,10 +299,19 @@ def _main(args: argparse.Namespace) -> None:
     runs = [main_run] + [_Run(kind, None, {}) for kind in args.compare if kind != args.controller]
     plant_config = _simulation_config(args)
     reference_config = _reference_config(args)
+    sensors = load_sensor_model(args.sensors)
     traces: dict[str, Trace] = {}
     metrics: dict[str, dict[str, float]] = {}
     for spec in runs:
-        trace, bound, wall = _simulate(spec, plant_config, reference_config, args.duration, not args.quiet)
+        trace, bound, wall = _simulate(
+            spec,
+            plant_config,
+            reference_config,
+            args.duration,
+            not args.quiet,
+            sensors,
+            not args.no_velocity_sensor,
+        )
         traces[spec.kind] = trace
         if args.metrics_start < args.duration:
             metrics[spec.kind] = _metrics(trace, bound, args.metrics_start)
@@ -272,6 +327,8 @@ def _main(args: argparse.Namespace) -> None:
             "overrides": main_run.overrides,
             "reference": reference_config.kind,
             "disturbance": not args.no_disturbance,
+            "sensors": args.sensors,
+            "piston_velocity_sensor": not args.no_velocity_sensor,
             "duration_s": args.duration,
             "control_period_s": main_trace.control_period,
             "metrics": metrics[main_run.kind],

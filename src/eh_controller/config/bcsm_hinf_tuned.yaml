@@ -44,4 +44,11 @@ law:
   contraction: 0.0      # z4[k+1] = contraction z4[k] on the observer (deadbeat)
   spool_lead: 0.0       # [s]
   pressure_observer_bandwidth: 3000.0  # [rad/s] estimate of the pressure-equation error (departure)
+  pressure_noise: 0.0    # [Pa] std of the x3 reading error (0: clean; sensors lower the estimate's bandwidth)
+  pressure_estimate_noise: 1.0e+7  # [Pa/s] wd <= T (this / pressure_noise)^2
   pressure_floor: 1.0e+5 # [Pa]
+velocity:               # x2 when the piston velocity is not measured (docs/controller.md, sensors)
+  source: observer      # observer (design model (8), x1 and x3) | levant (differentiator) | measured
+  always: false         # true: estimate x2 even when it is published (a noisy tachometer)
+  observer_bandwidth: 600.0   # [rad/s] observer poles
+  levant_lipschitz: 2000.0    # [m/s^3] levant: bound on the third derivative of x1

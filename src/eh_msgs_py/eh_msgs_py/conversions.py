@@ -16,7 +16,7 @@ What is rejected (the encodings are those of :mod:`eh_msgs_py.topics`):
 - ``malformed``: a field is missing or of the wrong type, nanoseconds >= 1e9;
 - ``unknown_name``: the JointState names are not exactly the contract's;
 - ``wrong_length``: an array does not have one entry per name (velocity of
-  the spool may be empty; effort of the command must hold one value);
+  the piston and of the spool may be empty; effort of the command must hold one value);
 - ``non_finite``: NaN or infinity anywhere;
 - ``out_of_range``: outside the physical range of :class:`SensorLimits`;
 - ``future_stamp`` / ``old_stamp``: the stamp lies more than
@@ -134,11 +134,14 @@ class StampWindow:
 
 @dataclass(frozen=True, slots=True)
 class PistonSample:
-    """Piston position x1 [m] and velocity x2 [m/s] at ``stamp`` [s] (topic joint_states)."""
+    """Piston position x1 [m] and, if measured, velocity x2 [m/s] at ``stamp`` [s] (topic joint_states).
+
+    ``velocity`` None: the rig has no velocity sensor (empty velocity[]); the controller estimates x2.
+    """
 
     stamp: float
     position: float
-    velocity: float
+    velocity: float | None
 
 
 @dataclass(frozen=True, slots=True)
@@ -253,15 +256,16 @@ def _out_of_range(label: str, value: float, bound: float, unit: str) -> Rejectio
 def parse_piston(
     msg: Any, limits: SensorLimits, window: StampWindow | None = None
 ) -> PistonSample | Rejection:
-    """Parse a joint_states message (name ['piston'], position x1 [m], velocity x2 [m/s])."""
-    read = _read_joint_state(msg, (PISTON_JOINT,), ("position", "velocity"))
+    """Parse a joint_states message (name ['piston'], position x1 [m], velocity x2 [m/s] or empty)."""
+    read = _read_joint_state(msg, (PISTON_JOINT,), ("position",), optional=("velocity",))
     if isinstance(read, Rejection):
         return read
     stamp, arrays = read
-    position, velocity = arrays["position"][0], arrays["velocity"][0]
-    bad = _out_of_range("x1", position, limits.max_piston_position, "m") or _out_of_range(
-        "x2", velocity, limits.max_piston_velocity, "m/s"
-    )
+    position = arrays["position"][0]
+    velocity = arrays["velocity"][0] if arrays["velocity"] else None
+    bad = _out_of_range("x1", position, limits.max_piston_position, "m")
+    if bad is None and velocity is not None:
+        bad = _out_of_range("x2", velocity, limits.max_piston_velocity, "m/s")
     return bad or _finish(stamp, window) or PistonSample(stamp, position, velocity)
 
 
@@ -328,12 +332,13 @@ def combine_measurement(piston: PistonSample, pressure: PressureSample, spool: S
     """The controller's measurement from the three sensor samples.
 
     Its stamp is the oldest of the three, so that staleness is judged by the
-    oldest piece of data the law uses.
+    oldest piece of data the law uses. Without a piston velocity (empty
+    velocity[]) its x2 is NaN: the controller core then estimates it.
     """
     return Measurement(
         stamp=min(piston.stamp, pressure.stamp, spool.stamp),
         piston_position=piston.position,
-        piston_velocity=piston.velocity,
+        piston_velocity=math.nan if piston.velocity is None else piston.velocity,
         load_pressure=pressure.load_pressure,
         spool_position=spool.position,
     )
@@ -369,8 +374,10 @@ def _joint_state(
 
 
 def piston_msg(sample: PistonSample, out: JointState | None = None) -> JointState:
-    """joint_states message for a piston sample (filled into ``out`` when given)."""
-    return _joint_state(out, sample.stamp, (PISTON_JOINT,), (sample.position,), (sample.velocity,))
+    """joint_states message for a piston sample (filled into ``out`` when given; velocity empty when
+    not measured)."""
+    velocity = () if sample.velocity is None else (sample.velocity,)
+    return _joint_state(out, sample.stamp, (PISTON_JOINT,), (sample.position,), velocity)
 
 
 def spool_msg(sample: SpoolSample, out: JointState | None = None) -> JointState:

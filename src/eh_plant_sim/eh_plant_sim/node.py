@@ -66,7 +66,7 @@ from eh_msgs_py.validation import (
     node_specs,
 )
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
-from eh_plant_sim.sensors import SensorModel, Sensors
+from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
 
 
 class PlantSimNode(Node):
@@ -93,7 +93,15 @@ class PlantSimNode(Node):
         # One throwaway step compiles the numba kernel now, not in the first period of the run.
         self._plant.step(0.0)
         self._plant.reset()
-        self._sensors = Sensors(declare_dataclass(self, "sensors.", SensorModel(), read_only=True))
+        # The preset gives the defaults of the sensors.* parameters; each one set explicitly wins.
+        preset = p["sensors_preset"]
+        self._sensors = Sensors(
+            declare_dataclass(
+                self, "sensors.", load_sensor_model(preset) if preset else SensorModel(), read_only=True
+            )
+        )
+        self._pressure_variance = self._sensors.model.load_pressure_variance
+        self._publish_piston_velocity: bool = p["publish_piston_velocity"]
         self._limits = conv.SensorLimits()
         self._period_ns = round(config.control_period * 1e9)
         self._duration_ns = round(p["duration_s"] * 1e9)
@@ -180,6 +188,17 @@ class PlantSimNode(Node):
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
             "publish_spool_velocity": (True, descriptor("publish x5 in spool velocity[]")),
+            "publish_piston_velocity": (
+                True,
+                descriptor("publish x2 in joint_states velocity[] (false: empty, a rig without the sensor)"),
+            ),
+            "sensors_preset": (
+                "",
+                descriptor(
+                    "sensor model preset (ideal, rig, poor) or YAML file; empty: the sensors.* values",
+                    read_only=True,
+                ),
+            ),
             "load_enabled": (True, descriptor("apply the external load M(t) of Sec. IV")),
             "friction_enabled": (True, descriptor("apply the friction Fr(x2) of eq. (46)")),
             "load_scale": (
@@ -214,10 +233,13 @@ class PlantSimNode(Node):
     def _publish_sample(self) -> None:
         stamp = self._now_ns() * 1e-9
         x1, x2, x3, x4, x5 = self._plant.state.tolist()
-        m1, m2, m3, m4 = self._sensors.measure(x1, x2, x3, x4)
+        # One reading per step (a re-sent sample repeats it), the same as eh-sim's loop.
+        m1, m2, m3, m4 = self._sensors.read(self._steps, x1, x2, x3, x4)
         out = self._messages
-        self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, m2), out[0]))
-        self._pub_pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, m3), out=out[1]))
+        piston_velocity = m2 if self._publish_piston_velocity else None
+        self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, piston_velocity), out[0]))
+        pressure = conv.PressureSample(stamp, m3)
+        self._pub_pressure.publish(conv.load_pressure_msg(pressure, self._pressure_variance, out[1]))
         spool_velocity = x5 if self._publish_spool_velocity else None
         self._pub_spool.publish(conv.spool_msg(conv.SpoolSample(stamp, m4, spool_velocity), out[2]))
         if self.mode == "lockstep":

@@ -1,18 +1,37 @@
-"""Optional sensor imperfections of the simulator: additive Gaussian noise, then quantisation.
+"""Sensor imperfections of the simulated rig: additive Gaussian noise, then quantisation.
 
 A measured value is ``q * round((x + n) / q)`` with ``n ~ N(0, std^2)``
 (``std`` = 0: no noise; ``q`` = 0: no quantisation), the usual model of an
 ADC or encoder reading. Seeded, so a run with noise is still reproducible.
+
+This is the one implementation of the sensor model: the simulator node and
+the offline loop (``eh-sim --sensors``) both call :meth:`Sensors.read`, once
+per control period k, so they see the same readings. Each period draws
+four standard normals (x1..x4, also when a value is not published), in that
+order from one ``numpy.random.Generator(PCG64(seed))``; a second read of
+the same period (the lockstep simulator re-sends a sample while its peers
+discover) returns the same readings.
+
+Presets (``config/sensors_<name>.yaml``, :data:`SENSOR_PRESETS`): ``ideal``
+(exact values), ``rig`` (datasheet-typical figures of a magnetostrictive
+position sensor, two pressure transducers and a spool LVDT) and ``poor``
+(a cheap, noisy rig); the figures and their sources are in
+docs/controller.md, "Sensors and estimation".
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from eh_msgs_py.params import spec, validate_fields
+from eh_msgs_py.config import config_file
+from eh_msgs_py.params import ParameterError, load_yaml, spec, validate_fields
+
+SENSOR_PRESETS = ("ideal", "rig", "poor")
+"""The shipped sensor presets: ``config/sensors_<name>.yaml``."""
 
 
 @dataclass(frozen=True)
@@ -32,11 +51,35 @@ class SensorModel:
     def __post_init__(self) -> None:
         validate_fields(self)
 
+    @property
+    def load_pressure_variance(self) -> float:
+        """Variance of the x3 reading's error [Pa^2], noise std^2 + step^2 / 12 (FluidPressure.variance)."""
+        return self.load_pressure_noise**2 + self.load_pressure_step**2 / 12.0
+
+
+def sensor_preset_file(name: str) -> Path:
+    """The YAML file of a shipped preset (one of :data:`SENSOR_PRESETS`)."""
+    if name not in SENSOR_PRESETS:
+        raise ParameterError(f"sensors: unknown preset {name!r}; accepted one of {', '.join(SENSOR_PRESETS)}")
+    return config_file("eh_plant_sim", f"sensors_{name}.yaml")
+
+
+def load_sensor_model(preset: str | Path) -> SensorModel:
+    """A :class:`SensorModel` from a preset name (``rig``) or a YAML file of its fields."""
+    text = str(preset)
+    path = sensor_preset_file(text) if text in SENSOR_PRESETS else Path(preset)
+    if not path.is_file():
+        raise ParameterError(
+            f"sensors: {text!r} is neither a preset ({', '.join(SENSOR_PRESETS)}) nor a YAML file"
+        )
+    return load_yaml(SensorModel, path)
+
 
 class Sensors:
-    """Applies a :class:`SensorModel` to the true (x1, x2, x3, x4)."""
+    """Applies a :class:`SensorModel` to the true (x1, x2, x3, x4), one draw per control period."""
 
     def __init__(self, model: SensorModel) -> None:
+        self.model = model
         self._std = np.array(
             [
                 model.piston_position_noise,
@@ -45,24 +88,41 @@ class Sensors:
                 model.spool_position_noise,
             ]
         )
-        self._step = np.array(
-            [
-                model.piston_position_step,
-                model.piston_velocity_step,
-                model.load_pressure_step,
-                model.spool_position_step,
-            ]
-        )
+        self._step = [
+            model.piston_position_step,
+            model.piston_velocity_step,
+            model.load_pressure_step,
+            model.spool_position_step,
+        ]
         self._rng = np.random.default_rng(model.seed)
-        self._ideal = not np.any(self._std) and not np.any(self._step)
+        self._ideal = not np.any(self._std) and not any(self._step)
+        self._last_period = -1
+        self._last: tuple[float, float, float, float] = (math.nan, math.nan, math.nan, math.nan)
+
+    @property
+    def ideal(self) -> bool:
+        """True when the readings are the true values (no noise, no quantisation)."""
+        return self._ideal
 
     def measure(self, x1: float, x2: float, x3: float, x4: float) -> tuple[float, float, float, float]:
-        """The published readings of the true values (exactly the true values when ideal)."""
+        """New readings of the true values (one draw; exactly the true values when ideal)."""
         if self._ideal:
             return x1, x2, x3, x4
-        values = np.array([x1, x2, x3, x4]) + self._std * self._rng.standard_normal(4)
+        values = (np.array([x1, x2, x3, x4]) + self._std * self._rng.standard_normal(4)).tolist()
         out = [
             step * math.floor(value / step + 0.5) if step > 0.0 else value
-            for value, step in zip(values.tolist(), self._step.tolist(), strict=True)
+            for value, step in zip(values, self._step, strict=True)
         ]
         return out[0], out[1], out[2], out[3]
+
+    def read(
+        self, period: int, x1: float, x2: float, x3: float, x4: float
+    ) -> tuple[float, float, float, float]:
+        """The readings of control period ``period`` (0, 1, ...): drawn at its first read, then repeated."""
+        if period != self._last_period:
+            self._last = self.measure(x1, x2, x3, x4)
+            self._last_period = period
+        return self._last
+
+
+__all__ = ["SENSOR_PRESETS", "SensorModel", "Sensors", "load_sensor_model", "sensor_preset_file"]

@@ -22,6 +22,8 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from eh_controller.core import _estimator as estimator
+
 FloatArray = npt.NDArray[np.float64]
 
 OK = 0
@@ -55,7 +57,8 @@ C_U0 = 21
 C_INTEGRAL = 22
 C_DT = 23
 C_DOB_GAIN = 24
-C_SIZE = 25
+C_VELOCITY = 25  # the x2 estimator's block (_estimator.E_*) starts here
+C_SIZE = C_VELOCITY + estimator.E_SIZE
 
 # Block-control law states.
 S_Z01 = 0
@@ -64,7 +67,8 @@ S_SPOOL = 2
 S_LAST_X3 = 3
 S_LAST_X3_RATE = 4
 S_PRESSURE_DISTURBANCE = 5
-S_SIZE = 6
+S_VELOCITY = 6  # the x2 estimator's states (_estimator.V_*)
+S_SIZE = S_VELOCITY + estimator.V_SIZE
 
 # PID constants and state.
 Q_KP = 0
@@ -73,9 +77,11 @@ Q_KD = 2
 Q_KFF = 3
 Q_UMAX = 4
 Q_DT = 5
-Q_SIZE = 6
+Q_VELOCITY = 6
+Q_SIZE = Q_VELOCITY + estimator.E_SIZE
 T_INTEGRAL = 0
-T_SIZE = 1
+T_VELOCITY = 1
+T_SIZE = T_VELOCITY + estimator.V_SIZE
 
 
 @njit(cache=True)
@@ -177,7 +183,11 @@ def bcsm_step(
     r3: float,
     r4: float,
 ) -> tuple[float, int]:
-    """One period of the Sec. III law (module docstring of :mod:`.bcsm`); updates ``s`` in place."""
+    """One period of the Sec. III law (module docstring of :mod:`.bcsm`); updates ``s`` in place.
+
+    x2 NaN (no velocity sensor): the configured estimator supplies it (:mod:`._estimator`).
+    """
+    x2 = estimator.velocity(c, C_VELOCITY, s, S_VELOCITY, x1, x2, x3)
     if not math.isfinite(x1 + x2 + x3 + x4 + r + r1 + r2 + r3 + r4):
         bcsm_hold(c, s)
         return 0.0, BAD_INPUT
@@ -252,7 +262,9 @@ def pid_step(
     """One period of u = kff r' + kp e + ki int(e) + kd (r' - x2), e = r - x1, |u| <= u_max.
 
     x3, x4, r2..r4 are not used by the law, but a non-finite one means a corrupt sample: safe command.
+    x2 NaN (no velocity sensor): the configured estimator supplies it (:mod:`._estimator`).
     """
+    x2 = estimator.velocity(c, Q_VELOCITY, s, T_VELOCITY, x1, x2, x3)
     if not math.isfinite(x1 + x2 + x3 + x4 + r + r1 + r2 + r3 + r4):
         return 0.0, BAD_INPUT
     error = r - x1

@@ -43,7 +43,8 @@ from types import ModuleType
 import numpy as np
 
 from eh_controller.core.base import SAFE_COMMAND, ControlOutput
-from eh_controller.core.config import BcsmConfig
+from eh_controller.core.config import BcsmConfig, SlidingModeLaw
+from eh_controller.core.estimator import pack_velocity_estimation
 from eh_controller.core.synthesis import Block1Design, Block3Design, synthesize_block1, synthesize_block3
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.samples import Measurement, ReferenceSample
@@ -112,6 +113,19 @@ def nonfinite_reason(measurement: Measurement, reference: ReferenceSample) -> st
     return "non-finite input: " + ", ".join(bad)
 
 
+def pressure_estimate_bandwidth(law: SlidingModeLaw, sample_time: float) -> float:
+    """The pressure-error estimate's bandwidth [rad/s] for the pressure noise (docs/controller.md, sensors).
+
+    The raw one-period estimate carries the x3 noise sigma as sqrt(2) sigma / T; the first-order
+    filter of bandwidth wd passes about sqrt(wd T / 2) of it, so its noise stays below
+    ``pressure_estimate_noise`` for wd <= T (pressure_estimate_noise / sigma)^2.
+    """
+    bandwidth = law.pressure_observer_bandwidth
+    if law.pressure_noise > 0.0:
+        bandwidth = min(bandwidth, sample_time * (law.pressure_estimate_noise / law.pressure_noise) ** 2)
+    return bandwidth
+
+
 class BcsmController:
     """The controller of Sec. III with the Sec. IV observer, for a fixed sample time.
 
@@ -169,8 +183,10 @@ class BcsmController:
         c[k.C_U0] = law.u0
         c[k.C_INTEGRAL] = 1.0 if config.integral else 0.0
         c[k.C_DT] = sample_time
-        bandwidth = law.pressure_observer_bandwidth
+        bandwidth = pressure_estimate_bandwidth(law, sample_time)
         c[k.C_DOB_GAIN] = 1.0 - math.exp(-bandwidth * sample_time) if bandwidth > 0.0 else 0.0
+        velocity = pack_velocity_estimation(config.velocity, model, sample_time)
+        c[k.C_VELOCITY : k.C_VELOCITY + velocity.size] = velocity
         self._c = c
         self._s = np.zeros(k.S_SIZE)
         self._step = k.bcsm_step

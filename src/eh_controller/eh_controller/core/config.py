@@ -17,6 +17,11 @@ from eh_msgs_py.params import ParameterError, spec, validate_fields
 LAW_KINDS = ("discrete", "sampled-sign")
 """Sliding-mode law on z4: the 1 kHz design (``discrete``) or eq. (32) sampled as is (``sampled-sign``)."""
 
+VELOCITY_SOURCES = ("measured", "observer", "levant")
+"""Where the law's x2 comes from when the measurement has none (NaN), or always with ``always``:
+``measured`` (none: a missing x2 is a bad input), the model-based ``observer`` or Levant's
+differentiator ``levant`` (``core/_estimator.py``, docs/controller.md "Sensors and estimation")."""
+
 GAIN_SOURCES = ("riccati", "explicit")
 """Where the block gains come from: the H-infinity Riccati equations (17), (26), or given values."""
 
@@ -120,12 +125,57 @@ class SlidingModeLaw:
         description="bandwidth of the estimate of the pressure-equation error (alpha, gamma, beta "
         "mismatch) added to the cancellation; 0: off (the paper)",
     )
+    pressure_noise: float = spec(
+        0.0,
+        unit="Pa",
+        low=0.0,
+        description="std of the x3 reading's error (a driver's FluidPressure.variance is its square); "
+        "lowers the pressure-error estimate's bandwidth (docs/controller.md, sensors); 0: clean",
+    )
+    pressure_estimate_noise: float = spec(
+        1.0e7,
+        unit="Pa/s",
+        low=0.0,
+        low_inclusive=False,
+        description="admissible noise std of the pressure-error estimate: its bandwidth is at most "
+        "T (this / pressure_noise)^2 (1e7 Pa/s = alpha times 0.66 mm/s)",
+    )
     pressure_floor: float = spec(
         1.0e5,
         unit="Pa",
         low=0.0,
         low_inclusive=False,
         description="lower bound on Ps -/+ x3 under the square root of b3, b4 (keeps 1/b4 finite)",
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
+class VelocityEstimation:
+    """The piston-velocity estimate the law uses when x2 is not measured (or not trusted)."""
+
+    source: str = spec(
+        "observer",
+        choices=VELOCITY_SOURCES,
+        description="estimator of x2 when the measurement has none (NaN): observer (design model) "
+        "or levant (robust exact differentiator); measured: none, a missing x2 is a bad input",
+    )
+    always: bool = spec(False, description="estimate x2 even when it is measured (a noisy tachometer)")
+    observer_bandwidth: float = spec(
+        600.0,
+        unit="rad/s",
+        low=0.0,
+        low_inclusive=False,
+        description="observer: poles at this radius (Butterworth pattern), continuous-time",
+    )
+    levant_lipschitz: float = spec(
+        2000.0,
+        unit="m/s^3",
+        low=0.0,
+        low_inclusive=False,
+        description="levant: L, the assumed bound on the third derivative of x1 (Chen reference: ~1000)",
     )
 
     def __post_init__(self) -> None:
@@ -152,6 +202,9 @@ class BcsmConfig:
     block3: Block3Synthesis = spec(Block3Synthesis(), description="design of block 3 (gain_source riccati)")
     gains: BlockGains = spec(BlockGains(), description="block gains (gain_source explicit)")
     law: SlidingModeLaw = spec(SlidingModeLaw(), description="control on z4 and the spool observer")
+    velocity: VelocityEstimation = spec(
+        VelocityEstimation(), description="x2 estimate when the piston velocity is not measured"
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -174,6 +227,10 @@ class PidConfig:
     ki: float = spec(0.0, unit="1/(m s)", low=0.0, description="integral gain")
     kd: float = spec(0.0, unit="s/m", low=0.0, description="derivative gain (on the velocity error)")
     kff: float = spec(0.0, unit="s/m", low=0.0, description="reference-velocity feedforward gain")
+    velocity: VelocityEstimation = spec(
+        VelocityEstimation(source="levant"),
+        description="x2 estimate when the piston velocity is not measured (observer: nominal design model)",
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)

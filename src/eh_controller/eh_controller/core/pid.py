@@ -3,7 +3,8 @@
 What a practitioner would put on a servovalve first. The feedforward kff r'
 supplies the spool opening the reference velocity needs (flow continuity,
 x2 ~ Ka gamma sqrt(Ps - |x3|) u / alpha), the PID corrects the rest. The
-derivative acts on the measured velocity error r' - x2 (no differencing).
+derivative acts on the measured velocity error r' - x2 (no differencing; without
+a velocity sensor on an estimate, the ``velocity`` section).
 Anti-windup: the integral stops while the bound is active. The law itself
 is :func:`eh_controller.core._kernels.pid_step`.
 """
@@ -17,6 +18,8 @@ import numpy as np
 from eh_controller.core.base import ControlOutput
 from eh_controller.core.bcsm import kernels, run_kernel_step
 from eh_controller.core.config import PidConfig
+from eh_controller.core.estimator import pack_velocity_estimation
+from eh_controller.core.model import DesignModel
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.samples import Measurement, ReferenceSample
 
@@ -34,6 +37,9 @@ class PidController:
         c[k.Q_KP], c[k.Q_KI], c[k.Q_KD], c[k.Q_KFF] = config.kp, config.ki, config.kd, config.kff
         c[k.Q_UMAX] = config.u_max
         c[k.Q_DT] = sample_time
+        # Without a velocity sensor, kd acts on an estimate (the observer uses the nominal model).
+        velocity = pack_velocity_estimation(config.velocity, DesignModel(), sample_time)
+        c[k.Q_VELOCITY : k.Q_VELOCITY + velocity.size] = velocity
         self._c = c
         self._s = np.zeros(k.T_SIZE)
         self._step = k.pid_step
