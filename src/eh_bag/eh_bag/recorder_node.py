@@ -65,6 +65,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
+from eh_msgs_py.executors import check_parameter_overrides
+from eh_msgs_py.params import ParameterError
 
 RECORDER_DEPTH = 5000
 """Subscription history depth: the DDS reader cache holds 5 s at 1 kHz while the recorder is starved."""
@@ -160,6 +162,7 @@ class Recorder(Node):
                 "SCHED_FIFO priority of all the recorder's threads when permitted; 0 = off", int_range=(0, 99)
             ),
         )
+        check_parameter_overrides(self)  # before the bag folder exists
         namespace = str(self.get_parameter("namespace").value)
         output = str(self.get_parameter("output").value) or default_output()
         options = WriterOptions(
@@ -337,6 +340,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         recorder.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ParameterError as err:
+        print(f"recorder_node: {err}", file=sys.stderr)
+        code = 2
     except (BagError, ValueError) as err:
         print(f"recorder_node: {err}", file=sys.stderr)
         code = 1

@@ -47,6 +47,7 @@ import numpy as np
 import yaml
 
 from eh_bag.metrics import tracking_metrics
+from eh_bringup.node_parameters import check_run_parameters, declared_parameters
 from eh_bringup.processes import STOP_TIMEOUT_S, ProcessGroup, executable, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
@@ -139,13 +140,43 @@ def _timestamp() -> str:
     return datetime.now().strftime("%Y%m%d-%H%M%S")
 
 
+def load_params_file(path: Path) -> dict[str, dict[str, Any]]:
+    """The sections of a ROS params file as {node: parameters}; ParameterError naming the file."""
+    try:
+        loaded = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except OSError as err:
+        raise ParameterError(f"{path}: cannot read ({err.strerror})") from None
+    except yaml.YAMLError as err:
+        raise ParameterError(f"{path}: invalid YAML ({str(err).splitlines()[0]})") from None
+    if not isinstance(loaded, dict):
+        raise ParameterError(f"{path}: expected a mapping of node sections")
+    sections: dict[str, dict[str, Any]] = {}
+    for name, section in loaded.items():
+        values = section.get("ros__parameters") if isinstance(section, dict) else None
+        if not isinstance(values, dict):
+            raise ParameterError(f"{path}: section {name!r} has no ros__parameters mapping")
+        sections[str(name)] = dict(values)
+    return sections
+
+
+def check_params(options: RunOptions) -> None:
+    """ParameterError (one line) for a node or parameter of the params file or ``--param`` that no node has.
+
+    Called before anything starts; see :mod:`eh_bringup.node_parameters`.
+    """
+    source = options.params_file or preset_file(options.mode)
+    nodes = [node.name for node in (RECORDER, CONTROLLER, REFERENCE, SIMULATOR)]
+    known = declared_parameters()
+    try:
+        check_run_parameters(load_params_file(source), nodes, known)
+    except ParameterError as err:
+        raise ParameterError(f"{source}: {err}") from None
+    check_run_parameters(options.node_params, nodes, known)
+
+
 def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> dict[str, dict[str, Any]]:
     """The per-node parameters of a run: the preset with this run's overrides."""
-    source = options.params_file or preset_file(options.mode)
-    loaded = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
-    params: dict[str, dict[str, Any]] = {
-        name: dict(section.get("ros__parameters", {})) for name, section in loaded.items()
-    }
+    params = load_params_file(options.params_file or preset_file(options.mode))
     for node in (SIMULATOR, REFERENCE, CONTROLLER):
         params.setdefault(node.name, {})["mode"] = options.mode
     params[CONTROLLER.name]["log_path"] = str(run_dir / "controller.csv")
@@ -247,6 +278,7 @@ def run_stack(options: RunOptions) -> RunResult:
         raise ParameterError("lockstep mode needs the simulator (it owns time); use --mode realtime")
     if not (math.isfinite(options.duration) and options.duration > 0.0):
         raise ParameterError(f"duration: {options.duration!r} must be a positive number of seconds")
+    check_params(options)
     stamp = _timestamp()
     run_dir = options.run_dir or Path("out") / "runs" / stamp
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -530,6 +562,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         bag_dir=args.bag,
         progress=not args.quiet,
     )
+    try:
+        check_params(options)  # before anything starts (run_stack checks again, for its other callers)
+    except (ParameterError, FileNotFoundError) as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return 2
     print(
         f"[{PROG}] {args.command}: {options.mode}, {options.duration:g} s, "
         f"record={'on' if options.record else 'off'}, simulator={'on' if options.simulator else 'off'}",

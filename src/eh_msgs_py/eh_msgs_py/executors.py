@@ -38,7 +38,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
-from eh_msgs_py.params import ParameterError
+from eh_msgs_py.params import ParameterError, check_known_parameters
 
 NodeT = TypeVar("NodeT", bound=Node)
 
@@ -65,25 +65,45 @@ def install_shutdown_signals() -> None:
     signal.signal(signal.SIGTERM, _interrupt)
 
 
+def check_parameter_overrides(node: Node) -> None:
+    """ParameterError naming node and parameter for every override the node has not declared.
+
+    The overrides are what ``--ros-args --params-file F`` / ``-p`` gave this
+    node (its own section, ``/**``, and global ``-p``); rclpy ignores the
+    ones the node never declares. Call after every declaration (a lifecycle
+    node that declares in ``on_configure`` calls it there); ``use_sim_time``
+    and ``qos_overrides.*`` are always accepted.
+    """
+    overrides = getattr(node, "_parameter_overrides", {})  # rclpy has no public accessor
+    declared = node.list_parameters([], 0).names
+    check_known_parameters(node.get_name(), overrides, declared)
+
+
 def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] | None = None) -> NodeT:
     """rclpy.init with the project's signal handling, then construct the node.
 
     rclpy's own SIGINT handler is off: SIGINT/SIGTERM only set
     :data:`SHUTDOWN`, so shutdown happens after the last callback instead of
-    under it. A :class:`ParameterError` from the node's parameters, or a
-    value rclpy refuses at declaration (outside the declared range, wrong
-    type), is a user error: one line ``program: reason`` on stderr and exit
-    status 2.
+    under it. A :class:`ParameterError` from the node's parameters, a value
+    rclpy refuses at declaration (outside the declared range, wrong type),
+    or a parameter given for the node that it does not declare
+    (:func:`check_parameter_overrides`) is a user error: one line
+    ``program: reason`` on stderr and exit status 2.
     """
     rclpy.init(
         args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
     )
     install_shutdown_signals()
+    node: NodeT | None = None
     try:
-        return factory()
+        node = factory()
+        check_parameter_overrides(node)
+        return node
     except (ParameterError, ParameterException) as err:
         # ParameterException: rclpy refused a value at declaration (out of range, wrong type).
         print(f"{program}: {err}", file=sys.stderr)
+        if node is not None:
+            node.destroy_node()
         rclpy.utilities.try_shutdown()
         sys.exit(2)
 
@@ -197,6 +217,7 @@ __all__ = [
     "GC_MODES",
     "SHUTDOWN",
     "apply_process_tuning",
+    "check_parameter_overrides",
     "install_shutdown_signals",
     "make_executor",
     "parse_cpus",

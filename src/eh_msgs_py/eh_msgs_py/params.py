@@ -16,6 +16,7 @@ Pure Python (no rclpy): cores and nodes both use it.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import typing
 from collections.abc import Mapping
@@ -236,16 +237,67 @@ def describe(cls: type[Any], prefix: str = "") -> list[tuple[str, str, str, str]
     return rows
 
 
+STANDARD_PARAMETERS = ("use_sim_time", "start_type_description_service")
+"""Parameters every rclpy node declares itself."""
+STANDARD_PARAMETER_PREFIXES = ("qos_overrides.",)
+"""Parameter names rclpy reads for publishers and subscriptions (``qos_overrides./topic.publisher.depth``)."""
+
+
+def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping of parameters (as a ROS params file nests them) with dotted names."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        name = prefix + str(key)
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def unknown_parameters(given: typing.Iterable[str], declared: typing.Iterable[str]) -> list[str]:
+    """The names in ``given`` that are neither ``declared`` nor standard (use_sim_time, qos_overrides.*)."""
+    known = set(declared) | set(STANDARD_PARAMETERS)
+    return sorted(
+        name for name in set(given) if name not in known and not name.startswith(STANDARD_PARAMETER_PREFIXES)
+    )
+
+
+def check_known_parameters(node: str, given: typing.Iterable[str], declared: typing.Iterable[str]) -> None:
+    """ParameterError (one line, naming node and parameter) unless every name in ``given`` is known.
+
+    rclpy ignores an override of a parameter that the node never declares
+    (``allow_undeclared_parameters=False`` only refuses setting it later), so
+    a typo in a params file or on the command line would leave the default
+    in force without a word. The nodes and eh-bringup refuse it instead.
+    """
+    names = sorted(set(declared))
+    unknown = unknown_parameters(given, names)
+    if not unknown:
+        return
+    close = [match for name in unknown for match in difflib.get_close_matches(name, names, n=1)]
+    noun = "parameter" if len(unknown) == 1 else "parameters"
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise ParameterError(
+        f"unknown {noun} {', '.join(f'{node}.{name}' for name in unknown)} (not declared by {node}{hint})"
+    )
+
+
 __all__ = [
+    "STANDARD_PARAMETERS",
+    "STANDARD_PARAMETER_PREFIXES",
     "ParameterError",
     "Spec",
+    "check_known_parameters",
     "describe",
     "field_spec",
+    "flatten",
     "from_mapping",
     "load_yaml",
     "replace",
     "save_yaml",
     "spec",
     "to_mapping",
+    "unknown_parameters",
     "validate_fields",
 ]

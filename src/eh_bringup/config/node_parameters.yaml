@@ -1,0 +1,93 @@
+# Every parameter each node of the loop declares (use_sim_time and qos_overrides.* aside): eh-bringup
+# refuses a --param or params-file entry that is not here, before it starts anything. Written by
+#   python -m eh_bringup.node_parameters --write
+# which constructs each node and lists what it declared (tests/test_ros_params_unknown.py checks it).
+controller_node:
+- align_reference
+- busy_tail_s
+- control_rate_hz
+- controller_kind
+- controller_overrides
+- controller_preset
+- cpus
+- diagnostics_period_s
+- executor
+- fifo_priority
+- gc_mode
+- limits.max_command
+- limits.max_load_pressure
+- limits.max_piston_position
+- limits.max_piston_velocity
+- limits.max_reference_derivative
+- limits.max_reference_position
+- limits.max_spool_position
+- limits.max_spool_velocity
+- log_path
+- max_stamp_age_s
+- max_stamp_lead_s
+- mode
+- namespace
+- poll_period_s
+- recovery_ticks
+- reset_after_s
+- stale_recheck
+- stale_timeout_s
+- timing
+reference_node:
+- blend_time_s
+- config_file
+- cpus
+- diagnostics_period_s
+- executor
+- flush_timeout_s
+- kind
+- lookahead_steps
+- min_subscribers
+- mode
+- namespace
+- rate_hz
+- reengage_after_s
+- settle_s
+- startup_timeout_s
+plant_sim_node:
+- command_timeout_s
+- config_file
+- cpus
+- diagnostics_period_s
+- duration_s
+- executor
+- flush_timeout_s
+- friction_enabled
+- friction_scale
+- load_enabled
+- load_scale
+- min_subscribers.clock
+- min_subscribers.joint_states
+- min_subscribers.load_pressure
+- min_subscribers.spool
+- mode
+- namespace
+- publish_piston_velocity
+- publish_spool_velocity
+- resend_period_s
+- sensors.load_pressure_noise
+- sensors.load_pressure_step
+- sensors.piston_position_noise
+- sensors.piston_position_step
+- sensors.piston_velocity_noise
+- sensors.piston_velocity_step
+- sensors.seed
+- sensors.spool_position_noise
+- sensors.spool_position_step
+- sensors_preset
+- settle_s
+- startup_timeout_s
+recorder_node:
+- compression
+- fifo_priority
+- flush_period_s
+- namespace
+- output
+- record_clock
+- split_duration_s
+- split_size_bytes
