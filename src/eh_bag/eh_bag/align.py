@@ -27,7 +27,7 @@ from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics as contract
 
 CSV_COLUMNS = ("t", "r", "r_d1", "r_d2", "r_d3", "r_d4", "x1", "x2", "x3", "x4", "x5", "u")
-"""Columns of the CSV export; the same as ``eh_bringup.closed_loop.CSV_COLUMNS`` (tested)."""
+"""Columns of the CSV export; the same as ``eh_controller.core.closed_loop.CSV_COLUMNS`` (tested)."""
 
 _SOURCES = {
     contract.REFERENCE.name: contract.REFERENCE_NAMES,
