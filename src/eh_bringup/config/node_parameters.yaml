@@ -10,6 +10,7 @@ controller_node:
 - controller_overrides
 - controller_preset
 - cpus
+- design_from
 - diagnostics_period_s
 - executor
 - fifo_priority

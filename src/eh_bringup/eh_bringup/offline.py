@@ -127,6 +127,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--plant-config", type=Path, metavar="YAML", help="plant configuration file (plant.yaml)"
     )
     parser.add_argument(
+        "--design-from",
+        type=Path,
+        metavar="PLANT.yaml",
+        help="design the controller for this plant file's model (e.g. from eh-bag identify --out) "
+        "instead of the preset's; the plant simulated is still --plant-config's",
+    )
+    parser.add_argument(
         "--no-disturbance", action="store_true", help="switch off the external load and the friction (w = 0)"
     )
     parser.add_argument(
@@ -165,6 +172,8 @@ class _Run:
     kind: str
     preset: str | None
     overrides: dict[str, Any]
+    design_from: Path | None = None
+    """Plant file whose model the controller is designed for (None: the preset's model)."""
 
 
 class UserError(Exception):
@@ -214,7 +223,13 @@ def _make_input(spec: _Run, sample_time: float) -> tuple[Any, float]:
     from eh_controller.core.registry import make_controller  # noqa: PLC0415 - scipy synthesis only when needed
 
     try:
-        controller = make_controller(spec.kind, spec.preset, spec.overrides or None, sample_time=sample_time)
+        controller = make_controller(
+            spec.kind,
+            spec.preset,
+            spec.overrides or None,
+            sample_time=sample_time,
+            design_from=spec.design_from,
+        )
     except (ValueError, KeyError, TypeError) as err:
         raise UserError(f"{spec.kind}: {err}") from None
     bound = getattr(getattr(controller, "config", None), "u_max", math.inf)
@@ -252,7 +267,9 @@ def _simulate(
     plant = SimulationPlant(plant_config)
     reference = make_reference(reference_config, start_position=float(plant.state[0]), start_time=plant.time)
     if spec.kind != OPEN_LOOP:
-        spec = _Run(spec.kind, spec.preset, sensor_overrides(spec.kind, sensors, spec.overrides))
+        spec = _Run(
+            spec.kind, spec.preset, sensor_overrides(spec.kind, sensors, spec.overrides), spec.design_from
+        )
     drive, bound = _make_input(spec, plant.control_period)
     begin = time.perf_counter()
     trace = run(
@@ -295,8 +312,10 @@ def _main(args: argparse.Namespace) -> None:
         raise UserError(f"--duration: {args.duration!r} must be a positive number of seconds")
     if args.metrics_start >= args.duration and args.json is not None:
         raise UserError(f"--metrics-start {args.metrics_start:g} s is not before the end of the run")
-    main_run = _Run(args.controller, args.preset, _parse_overrides(args.overrides))
-    runs = [main_run] + [_Run(kind, None, {}) for kind in args.compare if kind != args.controller]
+    main_run = _Run(args.controller, args.preset, _parse_overrides(args.overrides), args.design_from)
+    runs = [main_run] + [
+        _Run(kind, None, {}, args.design_from) for kind in args.compare if kind != args.controller
+    ]
     plant_config = _simulation_config(args)
     reference_config = _reference_config(args)
     sensors = load_sensor_model(args.sensors)

@@ -129,11 +129,16 @@ def _parse_overrides(text: str) -> dict[str, Any]:
     return dict(data)
 
 
-def build_law(kind: str, preset: str, overrides_text: str, sample_time: float) -> tuple[Controller, float]:
-    """(controller, u_max) from the core's registry; ParameterError with the reason if refused."""
+def build_law(
+    kind: str, preset: str, overrides_text: str, sample_time: float, design_from: str = ""
+) -> tuple[Controller, float]:
+    """(controller, u_max) from the core's registry; ParameterError with the reason if refused.
+
+    ``design_from``: a plant file whose model the design uses (empty: the preset's model).
+    """
     overrides = _parse_overrides(overrides_text)
     try:
-        config = load_controller_config(kind, preset or None, overrides)
+        config = load_controller_config(kind, preset or None, overrides, design_from or None)
         controller = build_controller(config, sample_time)
     except (ValueError, KeyError, FileNotFoundError) as err:
         raise ParameterError(str(err).strip("'\"")) from None
@@ -156,7 +161,10 @@ class ControllerNode(Node):
         self.period = 1.0 / float(p["control_rate_hz"])
         self._kind: str = p["controller_kind"]
         self._preset: str = p["controller_preset"]
-        self._law, self._u_max = build_law(self._kind, self._preset, p["controller_overrides"], self.period)
+        self._design_from: str = p["design_from"]
+        self._law, self._u_max = build_law(
+            self._kind, self._preset, p["controller_overrides"], self.period, self._design_from
+        )
         self._watchdog = Watchdog(
             WatchdogConfig(
                 stale_timeout_s=float(p["stale_timeout_s"]),
@@ -244,6 +252,13 @@ class ControllerNode(Node):
             "controller_overrides": (
                 "",
                 descriptor("YAML mapping of dotted config paths over the preset, e.g. '{u_max: 0.008}'"),
+            ),
+            "design_from": (
+                "",
+                descriptor(
+                    "plant YAML (eh-bag identify --out) whose model the design uses (empty: the preset's)",
+                    read_only=True,
+                ),
             ),
             "control_rate_hz": (
                 topics.CONTROL_RATE_HZ,
@@ -371,7 +386,7 @@ class ControllerNode(Node):
                 overrides = str(
                     changes.get("controller_overrides", self.get_parameter("controller_overrides").value)
                 )
-                law = (*build_law(kind, preset, overrides, self.period), kind, preset)
+                law = (*build_law(kind, preset, overrides, self.period, self._design_from), kind, preset)
         except ParameterError as err:
             self.get_logger().warning(f"parameter change rejected: {err}")
             return SetParametersResult(successful=False, reason=str(err))

@@ -8,8 +8,31 @@ Defaults are the paper's table (Sec. IV) as recovered in NOTES.md.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-from eh_msgs_py.params import spec, validate_fields
+import yaml
+
+from eh_msgs_py.params import ParameterError, spec, validate_fields
+
+PLANT_FILE_KEYS: dict[str, str] = {
+    "m": "mass",
+    "ks": "spring_stiffness",
+    "bd": "viscous_damping",
+    "La": "piston_area",
+    "alpha": "alpha",
+    "beta": "beta",
+    "gamma": "gamma",
+    "Ps": "supply_pressure",
+    "Ka": "valve_gain",
+    "tau": "valve_time_constant",
+}
+"""Design-model field -> key of the ``plant:`` section of a plant file (eh_plant_sim/config/plant.yaml,
+or what ``eh-bag identify --out`` writes). The schema is read here, not imported: the controller
+package does not depend on the simulator's."""
+
+VALVE_FILE_KEYS: dict[str, str] = {"valve_an": "valve_an", "valve_bn": "valve_bn", "valve_cn": "valve_cn"}
+"""Second-order servovalve (6) keys of the plant file, for configuration sections that use them."""
 
 
 @dataclass(frozen=True)
@@ -66,3 +89,33 @@ class DesignModel:
     def g2(self) -> float:
         """1 / m [1/kg], gain of the unknown force w in eq. (12)."""
         return 1.0 / self.m
+
+
+def plant_file_section(path: str | Path) -> dict[str, Any]:
+    """The ``plant:`` mapping of a plant file; ParameterError (with the file) when it is not one."""
+    source = Path(path)
+    try:
+        data = yaml.safe_load(source.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ParameterError(f"design_from: {source}: cannot read ({err.strerror})") from None
+    except yaml.YAMLError as err:
+        raise ParameterError(f"design_from: {source}: invalid YAML ({err})") from None
+    plant = data.get("plant") if isinstance(data, dict) else None
+    if not isinstance(plant, dict):
+        raise ParameterError(f"design_from: {source}: no 'plant' section (expected a plant.yaml)")
+    missing = [key for key in (*PLANT_FILE_KEYS.values(), *VALVE_FILE_KEYS.values()) if key not in plant]
+    if missing:
+        raise ParameterError(f"design_from: {source}: plant.{missing[0]}: missing parameter")
+    return plant
+
+
+def design_model_mapping(path: str | Path) -> dict[str, Any]:
+    """The design model (8) of a plant file, as the ``model`` section of a controller configuration."""
+    plant = plant_file_section(path)
+    return {field: plant[key] for field, key in PLANT_FILE_KEYS.items()}
+
+
+def valve_mapping(path: str | Path) -> dict[str, Any]:
+    """The second-order servovalve (6) of a plant file: valve_an, valve_bn, valve_cn."""
+    plant = plant_file_section(path)
+    return {field: plant[key] for field, key in VALVE_FILE_KEYS.items()}

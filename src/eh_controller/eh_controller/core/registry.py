@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -21,6 +22,7 @@ import yaml
 from eh_controller.core.base import Controller
 from eh_controller.core.bcsm import BcsmController
 from eh_controller.core.config import BcsmConfig, ControllerConfig, PidConfig
+from eh_controller.core.model import design_model_mapping, valve_mapping
 from eh_controller.core.pid import PidController
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import ParameterError, from_mapping
@@ -85,9 +87,19 @@ def _apply_override(data: dict[str, Any], path: str, value: Any) -> None:
 
 
 def load_controller_config(
-    kind: str, preset: str | None = None, overrides: Mapping[str, Any] | None = None
+    kind: str,
+    preset: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    design_from: str | Path | None = None,
 ) -> ControllerConfig:
-    """The validated configuration of ``kind`` from its preset with ``overrides`` applied."""
+    """The validated configuration of ``kind`` from its preset with ``overrides`` applied.
+
+    ``design_from``: a plant file (the schema of eh_plant_sim/config/plant.yaml, e.g. written by
+    ``eh-bag identify --out``) whose ``plant`` section replaces the preset's design model (8)
+    (and the second-order valve of any section that has ``valve_an``/``valve_bn``/``valve_cn``),
+    so that the Riccati synthesis (17), (26) runs for that model; ``overrides`` still apply on
+    top. The PID has no design model: the file is checked and otherwise unused.
+    """
     _check_kind(kind)
     name = DEFAULT_PRESETS[kind] if preset is None else preset
     try:
@@ -103,6 +115,14 @@ def load_controller_config(
     if not isinstance(loaded, dict):
         raise ParameterError(f"{path}: expected a mapping of parameters")
     data = copy.deepcopy(loaded)
+    if design_from is not None and str(design_from):
+        model = design_model_mapping(design_from)
+        if isinstance(data.get("model"), dict):
+            data["model"] = model
+        valve = valve_mapping(design_from)
+        for section in data.values():
+            if isinstance(section, dict) and set(valve) <= set(section):
+                section.update(valve)
     for key, value in _flatten(overrides or {}).items():
         _apply_override(data, key, value)
     try:
@@ -123,6 +143,10 @@ def make_controller(
     preset: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     sample_time: float = 1e-3,
+    design_from: str | Path | None = None,
 ) -> Controller:
-    """Load, validate and build the controller ``kind`` (one of :data:`CONTROLLER_KINDS`)."""
-    return build_controller(load_controller_config(kind, preset, overrides), sample_time)
+    """Load, validate and build the controller ``kind`` (one of :data:`CONTROLLER_KINDS`).
+
+    ``design_from``: a plant file whose model the design uses (:func:`load_controller_config`).
+    """
+    return build_controller(load_controller_config(kind, preset, overrides, design_from), sample_time)

@@ -10,7 +10,7 @@ from .chen import ChenReference
 from .config import KINDS, ReferenceConfig
 from .engage import EngagedReference
 from .factory import make_inner_reference, make_reference
-from .profiles import HoldProfile, MultisineProfile, StepProfile
+from .profiles import HoldProfile, MultisineProfile, StepProfile, excitation_components
 from .smooth import smoothstep9
 
 __all__ = [
@@ -22,6 +22,7 @@ __all__ = [
     "ReferenceConfig",
     "ReferenceGenerator",
     "StepProfile",
+    "excitation_components",
     "make_inner_reference",
     "make_reference",
     "smoothstep9",

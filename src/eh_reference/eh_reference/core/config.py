@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from eh_msgs_py.params import ParameterError, spec, validate_fields
 
-KINDS = ("chen", "hold", "step", "sine", "multisine")
+KINDS = ("chen", "hold", "step", "sine", "multisine", "excitation")
 """Accepted values of :attr:`ReferenceConfig.kind`."""
 
 
@@ -110,8 +110,60 @@ class ReferenceConfig:
         description="multisine: phase of each component at tau = 0 (same length as the frequencies)",
     )
 
+    excitation_amplitude: float = spec(
+        0.035,
+        unit="m",
+        low=0.0,
+        high=0.5,
+        low_inclusive=False,
+        description="excitation: bound on |r - offset| (keep it inside the stroke)",
+    )
+    excitation_max_velocity: float = spec(
+        0.3,
+        unit="m/s",
+        low=0.0,
+        high=10.0,
+        low_inclusive=False,
+        description="excitation: bound on |r'| (the valve flow it needs; the Chen reference peaks at 0.88)",
+    )
+    excitation_max_acceleration: float = spec(
+        10.0,
+        unit="m/s^2",
+        low=0.0,
+        high=1000.0,
+        low_inclusive=False,
+        description="excitation: bound on |r''| (the force it needs; the Chen reference peaks at 23)",
+    )
+    excitation_min_frequency: float = spec(
+        0.2,
+        unit="Hz",
+        low=0.01,
+        high=100.0,
+        description="excitation: lowest component; the signal repeats with this period",
+    )
+    excitation_max_frequency: float = spec(
+        10.0,
+        unit="Hz",
+        low=0.01,
+        high=200.0,
+        description="excitation: highest component (harmonics of the lowest, log-spaced)",
+    )
+    excitation_components: int = spec(
+        16, unit="-", low=1, high=200, description="excitation: number of sine components"
+    )
+
     def __post_init__(self) -> None:
         validate_fields(self)
+        if self.excitation_max_frequency < self.excitation_min_frequency:
+            raise ParameterError(
+                f"excitation_max_frequency: {self.excitation_max_frequency:g} Hz is below "
+                f"excitation_min_frequency {self.excitation_min_frequency:g} Hz"
+            )
+        if abs(self.offset) + self.excitation_amplitude > 0.5:
+            raise ParameterError(
+                f"excitation_amplitude: |offset| + amplitude = "
+                f"{abs(self.offset) + self.excitation_amplitude:g} m leaves the +-0.5 m range"
+            )
         if len(self.chen_seed) != 3:
             raise ParameterError(f"chen_seed: expected 3 numbers (r, y, z), got {len(self.chen_seed)}")
         count = len(self.multisine_frequencies)

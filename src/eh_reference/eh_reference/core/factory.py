@@ -8,7 +8,7 @@ from .base import ReferenceGenerator
 from .chen import ChenReference
 from .config import ReferenceConfig
 from .engage import EngagedReference
-from .profiles import HoldProfile, MultisineProfile, StepProfile
+from .profiles import HoldProfile, MultisineProfile, StepProfile, excitation_components
 
 
 def make_inner_reference(config: ReferenceConfig, start_time: float = 0.0) -> ReferenceGenerator:
@@ -33,6 +33,16 @@ def make_inner_reference(config: ReferenceConfig, start_time: float = 0.0) -> Re
             config.multisine_phases,
             start_time,
         )
+    if config.kind == "excitation":
+        amplitudes, frequencies, phases = excitation_components(
+            config.excitation_amplitude,
+            config.excitation_max_velocity,
+            config.excitation_max_acceleration,
+            config.excitation_min_frequency,
+            config.excitation_max_frequency,
+            config.excitation_components,
+        )
+        return MultisineProfile(config.offset, amplitudes, frequencies, phases, start_time)
     raise ValueError(f"unknown reference kind {config.kind!r}")
 
 

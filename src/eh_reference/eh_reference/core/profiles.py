@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from eh_msgs_py.samples import ReferenceSample
 
 from .smooth import smoothstep9
@@ -104,4 +106,43 @@ class MultisineProfile:
         return ReferenceSample(t, r, d1, d2, d3, d4)
 
 
-__all__ = ["HoldProfile", "MultisineProfile", "StepProfile"]
+def excitation_components(
+    amplitude: float,
+    max_velocity: float,
+    max_acceleration: float,
+    min_frequency: float,
+    max_frequency: float,
+    components: int,
+) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """(amplitudes [m], frequencies [Hz], phases [rad]) of a safe identification multisine.
+
+    Frequencies: harmonics of ``min_frequency``, log-spaced up to ``max_frequency`` (rounded to
+    distinct harmonics, so the signal is periodic with period 1 / min_frequency). Amplitudes fall
+    as 1/f (equal velocity per component: the mass, damping and valve terms are excited across
+    the band, not only the spring at the lowest line), phases after Schroeder (low crest factor).
+    The whole is scaled so that over one period |r| <= ``amplitude``, |r'| <= ``max_velocity``
+    and |r''| <= ``max_acceleration`` (checked on a grid of 64 points per period of the highest
+    line): the stroke, the valve flow and the force the run may ask for.
+    """
+    top = max(1, round(max_frequency / min_frequency))
+    harmonics = np.unique(np.round(np.geomspace(1, top, components)).astype(int))
+    frequencies = harmonics * min_frequency
+    count = frequencies.size
+    phases = -math.pi * np.arange(count) * (np.arange(count) + 1) / count
+    shape = 1.0 / frequencies
+    period = 1.0 / min_frequency
+    grid = np.arange(0.0, period, 1.0 / (64.0 * frequencies[-1]))
+    omega = 2.0 * math.pi * frequencies
+    angles = np.outer(grid, omega) + phases
+    position = np.abs(np.sin(angles) @ shape).max()
+    velocity = np.abs(np.cos(angles) @ (shape * omega)).max()
+    acceleration = np.abs(np.sin(angles) @ (shape * omega**2)).max()
+    scale = min(amplitude / position, max_velocity / velocity, max_acceleration / acceleration)
+    return (
+        tuple(float(a) for a in scale * shape),
+        tuple(float(f) for f in frequencies),
+        tuple(float(p) for p in phases),
+    )
+
+
+__all__ = ["HoldProfile", "MultisineProfile", "StepProfile", "excitation_components"]

@@ -1,0 +1,870 @@
+"""``eh-bag identify``: estimate the paper's plant parameters from a recorded run.
+
+The model is the Sec. II / IV plant (Loukianov et al. 2009; ``shared/paper/NOTES.md``):
+
+    x1' = x2                                                     (1)
+    m x2' = -ks x1 - bd x2 + La x3 - M(t) - Fr(x2)               (2), (8)
+    x3' = -alpha x2 - beta x3 + gamma sqrt(Ps - sgn(x4) x3) x4   (5), (8)
+    x4' = -(1/tau) x4 + (Ka/tau) u                               (7), design model (8)
+    x4'' = -an x4 - bn x4' + cn u                                (6), simulation plant
+    M(t) = M0 + A sin(omega t + phi),  Fr of eq. (46)
+
+It is fitted in three independent parts, each with
+:func:`scipy.optimize.least_squares`:
+
+- mechanics, eq. (2): equation error. La x3 = m x2' + ks x1 + bd x2 + M(t) + Fr(x2),
+  with x2' and the smoothed signals from one Savitzky-Golay filter
+  (:func:`scipy.signal.savgol_filter`, the same window on both sides, so
+  the filter cancels from the linear terms). Unknowns m, ks, bd, the load
+  M0, A, omega, phi and the friction levels Fs, Fc and Stribeck velocity
+  vs; the start values come from a linear fit at the base vs, with omega at
+  the peak of the residual's spectrum. The stick-band half-width and the
+  piston area La are taken from the base file (La is geometry, and only
+  the ratios to La are identifiable: the equation is homogeneous in
+  (m, ks, bd, La, M, Fr)).
+- pressure, eq. (5): equation error, linear in alpha, beta, gamma; the supply
+  pressure Ps comes from the base file (it is set on the pump).
+- servovalve, eqs. (6)-(7): simulation (output) error on the spool position.
+  The ZOH discretisation of a linear valve is exact, so the model's x4 is
+  ``scipy.signal.lfilter`` of the recorded u; the start values are the
+  linear ARX fit, whose poles give an, bn, cn and Ka = (sum b)/(1 - sum a).
+
+Why these choices (measured, docs/identification.md): an equation-error fit
+of the valve is biased by spool noise (the noisy x4 is a regressor), the
+output-error fit is not; for the mechanics and the pressure, a simulation
+error of the full loop would need the plant integrated 20 000 periods per
+Jacobian column and, open-loop, drifts (the valve integrates into position).
+
+Confidence intervals are 95 % (1.96 sigma) from the Jacobian at the solution,
+cov = s^2 (J^T J)^-1, with the residual variance inflated by the residual's
+correlation time (the residuals of filtered signals at 1 kHz are not
+independent; without this the intervals are too narrow by about the filter
+window). A parameter whose interval is wider than :data:`EXCITED_RELATIVE_CI`
+of its value is reported as not excited by the run and keeps its base
+value in the written plant file; so are m, ks, bd when two of them
+correlate above :data:`SEPARATION_CORRELATION`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+from scipy.optimize import least_squares
+from scipy.signal import lfilter, lfiltic
+
+from eh_bag.storage import BagError
+
+FloatArray = npt.NDArray[np.float64]
+
+MIN_DURATION_S = 2.0
+"""Shortest run accepted [s] of complete samples (the load frequency needs a few periods)."""
+MIN_UNSATURATED_FRACTION = 0.2
+"""At least this share of the ticks must have the valve command off its extreme value."""
+SAVGOL_WINDOW = 15
+"""Savitzky-Golay window [samples] for the derivatives (15 ms at 1 kHz; cubic)."""
+SAVGOL_ORDER = 3
+EXCITED_RELATIVE_CI = 0.5
+"""A parameter whose 95 % interval half-width exceeds this share of its value is 'not excited'."""
+SEPARATION_CORRELATION = 0.995
+"""|correlation| of two estimates above which the run cannot separate them."""
+CI_SIGMAS = 1.96
+"""Half-width of the reported intervals in standard deviations (95 %)."""
+LOAD_FREQUENCY_RANGE = (0.5, 200.0)
+"""Search range of the load's angular frequency [rad/s]."""
+EDGE_SAMPLES = SAVGOL_WINDOW
+"""Samples dropped at each end of the mechanical and pressure fits (the filter's edge)."""
+
+
+@dataclass(frozen=True)
+class RunArrays:
+    """A run on the controller's ticks: the state samples at t_k and the command u_k held to t_k+1.
+
+    ``x5`` (spool velocity) may be all NaN: it is not used by the fit.
+    """
+
+    t: FloatArray
+    x1: FloatArray
+    x2: FloatArray
+    x3: FloatArray
+    x4: FloatArray
+    u: FloatArray
+
+    @property
+    def period(self) -> float:
+        """Median sample spacing [s]."""
+        return float(np.median(np.diff(self.t)))
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One identified parameter: value, 95 % half-width (NaN: no interval), base value, unit."""
+
+    name: str
+    value: float
+    ci: float
+    base: float
+    unit: str
+    excited: bool = True
+    note: str = ""
+
+    @property
+    def relative_ci(self) -> float:
+        """Half-width over |value| (inf for a zero value)."""
+        return self.ci / abs(self.value) if self.value != 0.0 else math.inf
+
+
+@dataclass
+class Identification:
+    """What ``identify`` found: the estimates by name, the warnings, and fit statistics."""
+
+    estimates: dict[str, Estimate]
+    warnings: list[str] = field(default_factory=list)
+    fit: dict[str, float] = field(default_factory=dict)
+    curves: dict[str, FloatArray] = field(default_factory=dict)
+    duration_s: float = 0.0
+
+    def value(self, name: str) -> float:
+        """The value to use for ``name``: the estimate when excited, else the base value."""
+        estimate = self.estimates[name]
+        return estimate.value if estimate.excited else estimate.base
+
+
+# Plant-file fields of each identified parameter (section, key) in eh_plant_sim/config/plant.yaml.
+PLANT_FIELDS: dict[str, tuple[str, str]] = {
+    "m": ("plant", "mass"),
+    "ks": ("plant", "spring_stiffness"),
+    "bd": ("plant", "viscous_damping"),
+    "alpha": ("plant", "alpha"),
+    "beta": ("plant", "beta"),
+    "gamma": ("plant", "gamma"),
+    "Ka": ("plant", "valve_gain"),
+    "tau": ("plant", "valve_time_constant"),
+    "an": ("plant", "valve_an"),
+    "bn": ("plant", "valve_bn"),
+    "cn": ("plant", "valve_cn"),
+    "load_offset": ("disturbance", "load_offset"),
+    "load_amplitude": ("disturbance", "load_amplitude"),
+    "load_frequency": ("disturbance", "load_frequency"),
+    "static_friction": ("disturbance", "static_friction"),
+    "coulomb_friction": ("disturbance", "coulomb_friction"),
+    "stribeck_velocity": ("disturbance", "stribeck_velocity"),
+}
+UNITS = {
+    "m": "kg",
+    "ks": "N/m",
+    "bd": "N s/m",
+    "alpha": "N/m^3",
+    "beta": "1/s",
+    "gamma": "sqrt(kg)/(m s^2 sqrt(m))",
+    "Ka": "-",
+    "tau": "s",
+    "an": "1/s^2",
+    "bn": "1/s",
+    "cn": "1/s^2",
+    "load_offset": "N",
+    "load_amplitude": "N",
+    "load_frequency": "rad/s",
+    "load_phase": "rad",
+    "static_friction": "N",
+    "coulomb_friction": "N",
+    "stribeck_velocity": "m/s",
+}
+
+
+def base_values(base: dict[str, Any]) -> dict[str, float]:
+    """The base plant file's value of every identified parameter, scale factors applied."""
+    disturbance = base["disturbance"]
+    out = {name: float(base[section][key]) for name, (section, key) in PLANT_FIELDS.items()}
+    out["load_amplitude"] *= float(disturbance["load_scale"])
+    out["static_friction"] *= float(disturbance["friction_scale"])
+    out["coulomb_friction"] *= float(disturbance["friction_scale"])
+    out["load_phase"] = 0.0
+    return out
+
+
+# --- input checks -----------------------------------------------------------------------------------
+
+
+def check_arrays(data: RunArrays) -> None:
+    """BagError (one line) when the run cannot be identified: too short, or the valve saturated."""
+    n = data.t.size
+    if n < 2:
+        raise BagError(f"only {n} complete samples; identification needs at least {MIN_DURATION_S:g} s")
+    duration = float(data.t[-1] - data.t[0])
+    if duration < MIN_DURATION_S:
+        raise BagError(
+            f"too short: {duration:.3g} s of complete samples, identification needs at least "
+            f"{MIN_DURATION_S:g} s"
+        )
+    peak = float(np.max(np.abs(data.u)))
+    if peak == 0.0:
+        raise BagError("servovalve command is 0 throughout: nothing excites the plant")
+    at_bound = np.abs(data.u) >= peak * (1.0 - 1e-9)
+    if np.mean(~at_bound) < MIN_UNSATURATED_FRACTION:
+        raise BagError(
+            f"servovalve command saturated at |u| = {peak:.4g} in {np.mean(at_bound) * 100:.0f} % of the "
+            f"ticks; identification needs at least {MIN_UNSATURATED_FRACTION * 100:.0f} % off the bound"
+        )
+
+
+# --- least squares with intervals ---------------------------------------------------------------------
+
+
+def _correlation_time(residual: FloatArray) -> float:
+    """Integrated autocorrelation time of a residual [samples] (>= 1), summed to the first zero."""
+    r = residual - residual.mean()
+    n = r.size
+    spectrum = np.fft.rfft(r, 2 * n)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum))[:n]
+    if acf[0] <= 0.0:
+        return 1.0
+    acf = acf / acf[0]
+    negative = np.flatnonzero(acf <= 0.0)
+    stop = int(negative[0]) if negative.size else n
+    return max(1.0, float(2.0 * np.sum(acf[:stop]) - 1.0))
+
+
+@dataclass(frozen=True)
+class _Fit:
+    x: FloatArray
+    ci: FloatArray
+    correlation: FloatArray
+    residual: FloatArray
+    rms: float
+
+
+def _solve(
+    residual: Callable[[FloatArray], FloatArray],
+    start: FloatArray,
+    bounds: tuple[Sequence[float], Sequence[float]],
+    instruments: FloatArray | None = None,
+) -> _Fit:
+    """least_squares from ``start``; intervals from the Jacobian with the correlation-time correction.
+
+    With ``instruments`` Z (one row per residual) the projected residual P_Z r is minimised: the
+    (nonlinear) two-stage least squares, consistent when the regressors carry sensor noise that Z
+    does not (lagged samples: the noise of the sensors is independent from period to period), where
+    plain least squares is biased towards zero along the weakly excited directions. The
+    covariance is then s^2 (J^T P_Z J)^-1 with s^2 from the unprojected residual.
+    """
+    scale = np.where(np.abs(start) > 0.0, np.abs(start), 1.0)
+    basis = None if instruments is None else np.linalg.qr(instruments, mode="reduced")[0]
+
+    def scaled(z: FloatArray) -> FloatArray:
+        r = residual(z * scale)
+        return r if basis is None else np.asarray(basis.T @ r, dtype=float)
+
+    lower = np.asarray(bounds[0], dtype=float) / scale
+    upper = np.asarray(bounds[1], dtype=float) / scale
+    z0 = np.clip(start / scale, lower + 1e-12, upper - 1e-12)
+    result = least_squares(scaled, z0, bounds=(lower, upper), method="trf", x_scale="jac", max_nfev=200)
+    x = result.x * scale
+    res = np.asarray(residual(x), dtype=float)
+    jac = np.asarray(result.jac, dtype=float) / scale
+    dof = max(res.size - x.size, 1)
+    variance = float(res @ res) / dof * _correlation_time(res)
+    cov = np.linalg.pinv(jac.T @ jac) * variance
+    sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        correlation = cov / np.outer(sigma, sigma)
+    return _Fit(x, CI_SIGMAS * sigma, correlation, res, float(np.sqrt(np.mean(res**2))))
+
+
+INSTRUMENT_LAG = 3
+"""Lag [samples] of the instruments: the two-period integrals use samples k-1..k+1, so samples
+k-4..k-2 and k+2..k+4 share no sensor noise with them."""
+
+
+def lagged_instruments(columns: FloatArray, lag: int = INSTRUMENT_LAG) -> FloatArray:
+    """The columns shifted by -lag and +lag samples (edges padded with the nearest row)."""
+    n = columns.shape[0]
+    back = np.concatenate([np.repeat(columns[:1], lag, axis=0), columns[: n - lag]])
+    ahead = np.concatenate([columns[lag:], np.repeat(columns[-1:], lag, axis=0)])
+    return np.column_stack([back, ahead])
+
+
+def noise_level(values: FloatArray) -> float:
+    """Sensor noise std estimated from the second difference (var 6 s^2 for white noise)."""
+    return float(np.std(np.diff(values, 2)) / math.sqrt(6.0))
+
+
+# --- the three parts ----------------------------------------------------------------------------------
+
+
+def simpson_integral(values: FloatArray, period: float) -> FloatArray:
+    """Integral of a sampled signal over [t_k-1, t_k+1] by Simpson's rule, for k = 1 .. n-2.
+
+    Error (wT)^4/180 of the integrand's content at w: 2e-4 at the hydraulic mode (453 rad/s) at
+    1 kHz, against 1.7 % for the trapezoid rule and about 2 % for a 15-sample Savitzky-Golay
+    derivative (measured: alpha and gamma came out 2.3 % low with it).
+    """
+    return (period / 3.0) * (values[:-2] + 4.0 * values[1:-1] + values[2:])
+
+
+def central_difference(values: FloatArray) -> FloatArray:
+    """x[k+1] - x[k-1] for k = 1 .. n-2 (the exact integral of x' over the same two periods)."""
+    return values[2:] - values[:-2]
+
+
+def friction_basis(
+    velocity: FloatArray, increment: FloatArray, stick_velocity: float, stribeck_velocity: float
+) -> tuple[FloatArray, FloatArray]:
+    """Fr = Fs b_s + Fc b_c of eq. (46): the two basis columns at the given Stribeck velocity.
+
+    Outside the stick band Fr = sgn(x2) ((Fs - Fc) e + Fc), e = exp(-(|x2| - vb)/vs); inside,
+    Fs sgn(increment of x2).
+    """
+    outside = np.abs(velocity) > stick_velocity
+    decay = np.exp(-np.clip(np.abs(velocity) - stick_velocity, 0.0, None) / stribeck_velocity)
+    sign = np.sign(velocity)
+    b_static = np.where(outside, sign * decay, np.sign(increment))
+    b_coulomb = np.where(outside, sign * (1.0 - decay), 0.0)
+    return b_static, b_coulomb
+
+
+STICK_MARGIN = 1.2
+"""Periods whose samples come within this factor of the stick band are left out of the mechanics fit."""
+
+
+def slip_mask(velocity: FloatArray, stick_velocity: float) -> npt.NDArray[np.bool_]:
+    """For k = 1 .. n-2, True where x2 stays clear of the stick band over [t_k-1, t_k+1].
+
+    Inside the band the stick branch of eq. (46) switches its sign with the velocity increment
+    every friction sample (0.1 ms in the simulator): a sliding mode that holds x2' near 0, so the
+    friction there is the force that balances the others (at most Fs), not a function of the
+    samples. Those periods (3.5 % of a Chen run) carry no equation for the parameters; Fs is
+    identified from the slip branch, (Fs - Fc) exp(-(|x2| - vb)/vs) + Fc, whose value at the
+    band edge it is. Measured: with the band in the fit the true parameters leave a 51 N RMS
+    residual (sign errors of about 370 N in the band), without it 0.1 N.
+    """
+    clear = np.abs(velocity) > STICK_MARGIN * stick_velocity
+    same_side = np.sign(velocity[:-2]) == np.sign(velocity[2:])
+    return np.asarray(clear[:-2] & clear[1:-1] & clear[2:] & same_side, dtype=bool)
+
+
+def _load_frequency_guess(residual: FloatArray, keep: npt.NDArray[np.bool_], period: float) -> float:
+    """Angular frequency [rad/s] of the strongest line of ``residual`` in :data:`LOAD_FREQUENCY_RANGE`.
+
+    ``residual`` holds the kept periods; the left-out ones are zeros on the even grid (a gap of a
+    few percent of the samples only lowers the line), zero-padded 8x for a fine grid.
+    """
+    even = np.zeros(keep.size)
+    even[keep] = residual - residual.mean()
+    padded = 8 * even.size
+    spectrum = np.abs(np.fft.rfft(even * np.hanning(even.size), padded))
+    omega = 2.0 * math.pi * np.fft.rfftfreq(padded, period)
+    inside = (omega >= LOAD_FREQUENCY_RANGE[0]) & (omega <= LOAD_FREQUENCY_RANGE[1])
+    return float(omega[inside][np.argmax(spectrum[inside])])
+
+
+MECHANICS = (
+    "m",
+    "ks",
+    "bd",
+    "load_offset",
+    "load_amplitude",
+    "load_frequency",
+    "load_phase",
+    "static_friction",
+    "coulomb_friction",
+    "stribeck_velocity",
+)
+
+
+VELOCITY_NOISE_SMOOTHING = 1e-3
+"""Estimated x2 noise [m/s] above which the friction basis and the stick-band mask use a
+Savitzky-Golay-smoothed velocity (15 samples, quadratic): the friction is a nonlinear function of
+x2, and noise in its argument biases its mean (exp(s^2 / 2 vs^2): 8 % at 5 mm/s)."""
+
+
+SMOOTHING_NOISE_GAIN = 0.389
+"""Noise std gain of that filter, sqrt(sum h^2) of its 15 coefficients."""
+
+
+def friction_velocity(velocity: FloatArray) -> tuple[FloatArray, float]:
+    """(velocity for the friction basis and the mask, the noise std left in it [m/s])."""
+    from scipy.signal import savgol_filter  # noqa: PLC0415
+
+    noise = noise_level(velocity)
+    if noise <= VELOCITY_NOISE_SMOOTHING:
+        return velocity, noise
+    return np.asarray(savgol_filter(velocity, 15, 2), dtype=float), SMOOTHING_NOISE_GAIN * noise
+
+
+def fit_mechanics(data: RunArrays, area: float, stick_velocity: float, base: dict[str, float]) -> _Fit:
+    """Eq. (2) in integral form by equation error; parameters in the order of :data:`MECHANICS`.
+
+    Over every two periods clear of the stick band (:func:`slip_mask`),
+    m (x2[k+1] - x2[k-1]) = int (La x3 - ks x1 - bd x2 - M - Fr) dt by Simpson's rule, divided by
+    2T so that the residual is a force [N]; two-stage least squares with lagged instruments.
+    """
+    period = data.period
+    two = 2.0 * period
+    velocity, noise = friction_velocity(data.x2)
+    keep = slip_mask(velocity, stick_velocity + 2.0 * noise)
+    if np.count_nonzero(keep) < 20 * len(MECHANICS):
+        raise BagError(
+            f"the piston hardly moves: {np.count_nonzero(keep)} periods outside the stick band "
+            f"|x2| <= {STICK_MARGIN * stick_velocity:g} m/s; identification needs motion"
+        )
+
+    def full(values: FloatArray) -> FloatArray:
+        return simpson_integral(values, period) / two
+
+    dv_full = central_difference(data.x2) / two
+    force_full = full(area * data.x3)
+    x1_full = full(data.x1)
+    v_full = full(data.x2)
+    sign = np.sign(velocity)
+
+    def friction_full(vs: float) -> tuple[FloatArray, FloatArray]:
+        b_s, b_c = friction_basis(velocity, sign, stick_velocity, vs)
+        return full(b_s), full(b_c)
+
+    def load_full(omega: float, phase: float) -> FloatArray:
+        return full(np.sin(omega * data.t + phase))
+
+    bs_full, bc_full = friction_full(base["stribeck_velocity"])
+    regressors = np.column_stack([dv_full, x1_full, v_full, np.ones_like(dv_full), bs_full, bc_full])
+    columns = regressors[keep]
+    force = force_full[keep]
+    theta, *_ = np.linalg.lstsq(columns, force, rcond=None)
+    omega0 = _load_frequency_guess(force - columns @ theta, keep, period)
+    sin0, cos0 = load_full(omega0, 0.0), load_full(omega0, 0.5 * math.pi)
+    instruments = np.column_stack([lagged_instruments(regressors), sin0, cos0])[keep]
+    linear = np.column_stack([columns, sin0[keep], cos0[keep]])
+    projected = instruments @ np.linalg.lstsq(instruments, linear, rcond=None)[0]
+    theta, *_ = np.linalg.lstsq(projected, force, rcond=None)
+    m, ks, bd, offset, fs, fc, s_coef, c_coef = theta.tolist()
+
+    dv, i_x1, i_v = dv_full[keep], x1_full[keep], v_full[keep]
+
+    def residual(p: FloatArray) -> FloatArray:
+        m_, ks_, bd_, m0, amp, om, ph, fs_, fc_, vs_ = p
+        bs, bc = friction_full(vs_)
+        model = m_ * dv + ks_ * i_x1 + bd_ * i_v + m0 + amp * load_full(om, ph)[keep]
+        return np.asarray(model + fs_ * bs[keep] + fc_ * bc[keep] - force, dtype=float)
+
+    start = np.array(
+        [
+            max(m, 1e-3),
+            max(ks, 1e-3),
+            max(bd, 1e-3),
+            offset,
+            max(math.hypot(s_coef, c_coef), 1e-3),
+            omega0,
+            math.atan2(c_coef, s_coef),
+            max(fs, 1e-3),
+            max(fc, 1e-3),
+            base["stribeck_velocity"],
+        ]
+    )
+    inf = np.inf
+    bounds = (
+        [0.0, 0.0, 0.0, -inf, 0.0, LOAD_FREQUENCY_RANGE[0], -2 * math.pi, 0.0, 0.0, 1e-4],
+        [inf, inf, inf, inf, inf, LOAD_FREQUENCY_RANGE[1], 2 * math.pi, inf, inf, 1.0],
+    )
+    return _solve(residual, start, bounds, instruments)
+
+
+PRESSURE = ("alpha", "beta", "gamma")
+
+
+def pressure_regressor(x3: FloatArray, x4: FloatArray, supply: float) -> FloatArray:
+    """sqrt(max(Ps - sgn(x4) x3, 0)) x4 of eq. (5) [sqrt(Pa) m]."""
+    return np.sqrt(np.clip(supply - np.sign(x4) * x3, 0.0, None)) * x4
+
+
+def fit_pressure(data: RunArrays, supply: float, stick_velocity: float, base: dict[str, float]) -> _Fit:
+    """Eq. (5) in integral form by equation error (Simpson over two periods); alpha, beta, gamma.
+
+    Two-stage least squares with lagged instruments: alpha x2 and gamma sqrt(.) x4 nearly cancel
+    (the flow sets the velocity), x3' is their small difference, so sensor noise in x2 and x4 biased
+    the plain least squares by -67 % at the 'rig' sensor figures (measured), the 2SLS by <2 %.
+    The periods in the stick band are left out here too: the friction's 0.1 ms switching there
+    puts content into x2 and x3 that 1 kHz samples cannot integrate (measured with the true
+    parameters: residual 1.5e6 Pa/s RMS with them, 1.3e5 Pa/s without).
+    """
+    period = data.period
+    two = 2.0 * period
+    velocity, noise = friction_velocity(data.x2)
+    keep = slip_mask(velocity, stick_velocity + 2.0 * noise)
+    dx3 = central_difference(data.x3)[keep] / two
+    regressors = np.column_stack(
+        [
+            -simpson_integral(data.x2, period) / two,
+            -simpson_integral(data.x3, period) / two,
+            simpson_integral(pressure_regressor(data.x3, data.x4, supply), period) / two,
+        ]
+    )
+    instruments = lagged_instruments(regressors)[keep]
+    columns = regressors[keep]
+    projected = instruments @ np.linalg.lstsq(instruments, columns, rcond=None)[0]
+    theta, *_ = np.linalg.lstsq(projected, dx3, rcond=None)
+    start = np.array(
+        [
+            theta[0] if theta[0] > 0 else base["alpha"],
+            theta[1] if theta[1] > 0 else max(base["beta"], 1e-3),
+            theta[2] if theta[2] > 0 else base["gamma"],
+        ]
+    )
+
+    def residual(p: FloatArray) -> FloatArray:
+        return np.asarray(columns @ p - dx3, dtype=float)
+
+    return _solve(residual, start, ([0.0, 0.0, 0.0], [np.inf, np.inf, np.inf]), instruments)
+
+
+def _simulate_valve(b: FloatArray, a: FloatArray, data: RunArrays) -> FloatArray:
+    """x4 of the discrete valve (b, a) driven by u, started on the first recorded samples."""
+    order = a.size - 1
+    past_y = data.x4[order - 1 :: -1] if order else np.empty(0)
+    past_u = data.u[order - 1 :: -1] if order else np.empty(0)
+    zi = lfiltic(b, a, past_y, past_u)
+    out, _ = lfilter(b, a, data.u[order:], zi=zi)
+    return np.concatenate([data.x4[:order], out])
+
+
+def first_order_valve(ka: float, tau: float, period: float) -> tuple[FloatArray, FloatArray]:
+    """ZOH of eq. (7): x4[k+1] = e x4[k] + Ka (1 - e) u[k], e = exp(-T / tau), as lfilter (b, a)."""
+    e = math.exp(-period / tau)
+    return np.array([0.0, ka * (1.0 - e)]), np.array([1.0, -e])
+
+
+def second_order_valve(an: float, bn: float, cn: float, period: float) -> tuple[FloatArray, FloatArray]:
+    """ZOH of eq. (6) as lfilter (b, a) from x4 to u (exact for a held input)."""
+    from scipy.signal import cont2discrete  # noqa: PLC0415
+
+    system = (np.array([[0.0, 1.0], [-an, -bn]]), np.array([[0.0], [cn]]), np.array([[1.0, 0.0]]), 0.0)
+    ad, bd, cd, dd, _ = cont2discrete(system, period, method="zoh")
+    from scipy.signal import ss2tf  # noqa: PLC0415
+
+    num, den = ss2tf(ad, bd, cd, dd)
+    return np.asarray(num[0], dtype=float), np.asarray(den, dtype=float)
+
+
+def _arx(data: RunArrays, order: int) -> tuple[FloatArray, FloatArray]:
+    """Linear ARX x4[k] = sum a_i x4[k-i] + sum b_i u[k-i] (equation error), as lfilter (b, a)."""
+    n = data.t.size
+    rows = [data.x4[order - i : n - i] for i in range(1, order + 1)]
+    rows += [data.u[order - i : n - i] for i in range(1, order + 1)]
+    columns = np.column_stack(rows)
+    coef, *_ = np.linalg.lstsq(columns, data.x4[order:], rcond=None)
+    a = np.concatenate([[1.0], -coef[:order]])
+    b = np.concatenate([[0.0], coef[order:]])
+    return b, a
+
+
+def arx_valve_parameters(b: FloatArray, a: FloatArray, period: float) -> tuple[float, float, float]:
+    """(an, bn, cn) of eq. (6) from a second-order ARX: the poles s = ln(z)/T and the DC gain."""
+    poles = np.log(np.roots(a).astype(complex)) / period
+    an = float(np.real(poles[0] * poles[1]))
+    bn = float(-np.real(poles[0] + poles[1]))
+    gain = float(np.sum(b) / np.sum(a))
+    return an, bn, gain * an
+
+
+VALVE_FIRST = ("Ka", "tau")
+VALVE_SECOND = ("an", "bn", "cn")
+
+
+def fit_valve(data: RunArrays, base: dict[str, float]) -> tuple[_Fit, _Fit, dict[str, float]]:
+    """Eqs. (7) and (6) by output error on x4; returns both fits and the ARX start values."""
+    period = data.period
+    b2, a2 = _arx(data, 2)
+    try:
+        an0, bn0, cn0 = arx_valve_parameters(b2, a2, period)
+        if not (an0 > 0 and bn0 > 0 and cn0 > 0):
+            raise ValueError
+    except (ValueError, FloatingPointError):
+        an0, bn0, cn0 = base["an"], base["bn"], base["cn"]
+    b1, a1 = _arx(data, 1)
+    pole = -a1[1]
+    tau0 = -period / math.log(pole) if 0.0 < pole < 1.0 else base["tau"]
+    ka0 = float(np.sum(b1) / np.sum(a1)) if 0.0 < pole < 1.0 else base["Ka"]
+
+    def residual_first(p: FloatArray) -> FloatArray:
+        b, a = first_order_valve(p[0], p[1], period)
+        return np.asarray(_simulate_valve(b, a, data) - data.x4, dtype=float)
+
+    def residual_second(p: FloatArray) -> FloatArray:
+        b, a = second_order_valve(p[0], p[1], p[2], period)
+        return np.asarray(_simulate_valve(b, a, data) - data.x4, dtype=float)
+
+    inf = np.inf
+    first = _solve(residual_first, np.array([ka0, tau0]), ([1e-6, 1e-5], [inf, 1.0]))
+    second = _solve(residual_second, np.array([an0, bn0, cn0]), ([1.0, 0.0, 1e-6], [inf, inf, inf]))
+    arx = {"an_arx": an0, "bn_arx": bn0, "cn_arx": cn0, "Ka_arx": ka0, "tau_arx": tau0}
+    return first, second, arx
+
+
+# --- the whole identification -------------------------------------------------------------------------
+
+
+def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
+    """Identify the plant from ``data`` with the base plant file ``base`` (a plant.yaml mapping).
+
+    The base file supplies the piston area, the supply pressure and the
+    stick-band half-width (not identified), the start values where needed,
+    and the values kept for parameters the run does not excite.
+    """
+    check_arrays(data)
+    nominal = base_values(base)
+    plant = base["plant"]
+    area = float(plant["piston_area"])
+    supply = float(plant["supply_pressure"])
+    stick = float(base["disturbance"]["stick_velocity"])
+    mechanics = fit_mechanics(data, area, stick, nominal)
+    pressure = fit_pressure(data, supply, stick, nominal)
+    first, second, arx = fit_valve(data, nominal)
+    result = Identification({}, duration_s=float(data.t[-1] - data.t[0]))
+    for names, fit in (
+        (MECHANICS, mechanics),
+        (PRESSURE, pressure),
+        (VALVE_FIRST, first),
+        (VALVE_SECOND, second),
+    ):
+        for i, name in enumerate(names):
+            result.estimates[name] = Estimate(
+                name, float(fit.x[i]), float(fit.ci[i]), nominal[name], UNITS[name]
+            )
+    _wrap_phase(result)
+    _flag_unexcited(result, mechanics)
+    scale_force = float(np.sqrt(np.mean((area * data.x3) ** 2)))
+    scale_dx3 = float(np.sqrt(np.mean(np.gradient(data.x3, data.period) ** 2)))
+    scale_x4 = float(np.sqrt(np.mean(data.x4**2)))
+    result.fit = {
+        "mechanics_rms_N": mechanics.rms,
+        "mechanics_nrmse": mechanics.rms / scale_force if scale_force else math.nan,
+        "pressure_rms_Pa_per_s": pressure.rms,
+        "pressure_nrmse": pressure.rms / scale_dx3 if scale_dx3 else math.nan,
+        "valve_first_order_rms_m": first.rms,
+        "valve_second_order_rms_m": second.rms,
+        "valve_first_order_nrmse": first.rms / scale_x4 if scale_x4 else math.nan,
+        "valve_second_order_nrmse": second.rms / scale_x4 if scale_x4 else math.nan,
+        **arx,
+    }
+    velocity, noise = friction_velocity(data.x2)
+    keep = slip_mask(velocity, stick + 2.0 * noise)
+    result.curves = {
+        "t_mechanics": data.t[1:-1][keep],
+        "mechanics_residual_N": mechanics.residual,
+        "t": data.t[1:-1][keep],
+        "pressure_residual_Pa_per_s": pressure.residual,
+        "t_valve": data.t,
+        "x4": data.x4,
+        "x4_first_order": data.x4 + first.residual,
+        "x4_second_order": data.x4 + second.residual,
+    }
+    return result
+
+
+def _wrap_phase(result: Identification) -> None:
+    phase = result.estimates["load_phase"]
+    wrapped = (phase.value + math.pi) % (2 * math.pi) - math.pi
+    result.estimates["load_phase"] = Estimate(
+        phase.name,
+        wrapped,
+        phase.ci,
+        phase.base,
+        phase.unit,
+        note="not in the plant file (M(t) has no phase)",
+    )
+
+
+def _flag_unexcited(result: Identification, mechanics: _Fit) -> None:
+    for name, estimate in list(result.estimates.items()):
+        if name == "load_phase":
+            continue
+        if not (math.isfinite(estimate.ci) and estimate.relative_ci <= EXCITED_RELATIVE_CI):
+            result.estimates[name] = Estimate(
+                name,
+                estimate.value,
+                estimate.ci,
+                estimate.base,
+                estimate.unit,
+                excited=False,
+                note="not excited by this run; the plant file keeps the base value",
+            )
+            result.warnings.append(
+                f"{name} not excited by this run: {estimate.value:.4g} +- {estimate.ci:.3g} {estimate.unit} "
+                f"(interval wider than {EXCITED_RELATIVE_CI * 100:.0f} % of the value); kept at the base "
+                f"value {estimate.base:.4g}"
+            )
+    body = ("m", "ks", "bd")
+    for i in range(3):
+        for j in range(i + 1, 3):
+            rho = mechanics.correlation[i, j]
+            if math.isfinite(rho) and abs(rho) > SEPARATION_CORRELATION:
+                result.warnings.append(
+                    f"the run cannot separate {body[i]} and {body[j]} (estimates correlated {rho:+.4f}); "
+                    "excite more frequencies (eh_reference kind 'excitation')"
+                )
+    if result.estimates["load_amplitude"].excited and not result.estimates["load_frequency"].excited:
+        result.warnings.append("load_frequency not resolved: the run is shorter than a few load periods")
+
+
+# --- bags and plant files -----------------------------------------------------------------------------
+
+
+def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
+    """The run of a bag on the command ticks; BagError naming each topic that is missing."""
+    from eh_bag.align import align  # noqa: PLC0415
+    from eh_bag.bagread import load_run  # noqa: PLC0415
+    from eh_msgs_py import topics as contract  # noqa: PLC0415
+
+    needed = (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND)
+    run = load_run(bag, topics=needed, progress=progress)
+    absent = [
+        t.resolve(run.namespace) for t in needed if t.name not in run.series or not len(run.series[t.name])
+    ]
+    if absent:
+        raise BagError(f"{bag}: cannot identify without {', '.join(absent)}")
+    trace = align(run)
+    valid = np.ones(trace["t"].size, dtype=bool)
+    for column in ("x1", "x2", "x3", "x4", "u"):
+        valid &= np.isfinite(trace[column])
+    first = int(np.argmax(valid)) if valid.any() else trace["t"].size
+    # Keep the contiguous stretch from the first complete tick (the fit needs evenly spaced samples).
+    last = first + int(np.argmin(valid[first:])) if not valid[first:].all() else trace["t"].size
+    pick = slice(first, last)
+    data = RunArrays(*(np.ascontiguousarray(trace[c][pick]) for c in ("t", "x1", "x2", "x3", "x4", "u")))
+    try:
+        check_arrays(data)
+    except BagError as err:
+        raise BagError(f"{bag}: {err}") from None
+    return data
+
+
+def load_base(path: Path | str | None) -> dict[str, Any]:
+    """The base plant file as a mapping (validated as a SimulationConfig); package default when None."""
+    from eh_msgs_py.params import ParameterError, to_mapping  # noqa: PLC0415
+    from eh_plant_sim.core.parameters import load_simulation_config  # noqa: PLC0415
+
+    try:
+        return to_mapping(load_simulation_config(path))
+    except ParameterError as err:
+        raise BagError(str(err)) from None
+
+
+def plant_document(result: Identification, base: dict[str, Any]) -> dict[str, Any]:
+    """The base plant mapping with the identified values in place (scale factors reset to 1)."""
+    document = {key: (dict(value) if isinstance(value, dict) else value) for key, value in base.items()}
+    for name, (section, key) in PLANT_FIELDS.items():
+        document[section][key] = float(result.value(name))
+    document["disturbance"]["load_scale"] = 1.0
+    document["disturbance"]["friction_scale"] = 1.0
+    return document
+
+
+def write_plant_yaml(result: Identification, base: dict[str, Any], path: Path, source: str) -> None:
+    """Write the identified plant in the schema of eh_plant_sim/config/plant.yaml (validated first)."""
+    from eh_msgs_py.params import ParameterError, from_mapping  # noqa: PLC0415
+    from eh_plant_sim.core.parameters import SimulationConfig  # noqa: PLC0415
+
+    document = plant_document(result, base)
+    try:
+        from_mapping(SimulationConfig, document)
+    except ParameterError as err:
+        raise BagError(f"identified plant is not valid ({err}); nothing written") from None
+    lines = [
+        f"# Plant identified by `eh-bag identify` from {source} ({result.duration_s:.1f} s).",
+        "# Schema of eh_plant_sim/config/plant.yaml. 95 % intervals of the estimates:",
+    ]
+    for estimate in result.estimates.values():
+        flag = "" if estimate.excited else "  (not excited: base value kept)"
+        lines.append(f"#   {estimate.name}: {estimate.value:.6g} +- {estimate.ci:.3g} {estimate.unit}{flag}")
+    lines += [f"# warning: {w}" for w in result.warnings]
+    text = "\n".join(lines) + "\n" + yaml.safe_dump(document, sort_keys=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+
+
+def format_identification(result: Identification) -> str:
+    """The estimates, intervals, base values and warnings as text."""
+    lines = [
+        f"identified from {result.duration_s:.1f} s:",
+        f"  {'parameter':<18} {'estimate':>12}  {'95 % CI':>10}  {'base':>10}  unit",
+    ]
+    for e in result.estimates.values():
+        mark = "" if e.excited else "  NOT EXCITED"
+        lines.append(f"  {e.name:<18} {e.value:>12.5g}  {e.ci:>10.3g}  {e.base:>10.5g}  {e.unit}{mark}")
+    fit = result.fit
+    lines.append(
+        f"fit: mechanics nrmse {fit['mechanics_nrmse']:.3g}, pressure nrmse {fit['pressure_nrmse']:.3g}, "
+        f"valve nrmse {fit['valve_first_order_nrmse']:.3g} (first order) / "
+        f"{fit['valve_second_order_nrmse']:.3g} (second order)"
+    )
+    lines += [f"warning: {w}" for w in result.warnings]
+    return "\n".join(lines)
+
+
+def plot_identification(result: Identification, path: Path) -> None:
+    """Residuals of the two equation-error fits and the spool against both valve models."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    c = result.curves
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    axes[0].plot(c["t_mechanics"], c["mechanics_residual_N"], ".", ms=1)
+    axes[0].set_ylabel("eq. (2) residual [N]")
+    axes[1].plot(c["t"], c["pressure_residual_Pa_per_s"], ".", ms=1)
+    axes[1].set_ylabel("eq. (5) residual [Pa/s]")
+    axes[2].plot(c["t_valve"], c["x4"] * 1e3, lw=0.8, label="measured")
+    axes[2].plot(c["t_valve"], c["x4_first_order"] * 1e3, lw=0.6, label="eq. (7), first order")
+    axes[2].plot(c["t_valve"], c["x4_second_order"] * 1e3, lw=0.6, ls="--", label="eq. (6), second order")
+    axes[2].set_ylabel("spool x4 [mm]")
+    axes[2].set_xlabel("t [s]")
+    axes[2].legend(loc="upper right")
+    fig.suptitle("eh-bag identify: fit residuals and spool simulation")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def identify_bag(
+    bag: Path | str,
+    base_path: Path | str | None = None,
+    out: Path | None = None,
+    plot: Path | None = None,
+    progress: bool = True,
+) -> Identification:
+    """``eh-bag identify``: read, identify, then (only when all of that worked) write the files."""
+    base = load_base(base_path)
+    data = arrays_from_bag(bag, progress)
+    result = identify_arrays(data, base)
+    if out is not None:
+        write_plant_yaml(result, base, out, str(bag))
+    if plot is not None:
+        plot_identification(result, plot)
+    return result
+
+
+def identification_document(result: Identification) -> dict[str, Any]:
+    """The result as a JSON-ready mapping (estimates, warnings, fit statistics)."""
+    return {
+        "duration_s": result.duration_s,
+        "estimates": {
+            e.name: {
+                "value": e.value,
+                "ci95": e.ci,
+                "base": e.base,
+                "unit": e.unit,
+                "excited": e.excited,
+                **({"note": e.note} if e.note else {}),
+            }
+            for e in result.estimates.values()
+        },
+        "warnings": list(result.warnings),
+        "fit": dict(result.fit),
+    }
