@@ -23,10 +23,12 @@ from typing import Any
 import pytest
 
 from eh_bringup.processes import ProcessGroup
-from eh_msgs_py.rosenv import lease_domain, local_ros_env
+from eh_msgs_py.rosenv import dds_profile_env, lease_domain, local_ros_env
 
-# Any rclpy context this test process creates stays on loopback.
+# Any rclpy context this test process creates stays on loopback, with the project's DDS profile
+# (read by Fast DDS once, at the process's first participant: set before any rclpy.init).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+dds_profile_env(os.environ)
 
 
 @dataclass

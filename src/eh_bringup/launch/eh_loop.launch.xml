@@ -14,6 +14,11 @@
   <arg name="use_sim" default="true" description="start the plant simulator (false: a hardware driver publishes the sensors)"/>
   <arg name="record" default="true" description="record every contract topic to a bag under bags/"/>
   <arg name="params_file" default="$(find-pkg-share eh_bringup)/config/$(var mode).yaml" description="ROS params file of the nodes"/>
+  <!-- The project's Fast DDS profile (user data over UDP, no shared-memory ports: issue 11); a profile
+       file already named in FASTRTPS_DEFAULT_PROFILES_FILE wins. -->
+  <arg name="dds_profile" default="$(env FASTRTPS_DEFAULT_PROFILES_FILE $(find-pkg-share eh_msgs_py)/config/fastdds.xml)" description="Fast DDS XML profile file of every node"/>
+  <set_env name="FASTRTPS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
+  <set_env name="FASTDDS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
 
   <node pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" if="$(var record)">
     <param from="$(var params_file)"/>

@@ -91,6 +91,12 @@ KEY_STALE_CLEARED_TOTAL = "stale_cleared_total"
 """Controller, real time: of those, how many found fresh data at the next check (a fault avoided)."""
 KEY_TIMER_STEPS_TOTAL = "timer_steps_total"
 """Controller, ``timing: sensor``: steps the fallback timer made because no new complete sample came."""
+KEY_COMMAND_TIMEOUTS_TOTAL = "command_timeouts_total"
+"""Plant (real time): times the valve was centred because no command came for ``command_timeout_s``."""
+KEY_LAST_CENTRED = "last_centred_steady_s"
+"""Plant (real time): steady time [s, CLOCK_MONOTONIC] of the last such centring (-1: none yet)."""
+KEY_TICK_GAP_MAX = "tick_gap_max_s"
+"""Plant (real time): longest interval [s] between two ticks of its loop in the reporting window."""
 COMMAND_DELAY_KEYS = (
     "command_delay_0_total",
     "command_delay_1_total",

@@ -39,6 +39,7 @@ from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 from eh_msgs_py.params import ParameterError, check_known_parameters
+from eh_msgs_py.rosenv import dds_profile_env
 
 NodeT = TypeVar("NodeT", bound=Node)
 
@@ -89,7 +90,12 @@ def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] |
     or a parameter given for the node that it does not declare
     (:func:`check_parameter_overrides`) is a user error: one line
     ``program: reason`` on stderr and exit status 2.
+
+    The project's Fast DDS profile goes into ``os.environ`` first (unless one
+    is named there already, :func:`eh_msgs_py.rosenv.dds_profile_env`), so a
+    node started by ``ros2 run`` gets it too.
     """
+    dds_profile_env(os.environ)
     rclpy.init(
         args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
     )

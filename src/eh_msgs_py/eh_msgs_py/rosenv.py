@@ -8,6 +8,12 @@ environment is kept (a real robot sets its own).
 Domains are leased with an exclusive ``flock`` on a file per domain in the
 temporary directory, so concurrent runs on one machine never share one; the
 lease ends when the holder closes the file or dies.
+
+Every such process also gets the project's Fast DDS profile
+(``config/fastdds.xml``: user data over UDPv4, no shared-memory ports, whose
+health check stalled a survivor for 1 s after a peer's SIGKILL; see the
+package README, "Process faults"), unless the environment already names a
+profile file of its own.
 """
 
 from __future__ import annotations
@@ -15,11 +21,15 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, MutableMapping
 from pathlib import Path
 from typing import IO
 
 LOCALHOST = "LOCALHOST"
+DDS_PROFILE_FILE = "fastdds.xml"
+"""The project's Fast DDS XML profile, in eh_msgs_py's config directory."""
+DDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+"""The variables Fast DDS reads its default profile file from (2.x, 3.x)."""
 # Fast DDS on Linux accepts domains 0..232; 0 is the shared default, skip it
 # and the low range people use by hand.
 _LEASE_RANGE = range(101, 233)
@@ -67,14 +77,37 @@ def lease_domain(preferred: int | None = None) -> DomainLease:
     raise RuntimeError(f"no free ROS domain in {_LEASE_RANGE.start}..{_LEASE_RANGE.stop - 1}")
 
 
+def dds_profile_path() -> Path:
+    """Path of the project's Fast DDS profile (installed share, or the source checkout)."""
+    from eh_msgs_py.config import config_file  # noqa: PLC0415 - keeps this module import-light
+
+    return config_file("eh_msgs_py", DDS_PROFILE_FILE)
+
+
+def dds_profile_env(env: MutableMapping[str, str]) -> MutableMapping[str, str]:
+    """Point Fast DDS at the project's profile in ``env`` (in place; also returned).
+
+    A profile file already named by either variable is the user's choice and
+    wins: then both variables are left as they are.
+    """
+    if any(env.get(name) for name in DDS_PROFILE_VARIABLES):
+        return env
+    path = str(dds_profile_path())
+    for name in DDS_PROFILE_VARIABLES:
+        env[name] = path
+    return env
+
+
 def local_ros_env(
     domain_id: int, base: Mapping[str, str] | None = None, *, force: bool = False
 ) -> dict[str, str]:
-    """An environment for a child ROS process kept on loopback in ``domain_id``.
+    """An environment for a child ROS process kept on loopback in ``domain_id``, with the DDS profile.
 
-    Values already in ``base`` (default: ``os.environ``) win unless ``force``.
+    Values already in ``base`` (default: ``os.environ``) win unless ``force``;
+    a DDS profile file named in ``base`` always wins (:func:`dds_profile_env`).
     """
     env = dict(os.environ if base is None else base)
+    dds_profile_env(env)
     if force or not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = LOCALHOST
     if force or not env.get("ROS_DOMAIN_ID"):

@@ -121,6 +121,11 @@ class PlantSimNode(Node):
         self._steps = 0
         self._resends = 0
         self._stale_commands = 0
+        # Real time: command timeouts (count, steady time of the last) and the window's longest tick gap.
+        self._command_timeouts = 0
+        self._last_centred_s = -1.0
+        self._last_tick_ns = 0
+        self._tick_gap_max_ns = 0
         self._wall_start = time.monotonic()
         self._start_ns = 0
 
@@ -319,8 +324,15 @@ class PlantSimNode(Node):
     # --- real time ----------------------------------------------------------------------------
 
     def _realtime_tick(self) -> None:
-        due = (time.monotonic_ns() - self._start_ns) // self._period_ns
+        now_ns = time.monotonic_ns()
+        if self._last_tick_ns:
+            self._tick_gap_max_ns = max(self._tick_gap_max_ns, now_ns - self._last_tick_ns)
+        self._last_tick_ns = now_ns
+        due = (now_ns - self._start_ns) // self._period_ns
         if time.monotonic() - self._last_command_wall > self._command_timeout:
+            if self._u_stamp_ns >= 0:
+                self._command_timeouts += 1
+                self._last_centred_s = now_ns * 1e-9
             self._u = 0.0
             self._u_stamp_ns = -1
         # Catch up at most 100 periods per tick; beyond that the sim time slips (counted).
@@ -357,10 +369,14 @@ class PlantSimNode(Node):
             "resends_total": self._resends,
             "stale_commands_total": self._stale_commands,
             **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
+            diag.KEY_COMMAND_TIMEOUTS_TOTAL: self._command_timeouts,
+            diag.KEY_LAST_CENTRED: self._last_centred_s,
+            diag.KEY_TICK_GAP_MAX: self._tick_gap_max_ns * 1e-9,
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),
             **values,
         }
+        self._tick_gap_max_ns = 0
         level = diag.WARN if recent else diag.OK
         message = f"{recent} rejected messages" if recent else "running"
         status = diag.make_status(
