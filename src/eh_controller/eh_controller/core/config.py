@@ -228,6 +228,10 @@ class PidConfig:
     kd: float = spec(0.0, unit="s/m", low=0.0, description="derivative gain (on the velocity error)")
     kff: float = spec(0.0, unit="s/m", low=0.0, description="reference-velocity feedforward gain")
     velocity: VelocityEstimation = spec(
+        VelocityEstimation(),
+        description="x2 estimate when the piston velocity is not measured (observer: nominal design model)",
+    )
+    velocity: VelocityEstimation = spec(
         VelocityEstimation(source="levant"),
         description="x2 estimate when the piston velocity is not measured (observer: nominal design model)",
     )
