@@ -232,7 +232,7 @@ class PidConfig:
         description="x2 estimate when the piston velocity is not measured (observer: nominal design model)",
     )
     velocity: VelocityEstimation = spec(
-        VelocityEstimation(source="levant"),
+        VelocityEstimation(),
         description="x2 estimate when the piston velocity is not measured (observer: nominal design model)",
     )
 
