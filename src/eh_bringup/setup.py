@@ -24,6 +24,10 @@ setup(
     description='Bringup of the EH tracking loop: offline closed loop (eh-sim), multi-process bringup, launch files, presets, benchmarks.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['eh-sim = eh_bringup.offline:main', 'eh-bringup = eh_bringup.bringup:main'],
+        'console_scripts': [
+            'eh-sim = eh_bringup.offline:main',
+            'eh-bringup = eh_bringup.bringup:main',
+            'container = eh_bringup.container:main',
+        ],
     },
 )

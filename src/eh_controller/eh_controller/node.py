@@ -53,9 +53,10 @@ from __future__ import annotations
 
 import csv
 import math
+import threading
 import time
 from array import array
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -148,8 +149,13 @@ def build_law(kind: str, preset: str, overrides_text: str, sample_time: float) -
 class ControllerNode(Node):
     """The controller process; see the module docstring."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, cycle: bool = False) -> None:
         super().__init__("controller_node")
+        self._cycle = cycle
+        self.command_sink: Callable[[Command], None] | None = None
+        """Called with every published command (the container's cycle hands it to the simulator)."""
+        # A parameter change (executor thread) never swaps the law in the middle of a step (loop thread).
+        self._lock = threading.Lock()
         p = self._declare()
         self.mode: str = p["mode"]
         self.timing: str = p["timing"]
@@ -202,7 +208,8 @@ class ControllerNode(Node):
             (JointState, topics.SPOOL, self._on_spool),
             (JointState, topics.REFERENCE, self._on_reference),
         )
-        for msg_type, topic, callback in subscriptions:
+        # In the container's cycle the inputs come from the loop (cycle_input), not from DDS.
+        for msg_type, topic, callback in () if cycle else subscriptions:
             self.create_subscription(msg_type, topic.resolve(ns), callback, CONTROL_QOS, raw=True)
         clock = steady_clock()
         self._diagnostics_period = float(p["diagnostics_period_s"])
@@ -211,7 +218,7 @@ class ControllerNode(Node):
         # and delay the tick behind it, so the deadline loop does it right after a tick instead.
         if not (self.mode == "realtime" and self.timing == "loop"):
             self.create_timer(self._diagnostics_period, self.publish_diagnostics, clock=clock)
-        if self.mode == "realtime" and self.timing == "timer":
+        if self.mode == "realtime" and self.timing == "timer" and not cycle:
             self.create_timer(self.period, self.realtime_tick, clock=clock)
         # timing sensor: a step as soon as a new sensor sample is complete; the timer only fills in
         # (watchdog, safe command) when none came for 1.5 periods.
@@ -219,7 +226,7 @@ class ControllerNode(Node):
         self._last_sensor_step = 0.0
         self._timer_steps = 0
         self._sensor_arrivals = 0
-        if self.mode == "realtime" and self.timing == "sensor":
+        if self.mode == "realtime" and self.timing == "sensor" and not cycle:
             self.create_timer(self.period, self._sensor_watchdog, clock=clock)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         notes = apply_process_tuning(p["gc_mode"], p["fifo_priority"])
@@ -375,17 +382,18 @@ class ControllerNode(Node):
         except ParameterError as err:
             self.get_logger().warning(f"parameter change rejected: {err}")
             return SetParametersResult(successful=False, reason=str(err))
-        self._limits = limits
-        # The watchdog keeps its state (a fault or a recovery in progress goes on under the new settings).
-        self._watchdog.reconfigure(watchdog)
-        self._max_age = age
-        self._max_lead = float(changes.get("max_stamp_lead_s", self._max_lead))
-        self._align_reference = bool(changes.get("align_reference", self._align_reference))
-        if law is not None:
-            # A new law starts from a reset state; the next tick uses it.
-            self._law, self._u_max, self._kind, self._preset = law
-            self._law.reset()
-            self.get_logger().info(f"controller switched to {self._kind}/{self._preset}")
+        with self._lock:
+            self._limits = limits
+            # The watchdog keeps its state (a fault or a recovery in progress goes on under the new settings).
+            self._watchdog.reconfigure(watchdog)
+            self._max_age = age
+            self._max_lead = float(changes.get("max_stamp_lead_s", self._max_lead))
+            self._align_reference = bool(changes.get("align_reference", self._align_reference))
+            if law is not None:
+                # A new law starts from a reset state; the next tick uses it.
+                self._law, self._u_max, self._kind, self._preset = law
+                self._law.reset()
+                self.get_logger().info(f"controller switched to {self._kind}/{self._preset}")
         return SetParametersResult(successful=True)
 
     # --- inputs -------------------------------------------------------------------------------
@@ -454,8 +462,18 @@ class ControllerNode(Node):
         """After an input: the event-driven step of lockstep or of ``timing: sensor``, if it is due."""
         if self.mode == "lockstep":
             self._lockstep_try(repeat_of)
-        elif self.timing == "sensor":
+        elif self.timing == "sensor" or self._cycle:
             self._sensor_try()
+
+    def cycle_input(self, reference: Any, piston: Any, pressure: Any, spool: Any) -> None:
+        """The container's period: the reference and the three sensor messages of one sample, handed
+        over directly in that order (the same parsers and checks as from DDS); the step runs on the
+        last of them and its command goes to :attr:`command_sink`."""
+        if reference is not None:
+            self._on_reference(reference)
+        self._on_piston(piston)
+        self._on_pressure(pressure)
+        self._on_spool(spool)
 
     def _lockstep_try(self, repeat_of: int | None) -> None:
         if repeat_of is not None and repeat_of == self._last_command_ns and self._last_command is not None:
@@ -534,6 +552,10 @@ class ControllerNode(Node):
 
     def control_step(self, now: float) -> None:
         """Compute and publish the command for ``now`` [s] (sim or steady time); never raises on data."""
+        with self._lock:
+            self._control_step(now)
+
+    def _control_step(self, now: float) -> None:
         start = time.perf_counter()
         decision = self._watchdog.tick(now, self._stamps(), self._invalid)
         if decision.action is Action.DEFER:
@@ -575,6 +597,8 @@ class ControllerNode(Node):
         stamp = now if self.mode == "lockstep" or measurement is None else measurement.stamp
         command = Command(stamp, u)
         self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
+        if self.command_sink is not None:
+            self.command_sink(command)
         done = time.perf_counter()
         self._last_command = command
         self._last_command_ns = _stamp_ns(now)

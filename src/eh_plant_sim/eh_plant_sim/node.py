@@ -21,6 +21,13 @@ Subscribes to ``servovalve_command``; publishes ``joint_states``,
   latest valid command (the valve centres, u = 0, when no command arrived
   for ``command_timeout_s``), as a rig would.
 
+- ``cycle`` (constructor argument, set by the container ``eh_bringup.container``
+  when the controller runs in the same process): no command subscription and
+  no timer of its own; the container's loop calls :meth:`PlantSimNode.cycle_read`
+  (publish and return the sample at the period boundary) and
+  :meth:`PlantSimNode.cycle_write` (the period's command, applied from the
+  sub-step it arrived in; ``None``: held) once per period, in that order.
+
 Before the node is destroyed (end of run or SIGINT) it waits up to
 ``flush_timeout_s`` for the reliable subscribers (the recorder) to
 acknowledge the last samples.
@@ -72,8 +79,9 @@ from eh_plant_sim.sensors import SensorModel, Sensors
 class PlantSimNode(Node):
     """The simulated rig: see the module docstring for the two time modes."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, cycle: bool = False) -> None:
         super().__init__("plant_sim_node")
+        self._cycle = cycle
         p = self._declare()
         self.mode: str = p["mode"]
         self._ns: str = p["namespace"]
@@ -106,6 +114,8 @@ class PlantSimNode(Node):
 
         self._u = 0.0
         self._last_command_wall = -1.0
+        self._late_periods = 0
+        self._centred = 0
         # Real time: the stamp of the sample the held command answers, and per step how many whole
         # periods older than the step's start that sample was (0: the timing of lockstep and eh-sim).
         self._u_stamp_ns = -1
@@ -123,10 +133,11 @@ class PlantSimNode(Node):
         )
         self._pub_spool = self.create_publisher(JointState, topics.SPOOL.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
-        # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
-        self.create_subscription(
-            JointState, topics.SERVOVALVE_COMMAND.resolve(ns), self._on_command, CONTROL_QOS, raw=True
-        )
+        if not cycle:
+            # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
+            self.create_subscription(
+                JointState, topics.SERVOVALVE_COMMAND.resolve(ns), self._on_command, CONTROL_QOS, raw=True
+            )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
         self._flush_timeout = float(p["flush_timeout_s"])
@@ -136,7 +147,8 @@ class PlantSimNode(Node):
             self._pub_clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
             self._contract_pubs.append(self._pub_clock)
             self._progress_at_check = -1
-            self.create_timer(p["resend_period_s"], self._resend_if_stuck, clock=clock)
+            if not cycle:
+                self.create_timer(p["resend_period_s"], self._resend_if_stuck, clock=clock)
             self._gate = SubscriberGate(
                 [
                     (self._pub_piston, int(p["min_subscribers.joint_states"])),
@@ -151,7 +163,8 @@ class PlantSimNode(Node):
         else:
             # Plant time stays 0-based (the load M(t) starts at 0); stamps are steady-clock.
             self._start_ns = time.monotonic_ns()
-            self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
+            if not cycle:
+                self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
         affinity = set_cpu_affinity(p["cpus"])
         self.get_logger().info(
             f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
@@ -211,7 +224,7 @@ class PlantSimNode(Node):
     def _now_ns(self) -> int:
         return self._start_ns + self._steps * self._period_ns
 
-    def _publish_sample(self) -> None:
+    def _publish_sample(self) -> tuple[JointState, FluidPressure, JointState]:
         stamp = self._now_ns() * 1e-9
         x1, x2, x3, x4, x5 = self._plant.state.tolist()
         m1, m2, m3, m4 = self._sensors.measure(x1, x2, x3, x4)
@@ -222,10 +235,12 @@ class PlantSimNode(Node):
         self._pub_spool.publish(conv.spool_msg(conv.SpoolSample(stamp, m4, spool_velocity), out[2]))
         if self.mode == "lockstep":
             self._pub_clock.publish(conv.clock_msg(stamp, out[3]))
+        return out[0], out[1], out[2]
 
-    def _step(self, u: float) -> None:
+    def _step(self, u: float, u_new: float | None = None, switch_substeps: int = 0) -> None:
+        """One period: ``u`` held, or ``u`` until sub-step ``switch_substeps`` and ``u_new`` after it."""
         try:
-            self._plant.step(u)
+            self._plant.step_switching(u, u if u_new is None else u_new, switch_substeps)
         except ValueError as err:
             # The plant core refuses inputs that leave the floating-point range; hold the valve
             # centred instead of dying, so the recorder and the controller see what happened.
@@ -284,7 +299,9 @@ class PlantSimNode(Node):
         self._started = True
         # The throughput figure counts from the first step, not from process start-up.
         self._wall_start = time.monotonic()
-        self._publish_sample()
+        if not self._cycle:
+            # (In the container's cycle the loop publishes every sample, the first one too.)
+            self._publish_sample()
 
     def _resend_if_stuck(self) -> None:
         if self.done or not self._started:
@@ -321,6 +338,59 @@ class PlantSimNode(Node):
                 self.get_logger().warning(f"{pub.topic_name}: last samples not acknowledged in time")
         super().destroy_node()
 
+    # --- the container's cycle ---------------------------------------------------------------
+
+    @property
+    def started(self) -> bool:
+        """Lockstep: the subscribers matched (the first sample may go out); real time: always."""
+        return bool(self._started)
+
+    @property
+    def period_ns(self) -> int:
+        """Control period [ns]."""
+        return self._period_ns
+
+    @property
+    def substeps(self) -> int:
+        """Integration sub-steps per period (the resolution of a command's arrival time)."""
+        return self._plant.substeps
+
+    def now_ns(self) -> int:
+        """Stamp [ns] of the current period boundary (sim time, or steady time in real time)."""
+        return self._now_ns()
+
+    def cycle_read(self) -> tuple[JointState, FluidPressure, JointState]:
+        """Publish the sample at the current period boundary and return its messages (piston,
+        load pressure, spool; reused by the next call)."""
+        return self._publish_sample()
+
+    def cycle_write(self, u: float | None, switch_substeps: int = 0, late: bool = False) -> None:
+        """Advance one period with the command that arrived ``switch_substeps`` sub-steps into it.
+
+        ``u`` None: no command this period (the held one stays; in real time the valve centres
+        once none came for ``command_timeout_s``). ``late``: a period the loop missed, whose
+        physics is caught up with the held command (counted as ``late_periods_total``).
+        """
+        if self.done:
+            return
+        held = self._u
+        if u is not None:
+            self._last_command_wall = time.monotonic()
+            self._u_stamp_ns = self._now_ns()
+            self._u = u
+        elif self.mode == "realtime" and time.monotonic() - self._last_command_wall > self._command_timeout:
+            self._centred += held != 0.0
+            self._u, self._u_stamp_ns = 0.0, -1
+        if late:
+            self._late_periods += 1
+        if self._u_stamp_ns >= 0:
+            # Whole periods between the sample the applied command answers and this period's start.
+            age = (self._now_ns() - self._u_stamp_ns) // self._period_ns
+            self._command_delays[min(age, len(self._command_delays) - 1)] += 1
+        self._step(held, self._u, switch_substeps if u is not None else 0)
+        if self._duration_ns and self._now_ns() >= self._duration_ns:
+            self.done = True
+
     # --- diagnostics --------------------------------------------------------------------------
 
     def _publish_diagnostics(self) -> None:
@@ -334,6 +404,11 @@ class PlantSimNode(Node):
             "sim_seconds_per_wall_second": sim / wall if wall > 0 else 0.0,
             "resends_total": self._resends,
             "stale_commands_total": self._stale_commands,
+            **(
+                {"late_periods_total": self._late_periods, "centred_total": self._centred}
+                if self._cycle
+                else {}
+            ),
             **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),

@@ -28,6 +28,11 @@ engages from, and in lockstep mode to ``/clock``.
   After
   ``startup_timeout_s`` the node gives up with an error (exit status 1).
 - ``realtime``: a 1 kHz steady-clock timer samples ref(now).
+- ``cycle`` (constructor argument, set by the container ``eh_bringup.container``
+  when the simulator and the controller run in the same process): no
+  subscription and no timer; the container's loop calls
+  :meth:`ReferenceNode.cycle` once per period with the piston sample, which
+  publishes ref(t_k) and returns it (engagement as above).
 
 Before the node is destroyed (SIGINT) it waits up to ``flush_timeout_s``
 for the reliable subscribers (the recorder) to acknowledge the last samples.
@@ -77,8 +82,9 @@ from eh_reference.core import KINDS, ReferenceConfig, ReferenceGenerator, make_r
 class ReferenceNode(Node):
     """Reference publisher; see the module docstring."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, cycle: bool = False) -> None:
         super().__init__("reference_node")
+        self._cycle = cycle
         p = self._declare()
         self.mode: str = p["mode"]
         path = p["config_file"] or config_file("eh_reference", "reference.yaml")
@@ -113,21 +119,26 @@ class ReferenceNode(Node):
         self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
-        self._sub_piston = self.create_subscription(
-            JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS, raw=True
+        self._sub_piston = (
+            None
+            if cycle
+            else self.create_subscription(
+                JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS, raw=True
+            )
         )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
         self._started = self.mode != "lockstep"
         if self.mode == "lockstep":
-            self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, CLOCK_QOS)
+            if not cycle:
+                self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, CLOCK_QOS)
             self._gate = SubscriberGate(
                 [(self._pub, int(p["min_subscribers"]))],
                 settle_s=float(p["settle_s"]),
                 timeout_s=float(p["startup_timeout_s"]),
             )
             self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
-        else:
+        elif not cycle:
             self.create_timer(1.0 / p["rate_hz"], self._on_timer, clock=clock)
         affinity = set_cpu_affinity(p["cpus"])
         self.get_logger().info(
@@ -200,11 +211,12 @@ class ReferenceNode(Node):
         self._last_piston_wall = wall
         self._latest_position = parsed.position
         self._latest_stamp = parsed.stamp
-        if self.mode == "lockstep" and self._generator is None:
+        if self.mode == "lockstep" and self._generator is None and not self._cycle:
             self._engage(parsed.stamp)
             self._publish_pending()
             # Lockstep never re-engages: one message per step less to take from DDS.
-            self.destroy_subscription(self._sub_piston)
+            if self._sub_piston is not None:
+                self.destroy_subscription(self._sub_piston)
 
     def _publish_pending(self) -> None:
         """Lockstep: answer the held /clock once engaged and the subscribers matched."""
@@ -235,12 +247,30 @@ class ReferenceNode(Node):
             f"(engagement {self._engagements})"
         )
 
-    def _publish(self, t: float) -> None:
+    def _publish(self, t: float) -> JointState | None:
         assert self._generator is not None
         if t < self._generator.start_time:
-            return
-        self._pub.publish(conv.reference_msg(self._generator.sample(t), self._message))
+            return None
+        msg = conv.reference_msg(self._generator.sample(t), self._message)
+        self._pub.publish(msg)
         self._published += 1
+        return msg
+
+    @property
+    def started(self) -> bool:
+        """Lockstep: ``reference`` has its subscribers (the first sample may go out); real time: always."""
+        return bool(self._started)
+
+    def cycle(self, t: float, piston: Any) -> JointState | None:
+        """The container's period at ``t`` [s]: take the piston sample (engage from it, or re-engage
+        after a gap in real time), publish ref(t) and return its message (None: no valid piston
+        sample yet; reused by the next call)."""
+        self._on_piston(piston)
+        if self._latest_position is None:
+            return None
+        if self._pending_engage or self._generator is None:
+            self._engage(t)
+        return self._publish(t)
 
     def _answer_clock(self, t_ns: int) -> None:
         """Lockstep: ref(t_k) .. ref(t_k + L periods), each once; all again for a repeated /clock."""

@@ -210,19 +210,19 @@ class _FixedStepPlant:
         )
         return np.asarray(derivative[: self._state_size], dtype=float)
 
-    def step(self, u: float) -> FloatArray:
-        """Advance one control period with the servovalve input ``u`` [-] held; return the new state.
+    @property
+    def substeps(self) -> int:
+        """Integration sub-steps per control period (the resolution of :meth:`step_switching`)."""
+        return self._substeps
 
-        Raises ValueError for a non-finite ``u`` (the state is left unchanged).
-        """
-        if not math.isfinite(u):
-            raise ValueError(f"servovalve input u must be finite, got {u!r}")
+    def _advance(self, x: FloatArray, memory: FloatArray, u: float, offset: int, count: int) -> None:
+        """``count`` sub-steps of ``x``/``memory`` in place from sub-step ``offset`` of this period."""
         ok = self._kernel(
-            self._x,
-            self._memory,
+            x,
+            memory,
             float(u),
-            self.time,
-            self._substeps,
+            self.time + offset * self._substep,
+            count,
             self._substep,
             self._per_sample,
             self._plant,
@@ -231,6 +231,38 @@ class _FixedStepPlant:
         )
         if not ok:
             raise ValueError(f"servovalve input u = {u!r} drives the state out of the floating-point range")
+
+    def step(self, u: float) -> FloatArray:
+        """Advance one control period with the servovalve input ``u`` [-] held; return the new state.
+
+        Raises ValueError for a non-finite ``u`` (the state is left unchanged).
+        """
+        return self.step_switching(u, u, 0)
+
+    def step_switching(self, u_held: float, u_new: float, switch_substeps: int) -> FloatArray:
+        """Advance one control period: ``u_held`` for the first ``switch_substeps`` sub-steps, then
+        ``u_new``; return the new state.
+
+        A command that reaches a rig during a period acts from its arrival on, not from the
+        period's start: the real-time simulator switches on the first sub-step boundary after the
+        arrival (0: from the start, as :meth:`step`; ``substeps``: not in this period). The
+        friction sample instants lie on the sub-step grid, so a switch anywhere on it integrates
+        exactly as one call would. Raises ValueError for a non-finite input (state unchanged).
+        """
+        for u in (u_held, u_new):
+            if not math.isfinite(u):
+                raise ValueError(f"servovalve input u must be finite, got {u!r}")
+        # Friction is sampled at the start of every sample interval: switch on one of those instants.
+        per = self._per_sample
+        switch = min(-(-max(int(switch_substeps), 0) // per) * per, self._substeps)
+        if switch in (0, self._substeps):
+            # One segment (the common case, and every lockstep and offline step): in place, no copies.
+            self._advance(self._x, self._memory, u_new if switch == 0 else u_held, 0, self._substeps)
+        else:
+            x, memory = self._x.copy(), self._memory.copy()
+            self._advance(x, memory, u_held, 0, switch)
+            self._advance(x, memory, u_new, switch, self._substeps - switch)
+            self._x[:], self._memory[:] = x, memory
         self._steps += 1
         return self._x[: self._state_size].copy()
 

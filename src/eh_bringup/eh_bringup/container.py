@@ -1,0 +1,277 @@
+"""``container``: several nodes of the loop in one process on one executor, and the ordered cycle.
+
+    container --nodes reference,controller,simulator --ros-args --params-file realtime.yaml
+    ros2 run eh_bringup container --nodes reference,controller --ros-args --params-file F
+
+ROS 2's component container, for rclpy (Jazzy's rclpy has none): one
+``rclpy.init`` with the process's ``--ros-args`` (each node reads its own
+section of the params file by its name), the chosen nodes constructed in one
+context, one executor. Every node keeps its name, parameters, topics and its
+own console script; a driver or a recorder in another process sees the same
+topics. Between nodes of one process a message still goes through DDS, but
+inside one participant (no SHM or UDP), and a 1 kHz subscription costs a few
+percent of a core instead of 19 % between processes (issue 12's experiment).
+
+With reference, controller and simulator in the process each control period
+runs in a fixed order on one thread, as ros2_control's read, update, write
+(:func:`run_cycle`): the simulator publishes the sample at the period
+boundary, the reference publishes ref(t_k), the controller takes both
+directly (the same parsers and watchdog as from DDS) and publishes its
+command, and the simulator applies it from the sub-step it was ready in
+(real time) or from t_k (lockstep). The executor spins in the main thread
+(parameters, services, diagnostics timers, messages from other processes);
+the cycle runs in a thread of its own.
+
+- lockstep: the cycle runs as fast as it can, after the simulator's and the
+  reference's start gates opened (the recorder's subscriptions matched); the
+  commands equal the offline loop's (``eh-sim``) and those of the
+  separate-process layout.
+- real time: the cycle sleeps to each period boundary of the steady clock.
+  A period the loop wakes too late for is not skipped: its physics is caught
+  up with the held command (the rig does not wait), counted as
+  ``late_periods_total`` on the simulator's /diagnostics.
+
+The recorder is not hosted here: it runs its own take loop
+(:mod:`eh_bag.recorder_node`), which in this process would compete with the
+cycle for the interpreter lock; it runs beside the container.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+import rclpy.utilities
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from eh_msgs_py.executors import SHUTDOWN, install_shutdown_signals, make_executor
+from eh_msgs_py.params import ParameterError
+
+PROG = "container"
+NODE_KINDS = ("reference", "controller", "simulator")
+"""What ``--nodes`` may name, in construction order (the reference and the controller are ready before
+the simulator publishes its first sample)."""
+CYCLE_NODES = frozenset(NODE_KINDS)
+"""With all of these in the process, the ordered cycle drives them."""
+SWITCH_INTERVAL_S = 5e-4
+"""Interpreter-lock switch interval in real time: a waking cycle thread waits at most this long for the
+lock (Python's default 5 ms would be five control periods)."""
+
+
+@dataclass
+class CycleStats:
+    """What the cycle thread counted."""
+
+    periods: int = 0
+    late_periods: int = 0
+    worst_wake_late_s: float = 0.0
+    error: BaseException | None = None
+
+
+def _factory(kind: str, cycle: bool) -> Callable[[], Node]:
+    # The node packages are imported only when asked for, so a container of two loads no third.
+    if kind == "reference":
+        from eh_reference.node import ReferenceNode  # noqa: PLC0415
+
+        return lambda: ReferenceNode(cycle=cycle)
+    if kind == "controller":
+        from eh_controller.node import ControllerNode  # noqa: PLC0415
+
+        return lambda: ControllerNode(cycle=cycle)
+    if kind == "simulator":
+        from eh_plant_sim.node import PlantSimNode  # noqa: PLC0415
+
+        return lambda: PlantSimNode(cycle=cycle)
+    raise ValueError(f"--nodes: {kind!r} is not one of {', '.join(NODE_KINDS)}")
+
+
+def parse_nodes(text: str) -> list[str]:
+    """``"reference,controller"`` -> the kinds in construction order; ValueError naming a bad one."""
+    kinds = [k.strip() for k in text.split(",") if k.strip()]
+    for kind in kinds:
+        if kind not in NODE_KINDS:
+            raise ValueError(f"--nodes: {kind!r} is not one of {', '.join(NODE_KINDS)}")
+    if not kinds:
+        raise ValueError("--nodes: name at least one of " + ", ".join(NODE_KINDS))
+    return [k for k in NODE_KINDS if k in kinds]
+
+
+def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
+    """Sleep to ``deadline_ns`` on the steady clock (absolute, so no drift); the wake-up time."""
+    now = time.monotonic_ns()
+    while now < deadline_ns and not stop.is_set():
+        time.sleep((deadline_ns - now) * 1e-9)
+        now = time.monotonic_ns()
+    return now
+
+
+def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) -> CycleStats:
+    """Drive the three nodes, one period after another, until ``stop`` or the simulator is done.
+
+    Per period k: read (the simulator publishes and returns the sample at
+    t_k), update (the reference publishes ref(t_k); the controller steps on
+    both and publishes u_k), write (the simulator integrates [t_k, t_k+1] with
+    u_k from the sub-step it was ready in, the held command before it). In
+    real time the thread first sleeps to t_k; periods it woke too late for
+    are integrated with the held command (late, counted) before the sample
+    is taken at the newest boundary.
+    """
+    stats = CycleStats()
+    commands: list[Any] = []
+    controller.command_sink = commands.append
+    realtime = sim.mode == "realtime"
+    period_ns = int(sim.period_ns)
+    substep_ns = max(period_ns // int(sim.substeps), 1)
+    try:
+        while not (sim.started and reference.started):
+            if stop.is_set() or sim.done:
+                return stats
+            time.sleep(0.005)
+        while not stop.is_set() and not sim.done:
+            boundary = int(sim.now_ns())
+            if realtime:
+                now = _sleep_until(boundary, stop)
+                while now - boundary >= period_ns and not sim.done:
+                    sim.cycle_write(None, 0, late=True)
+                    stats.late_periods += 1
+                    boundary += period_ns
+                stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
+            piston, pressure, spool = sim.cycle_read()
+            ref = reference.cycle(boundary * 1e-9, piston)
+            commands.clear()
+            controller.cycle_input(ref, piston, pressure, spool)
+            u = commands[-1].u if commands else None
+            # Lockstep: the command holds from t_k, as in the offline loop. Real time: from the first
+            # sub-step boundary after it was ready, as a rig would apply it.
+            switch = -(-(time.monotonic_ns() - boundary) // substep_ns) if realtime else 0
+            sim.cycle_write(u, switch)
+            stats.periods += 1
+    except BaseException as err:
+        stats.error = err
+    finally:
+        controller.command_sink = None
+    return stats
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (ROS arguments after ``--ros-args`` go to rclpy)."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description=(
+            "Host several EH nodes in one process on one executor; with reference, controller and "
+            "simulator together each period runs in a fixed order (read, update, write)."
+        ),
+        epilog="Node parameters as for each node's own console script: --ros-args --params-file F.",
+    )
+    parser.add_argument(
+        "--nodes",
+        default=",".join(NODE_KINDS),
+        help=f"comma-separated subset of {', '.join(NODE_KINDS)} (default: all three)",
+    )
+    parser.add_argument("--executor", choices=("events", "single"), default="events", help="rclpy executor")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``container`` (``ros2 run eh_bringup container``)."""
+    args_in = list(sys.argv if argv is None else [PROG, *argv])
+    args = build_parser().parse_args(rclpy.utilities.remove_ros_args(args_in)[1:])
+    try:
+        kinds = parse_nodes(args.nodes)
+    except ValueError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return 2
+    cycle = set(kinds) >= CYCLE_NODES
+    rclpy.init(args=args_in, signal_handler_options=SignalHandlerOptions.NO)
+    install_shutdown_signals()
+    nodes: dict[str, Node] = {}
+    try:
+        for kind in kinds:
+            nodes[kind] = _factory(kind, cycle)()
+    except (ParameterError, ParameterException) as err:
+        print(f"{PROG}: {err}", file=sys.stderr)
+        for node in nodes.values():
+            node.destroy_node()
+        rclpy.utilities.try_shutdown()
+        return 2
+    return _spin(nodes, cycle, args.executor)
+
+
+def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
+    """Spin until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
+    executor = make_executor(executor_kind)
+    for node in nodes.values():
+        executor.add_node(node)
+    stop = threading.Event()
+    stats = CycleStats()
+    thread: threading.Thread | None = None
+    sim: Any = nodes.get("simulator")
+    if cycle:
+        if sim.mode == "realtime":
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
+
+        def body() -> None:
+            nonlocal stats
+            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop)
+
+        thread = threading.Thread(target=body, name="eh_cycle", daemon=True)
+        thread.start()
+    code = 0
+    try:
+        while rclpy.utilities.ok() and not SHUTDOWN.is_set():
+            executor.spin_once(timeout_sec=0.05)
+            if thread is not None and not thread.is_alive():
+                break
+            if sim is not None and (sim.done or getattr(sim, "failed", False)):
+                break
+            if any(getattr(node, "failed", False) for node in nodes.values()):
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        stop.set()
+        if thread is not None:
+            thread.join(timeout=5.0)
+        if stats.error is not None:
+            print(f"{PROG}: the cycle failed: {stats.error!r}", file=sys.stderr)
+            code = 1
+        if any(getattr(node, "failed", False) for node in nodes.values()):
+            code = 1
+        # The loop's end first (the simulator stops the plant), the controller last: its safe command
+        # is the last one the valve sees.
+        for kind in ("simulator", "reference", "controller"):
+            if kind in nodes:
+                executor.remove_node(nodes[kind])
+                _finish(nodes[kind])
+        executor.shutdown()
+        rclpy.utilities.try_shutdown()
+    if cycle:
+        print(
+            f"{PROG}: {stats.periods} periods, {stats.late_periods} late, worst wake-up "
+            f"{stats.worst_wake_late_s * 1e3:.2f} ms late",
+            file=sys.stderr,
+        )
+    return code
+
+
+def _finish(node: Node) -> None:
+    """What the node's own console script does at its end (the controller writes its log)."""
+    write_log = getattr(node, "write_log", None)
+    try:
+        node.destroy_node()
+    finally:
+        if write_log is not None:
+            write_log()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
