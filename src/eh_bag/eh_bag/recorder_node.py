@@ -65,7 +65,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
-from eh_msgs_py.executors import check_parameter_overrides
+from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
 
 RECORDER_DEPTH = 5000
@@ -333,6 +333,8 @@ def _desc(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``recorder_node``; ROS arguments (``--ros-args -p output:=...``) as usual."""
     rclpy.init(args=list(argv) if argv is not None else sys.argv)
+    # rclpy's handlers finish the bag on SIGINT/SIGTERM; a dead supervisor sends SIGTERM.
+    stop_with_parent()
     recorder: Recorder | None = None
     code = 0
     try:

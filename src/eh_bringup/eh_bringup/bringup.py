@@ -34,8 +34,10 @@ import argparse
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -82,6 +84,25 @@ SIMULATOR_TOPICS = ("joint_states", "load_pressure", "spool", "clock")
 """The simulator's ``min_subscribers.<topic>`` parameters (its publishers the recorder records)."""
 
 
+LAYOUTS = ("composed", "processes")
+"""composed (the default): the loop's nodes in one container process (with the simulator, in the
+ordered cycle), the recorder beside it; processes: every node a process of its own."""
+CONTAINER = "container"
+"""Process name (log file, exit code) and console script of the container."""
+CONTAINER_KINDS = {REFERENCE.name: "reference", CONTROLLER.name: "controller", SIMULATOR.name: "simulator"}
+
+
+@dataclass(frozen=True)
+class ProcessLaunch:
+    """One process of a run: its name (log file, exit code), console script, arguments, nodes."""
+
+    name: str
+    package: str
+    executable: str
+    nodes: tuple[NodeLaunch, ...]
+    args: tuple[str, ...] = ()
+
+
 def node_set(*, simulator: bool = True, record: bool = True) -> tuple[NodeLaunch, ...]:
     """The nodes a run starts, in start order (the recorder first so it misses nothing)."""
     nodes = [RECORDER] if record else []
@@ -89,6 +110,29 @@ def node_set(*, simulator: bool = True, record: bool = True) -> tuple[NodeLaunch
     if simulator:
         nodes.append(SIMULATOR)
     return tuple(nodes)
+
+
+def process_set(
+    *, simulator: bool = True, record: bool = True, layout: str = "composed"
+) -> tuple[ProcessLaunch, ...]:
+    """The processes a run starts, in start order, and the nodes each hosts."""
+    if layout not in LAYOUTS:
+        raise ParameterError(f"layout: {layout!r} is not one of {', '.join(LAYOUTS)}")
+    nodes = node_set(simulator=simulator, record=record)
+    if layout == "processes":
+        return tuple(ProcessLaunch(n.name, n.package, n.executable, (n,)) for n in nodes)
+    hosted = tuple(n for n in nodes if n is not RECORDER)
+    kinds = ",".join(CONTAINER_KINDS[n.name] for n in hosted)
+    container = ProcessLaunch(CONTAINER, "eh_bringup", CONTAINER, hosted, ("--nodes", kinds))
+    return (
+        (ProcessLaunch(RECORDER.name, RECORDER.package, RECORDER.executable, (RECORDER,)),) if record else ()
+    ) + (container,)
+
+
+def cycle_composed(options: RunOptions) -> bool:
+    """True when the run's simulator runs in the container's ordered cycle (no DDS between the loop's
+    nodes: only the recorder subscribes to their topics)."""
+    return options.layout == "composed" and options.simulator
 
 
 def preset_file(mode: str) -> Path:
@@ -116,6 +160,8 @@ class RunOptions:
     wall_timeout: float | None = None
     domain_id: int | None = None
     """ROS domain of the run (None: ``ROS_DOMAIN_ID`` of the environment, else a leased one)."""
+    layout: str = "composed"
+    """One of LAYOUTS."""
 
 
 @dataclass
@@ -197,12 +243,21 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
     if bag_dir is not None:
         params.setdefault(RECORDER.name, {})["output"] = str(bag_dir)
         params[RECORDER.name]["record_clock"] = options.mode == "lockstep"
-        if options.mode == "lockstep":
-            # The first step waits for the recorder too, so the bag misses no sample.
-            wanted = params[SIMULATOR.name].setdefault("min_subscribers", {})
+    if options.mode == "lockstep":
+        # The first step waits for the recorder too, so the bag misses no sample. In the container's
+        # cycle the loop's nodes take each other's samples directly: only the recorder subscribes.
+        recorder = int(bag_dir is not None)
+        wanted = params[SIMULATOR.name].setdefault("min_subscribers", {})
+        reference = params[REFERENCE.name]
+        if cycle_composed(options):
+            wanted.update(dict.fromkeys(SIMULATOR_TOPICS, recorder))
+            reference["min_subscribers"] = recorder
+            if not recorder:
+                # Nobody to wait for: no settle time either.
+                params[SIMULATOR.name]["settle_s"] = reference["settle_s"] = 0.0
+        elif recorder:
             for topic in SIMULATOR_TOPICS:
                 wanted[topic] = int(wanted.get(topic, 1)) + 1
-            reference = params[REFERENCE.name]
             reference["min_subscribers"] = int(reference.get("min_subscribers", 1)) + 1
     for name, extra in options.node_params.items():
         params.setdefault(name, {}).update(extra)
@@ -302,8 +357,11 @@ def run_stack(options: RunOptions) -> RunResult:
     group = ProcessGroup(env, run_dir)
     try:
         monitor = _Monitor(domain)
-        for node in node_set(simulator=options.simulator, record=options.record):
-            group.start(node.name, ros_argv(node.executable, [params_path]))
+        processes = process_set(simulator=options.simulator, record=options.record, layout=options.layout)
+        # The process that owns time: its exit ends a lockstep run.
+        timekeeper = next((p.name for p in processes if SIMULATOR in p.nodes), None)
+        for proc in processes:
+            group.start(proc.name, ros_argv(proc.executable, [params_path], args=proc.args))
         if options.mode == "realtime":
             # Wall time counts from the first tick with good data (start-up and imports excluded).
             start_limit = time.monotonic() + STARTUP_TIMEOUT_S
@@ -321,7 +379,7 @@ def run_stack(options: RunOptions) -> RunResult:
             monitor.spin_for(0.1)
             exited = [name for name in watched if not group[name].running()]
             if exited:
-                completed = options.mode == "lockstep" and exited == [SIMULATOR.name]
+                completed = options.mode == "lockstep" and exited == [timekeeper]
                 if not completed:
                     print(f"[{PROG}] {', '.join(exited)} exited early; see {run_dir}", file=sys.stderr)
                 break
@@ -339,14 +397,18 @@ def run_stack(options: RunOptions) -> RunResult:
         }
         plant = monitor.statuses.get(diag.PLANT_STATUS)
         plant_cpu = plant.number(diag.KEY_PROCESS_CPU) if plant is not None else None
-        if SIMULATOR.name in cpu and math.isnan(cpu[SIMULATOR.name]) and plant_cpu is not None:
+        if timekeeper in cpu and math.isnan(cpu[timekeeper]) and plant_cpu is not None:
             # Lockstep: the simulator has exited (its /proc entry is gone); its last report has its CPU.
-            cpu[SIMULATOR.name] = plant_cpu - cpu_start.get(SIMULATOR.name, math.nan)
+            cpu[timekeeper] = plant_cpu - cpu_start.get(timekeeper, math.nan)
     finally:
+        # A second Ctrl-C or SIGTERM must not cut the stop short: they are held until it is done.
+        held = _hold_stop_signals()
         wall = time.monotonic() - begin
         # The loop nodes first; the recorder only once they exited (their last messages acknowledged).
         end = time.monotonic() + STOP_TIMEOUT_S
-        loop = [n.name for n in (SIMULATOR, REFERENCE, CONTROLLER) if n.name in group.processes]
+        loop = [
+            n for n in (SIMULATOR.name, REFERENCE.name, CONTROLLER.name, CONTAINER) if n in group.processes
+        ]
         for name in loop:
             group[name].interrupt()
         for name in loop:
@@ -358,6 +420,8 @@ def run_stack(options: RunOptions) -> RunResult:
             monitor.close()
         if lease is not None:
             lease.close()
+        for sig, handler in held.items():
+            signal.signal(sig, handler)
     return RunResult(
         run_dir, bag_dir, run_dir / "controller.csv", codes, wall, statuses, completed, domain, history, cpu
     )
@@ -515,6 +579,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--bag", type=Path, help="bag folder (default bags/<date-time>; must not exist)")
         p.add_argument("--quiet", action="store_true", help="no progress lines")
         p.add_argument(
+            "--layout",
+            choices=LAYOUTS,
+            default="composed",
+            help="composed (default): the loop's nodes in one container process, with the simulator in "
+            "a fixed read-update-write order each period; processes: every node a process of its own",
+        )
+        p.add_argument(
             "--param",
             action="append",
             default=[],
@@ -529,9 +600,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo = sub.add_parser("demo", help="lockstep run of 10 s sim time, recorded, with its metrics")
     common(demo, 10.0, "lockstep")
-    nodes = sub.add_parser("nodes", help="print the nodes a run starts (package executable name)")
+    nodes = sub.add_parser(
+        "nodes", help="print the processes a run starts (package executable [arguments]: the nodes in it)"
+    )
     nodes.add_argument("--no-sim", dest="simulator", action="store_false")
     nodes.add_argument("--no-record", dest="record", action="store_false")
+    nodes.add_argument("--layout", choices=LAYOUTS, default="composed")
     return parser
 
 
@@ -539,8 +613,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``eh-bringup``."""
     args = build_parser().parse_args(argv)
     if args.command == "nodes":
-        for node in node_set(simulator=args.simulator, record=args.record):
-            print(node.package, node.executable, node.name)
+        for proc in process_set(simulator=args.simulator, record=args.record, layout=args.layout):
+            print(
+                " ".join([proc.package, proc.executable, *proc.args])
+                + ": "
+                + ", ".join(n.name for n in proc.nodes)
+            )
         return 0
     try:
         node_params = parse_param_assignments(args.param)
@@ -561,6 +639,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         run_dir=args.run_dir,
         bag_dir=args.bag,
         progress=not args.quiet,
+        layout=args.layout,
     )
     try:
         check_params(options)  # before anything starts (run_stack checks again, for its other callers)
@@ -572,15 +651,45 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"record={'on' if options.record else 'off'}, simulator={'on' if options.simulator else 'off'}",
         flush=True,
     )
+    previous = {sig: signal.signal(sig, _stop_on_signal) for sig in STOP_SIGNALS}
     try:
         result = run_stack(options)
     except (ParameterError, FileNotFoundError) as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; every node stopped", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        signum = err.signum if isinstance(err, Interrupted) else signal.SIGINT
+        name = signal.Signals(signum).name
+        print(f"{PROG}: {name}: every node stopped; exit status {128 + signum}", file=sys.stderr)
+        return 128 + signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return summarise(result, options.duration, options.mode)
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""Each stops a run the way Ctrl-C does: SIGTERM (systemd, docker, kill), SIGHUP (a dropped terminal)."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A stop signal, raised where the run is (the stop path of run_stack then runs)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _hold_stop_signals() -> dict[int, Any]:
+    """Ignore the stop signals (main thread only); the previous handlers, to restore."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
+
+
+def _stop_on_signal(signum: int, _frame: object) -> None:
+    # Further stop signals wait until the processes are stopped (run_stack's finally defers them).
+    raise Interrupted(signum)
 
 
 if __name__ == "__main__":

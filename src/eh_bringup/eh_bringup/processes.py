@@ -4,7 +4,9 @@ Each node runs as its own process in its own process group (a new session),
 with the environment of a leased ROS domain (``ROS_DOMAIN_ID`` and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, see :mod:`eh_msgs_py.rosenv`).
 Stopping is SIGINT to the group (rclpy shuts down cleanly, the recorder
-finishes its bag), a bounded wait, then SIGKILL to the group.
+finishes its bag), a bounded wait, then SIGKILL to the group. Every child
+also gets ``EH_PARENT_PID``: it stops itself cleanly when this process dies,
+however it dies (:func:`eh_msgs_py.executors.stop_with_parent`).
 :class:`ProcessGroup` is a context manager that stops everything it started
 on exit, also when the body raised, so tests and the bringup share one
 cleanup path.
@@ -30,6 +32,8 @@ from typing import IO, Any
 
 import yaml
 
+from eh_msgs_py.executors import PARENT_PID_ENV
+
 STOP_TIMEOUT_S = 10.0
 """Bounded wait after SIGINT before SIGKILL [s]."""
 
@@ -53,9 +57,15 @@ def write_params_file(path: Path, node_params: Mapping[str, Mapping[str, Any]]) 
     return path
 
 
-def ros_argv(executable_name: str, params_files: Sequence[Path] = (), extra: Sequence[str] = ()) -> list[str]:
-    """Command line of a node: its console script, then ``--ros-args --params-file F ...``."""
-    argv = [executable(executable_name)]
+def ros_argv(
+    executable_name: str,
+    params_files: Sequence[Path] = (),
+    extra: Sequence[str] = (),
+    args: Sequence[str] = (),
+) -> list[str]:
+    """Command line of a node: its console script, its own ``args``, then ``--ros-args --params-file F
+    ...`` (``extra``: more ROS arguments)."""
+    argv = [executable(executable_name), *args]
     ros: list[str] = []
     for path in params_files:
         ros += ["--params-file", str(path)]
@@ -132,9 +142,11 @@ def start_process(
     if log_path is not None:
         log_path.parent.mkdir(parents=True, exist_ok=True)
         log = log_path.open("wb")
+    # The child stops itself (SIGTERM, its clean path) when this process dies, even by SIGKILL.
+    child_env = {**env, PARENT_PID_ENV: str(os.getpid())}
     popen = subprocess.Popen(
         list(argv),
-        env=dict(env),
+        env=child_env,
         stdin=subprocess.DEVNULL,
         stdout=log if log is not None else subprocess.DEVNULL,
         stderr=subprocess.STDOUT,

@@ -637,9 +637,21 @@ class ControllerNode(Node):
             )
         )
 
+    def send_safe_command(self) -> None:
+        """Publish the safe command once (u = 0, spool centred): the last word of a stopping controller,
+        so the valve is not left open at the last command until the driver's own timeout."""
+        if self.mode != "realtime":
+            return  # lockstep: the simulator owns time and stops the plant itself
+        with self._lock:
+            stamp = self._last_command.stamp if self._last_command is not None else steady_now()
+            command = Command(stamp, SAFE_COMMAND)
+            self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
+            self._last_command = command
+
     def destroy_node(self) -> None:
-        """Wait (at most 1 s) until the reliable subscribers (the recorder) acknowledged the last
-        commands, then destroy."""
+        """Send the safe command (real time), wait (at most 1 s) until the reliable subscribers (the
+        recorder) acknowledged the last commands, then destroy."""
+        self.send_safe_command()
         if not self._pub_cmd.wait_for_all_acked(Duration(seconds=1)):
             self.get_logger().warning(f"{self._pub_cmd.topic_name}: last commands not acknowledged in time")
         super().destroy_node()

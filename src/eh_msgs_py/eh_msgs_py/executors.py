@@ -17,6 +17,7 @@ node offers as parameters:
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import os
 import signal
@@ -55,14 +56,42 @@ def _interrupt(signum: int, frame: object) -> None:
     SHUTDOWN.set()
 
 
+PARENT_PID_ENV = "EH_PARENT_PID"
+"""Set by a supervisor (``eh_bringup.processes``) in a child's environment: the child stops when it dies."""
+_PR_SET_PDEATHSIG = 1
+
+
 def install_shutdown_signals() -> None:
-    """SIGINT and SIGTERM set :data:`SHUTDOWN`; the spin loops then finish the node cleanly.
+    """SIGINT, SIGTERM and SIGHUP set :data:`SHUTDOWN`; the spin loops then finish the node cleanly.
 
     Set explicitly because a process started in the background by a shell
-    inherits SIGINT ignored, and ``ros2 launch`` escalates to SIGTERM.
+    inherits SIGINT ignored, and ``ros2 launch`` escalates to SIGTERM; SIGHUP
+    is what a node run in a dropped terminal gets. Then :func:`stop_with_parent`.
     """
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _interrupt)
+    stop_with_parent()
+
+
+def stop_with_parent() -> None:
+    """SIGTERM this process when the supervisor named by ``EH_PARENT_PID`` dies, however it dies.
+
+    ``prctl(PR_SET_PDEATHSIG)``: the kernel signals the child when its parent
+    exits, also on SIGKILL, where the parent cannot stop anything itself. The
+    SIGTERM then takes the clean path (the controller's last command is the
+    safe command, the recorder closes its bag). A parent that died before
+    the call (the child already re-parented) is caught by comparing
+    ``getppid()``. Without the variable (``ros2 run``, ``ros2 launch``,
+    systemd) nothing changes.
+    """
+    expected = os.environ.get(PARENT_PID_ENV, "")
+    if not expected.isdigit() or not sys.platform.startswith("linux"):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0) != 0:
+        return
+    if os.getppid() != int(expected):
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def check_parameter_overrides(node: Node) -> None:
