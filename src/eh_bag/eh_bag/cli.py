@@ -50,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
             "  eh-bag replay bags/reference --check\n"
             "  eh-bag replay bags/reference --preset paper\n"
             "  eh-bag replay bags/reference --set u_max=0.008\n"
+            "  eh-bag identify bags/reference --out plant.yaml --plot fit.png\n"
+            "  eh-bag replay bags/reference --design-from plant.yaml\n"
             "  eh-bag recover bags/20261214-193000   # after the recorder was killed"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -102,8 +104,44 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="override a controller parameter (dotted path), repeatable",
     )
+    replay.add_argument(
+        "--design-from",
+        type=Path,
+        default=None,
+        metavar="PLANT.yaml",
+        help="design the replayed law for this plant file's model (eh-bag identify --out); the "
+        "prediction then simulates that plant for the recorded and the replayed law",
+    )
     replay.add_argument("--metrics-start", type=float, default=2.0, help="start of the metrics window [s]")
     replay.add_argument("--check", action="store_true", help="exit 1 unless the commands agree")
+
+    identify = sub.add_parser(
+        "identify",
+        help="estimate the plant's parameters from a recorded run",
+        description=(
+            "Estimate the parameters of the paper's model (m, ks, bd, alpha, beta, gamma, the servovalve "
+            "Ka, tau and an, bn, cn, the friction levels of eq. (46) and the load M(t)) from the sensor "
+            "topics and the commands of a bag, by least squares on the model's equations, with 95 %% "
+            "intervals; warns about each parameter the run does not excite (it keeps the base value). "
+            "Piston area, supply pressure and the stick band come from the base plant file. "
+            "See docs/identification.md."
+        ),
+    )
+    identify.add_argument("bag", type=Path, help="bag folder")
+    identify.add_argument(
+        "--out", type=Path, default=None, metavar="PLANT.yaml", help="write the identified plant file"
+    )
+    identify.add_argument(
+        "--plot", type=Path, default=None, metavar="PATH", help="write the fit figure (PNG)"
+    )
+    identify.add_argument(
+        "--base",
+        type=Path,
+        default=None,
+        metavar="PLANT.yaml",
+        help="base plant file (default: eh_plant_sim/config/plant.yaml)",
+    )
+    identify.add_argument("--json", action="store_true", help="print the estimates as JSON")
 
     recover = sub.add_parser(
         "recover",
@@ -137,9 +175,23 @@ def _run(args: argparse.Namespace) -> int:
         from eh_bag.replay import format_replay, replay  # noqa: PLC0415
 
         overrides = _overrides(args.overrides)
-        outcome = replay(args.bag, args.controller, args.preset, overrides, args.metrics_start, progress)
+        outcome = replay(
+            args.bag, args.controller, args.preset, overrides, args.metrics_start, progress, args.design_from
+        )
         print(format_replay(outcome))
         return 1 if args.check and not outcome.comparison.agree else 0
+    if args.command == "identify":
+        from eh_bag.identify import format_identification, identification_document, identify_bag  # noqa: PLC0415
+
+        found = identify_bag(args.bag, args.base, args.out, args.plot, progress)
+        print(
+            json.dumps(identification_document(found), indent=2)
+            if args.json
+            else format_identification(found)
+        )
+        if args.out is not None:
+            print(f"plant file: {args.out}", file=sys.stderr if args.json else sys.stdout)
+        return 0
     results = recover_bag(args.bag)
     for r in results:
         what = f"rewritten ({r.problem})" if r.rewritten else "intact, kept"

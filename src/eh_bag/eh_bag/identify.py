@@ -12,37 +12,40 @@ The model is the Sec. II / IV plant (Loukianov et al. 2009; ``shared/paper/NOTES
 It is fitted in three independent parts, each with
 :func:`scipy.optimize.least_squares`:
 
-- mechanics, eq. (2): equation error. La x3 = m x2' + ks x1 + bd x2 + M(t) + Fr(x2),
-  with x2' and the smoothed signals from one Savitzky-Golay filter
-  (:func:`scipy.signal.savgol_filter`, the same window on both sides, so
-  the filter cancels from the linear terms). Unknowns m, ks, bd, the load
-  M0, A, omega, phi and the friction levels Fs, Fc and Stribeck velocity
-  vs; the start values come from a linear fit at the base vs, with omega at
-  the peak of the residual's spectrum. The stick-band half-width and the
-  piston area La are taken from the base file (La is geometry, and only
-  the ratios to La are identifiable: the equation is homogeneous in
-  (m, ks, bd, La, M, Fr)).
-- pressure, eq. (5): equation error, linear in alpha, beta, gamma; the supply
-  pressure Ps comes from the base file (it is set on the pump).
-- servovalve, eqs. (6)-(7): simulation (output) error on the spool position.
-  The ZOH discretisation of a linear valve is exact, so the model's x4 is
-  ``scipy.signal.lfilter`` of the recorded u; the start values are the
-  linear ARX fit, whose poles give an, bn, cn and Ka = (sum b)/(1 - sum a).
+- mechanics, eq. (2): equation error in integral form. Over two periods,
+  m (x2[k+1] - x2[k-1]) = int (La x3 - ks x1 - bd x2 - M - Fr) dt, the
+  integral by Simpson's rule (no derivative of a measured signal is
+  formed). Unknowns m, ks, bd, the load M0, A, omega, phi, and the friction
+  levels Fs, Fc and Stribeck velocity vs; start values from a linear fit at
+  the base vs, with omega at the peak of the residual's spectrum. The
+  periods in the stick band are left out (:func:`slip_mask`). The
+  stick-band half-width and the piston area La come from the base file (La
+  is geometry, and only ratios to La are identifiable: the equation is
+  homogeneous in (m, ks, bd, La, M, Fr)).
+- pressure, eq. (5): the same integral form, linear in alpha, beta, gamma;
+  the supply pressure Ps comes from the base file (it is set on the pump).
+- servovalve, eqs. (6)-(7): simulation (output) error on the spool
+  position. The ZOH discretisation of a linear valve is exact, so the
+  model's x4 is ``scipy.signal.lfilter`` of the recorded u; start values
+  from the linear ARX fit, whose poles give an, bn, cn.
 
-Why these choices (measured, docs/identification.md): an equation-error fit
-of the valve is biased by spool noise (the noisy x4 is a regressor), the
-output-error fit is not; for the mechanics and the pressure, a simulation
-error of the full loop would need the plant integrated 20 000 periods per
-Jacobian column and, open-loop, drifts (the valve integrates into position).
+Both equation-error fits are two-stage least squares with instruments
+lagged by :data:`INSTRUMENT_LAG` samples (:func:`_solve`): with sensor
+noise, plain least squares is biased (measured at the 'rig' sensor
+figures: m -45 %, alpha and gamma -67 %; 2SLS: within 1 %). Choices and
+their measured effect: docs/identification.md. A simulation-error fit of
+the mechanics and pressure would integrate the plant 20 000 periods per
+Jacobian column and, open-loop, drifts (the valve integrates into
+position), so it is used for the valve only.
 
-Confidence intervals are 95 % (1.96 sigma) from the Jacobian at the solution,
-cov = s^2 (J^T J)^-1, with the residual variance inflated by the residual's
-correlation time (the residuals of filtered signals at 1 kHz are not
-independent; without this the intervals are too narrow by about the filter
-window). A parameter whose interval is wider than :data:`EXCITED_RELATIVE_CI`
-of its value is reported as not excited by the run and keeps its base
-value in the written plant file; so are m, ks, bd when two of them
-correlate above :data:`SEPARATION_CORRELATION`.
+Confidence intervals are 95 % (1.96 sigma) from the Jacobian at the
+solution, cov = s^2 (J^T J)^-1 (J^T P_Z J for 2SLS), with the residual
+variance inflated by the residual's correlation time (residuals of
+overlapping two-period integrals at 1 kHz are not independent). A
+parameter whose interval is wider than :data:`EXCITED_RELATIVE_CI` of its
+value is reported as not excited (or buried in noise) by the run and keeps
+its base value in the written plant file; m, ks, bd are also reported
+when two of them correlate above :data:`SEPARATION_CORRELATION`.
 """
 
 from __future__ import annotations
@@ -67,9 +70,6 @@ MIN_DURATION_S = 2.0
 """Shortest run accepted [s] of complete samples (the load frequency needs a few periods)."""
 MIN_UNSATURATED_FRACTION = 0.2
 """At least this share of the ticks must have the valve command off its extreme value."""
-SAVGOL_WINDOW = 15
-"""Savitzky-Golay window [samples] for the derivatives (15 ms at 1 kHz; cubic)."""
-SAVGOL_ORDER = 3
 EXCITED_RELATIVE_CI = 0.5
 """A parameter whose 95 % interval half-width exceeds this share of its value is 'not excited'."""
 SEPARATION_CORRELATION = 0.995
@@ -78,8 +78,6 @@ CI_SIGMAS = 1.96
 """Half-width of the reported intervals in standard deviations (95 %)."""
 LOAD_FREQUENCY_RANGE = (0.5, 200.0)
 """Search range of the load's angular frequency [rad/s]."""
-EDGE_SAMPLES = SAVGOL_WINDOW
-"""Samples dropped at each end of the mechanical and pressure fits (the filter's edge)."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +93,8 @@ class RunArrays:
     x3: FloatArray
     x4: FloatArray
     u: FloatArray
+    velocity_derived: bool = False
+    """x2 was not recorded and is the derivative of x1 (:func:`velocity_from_position`)."""
 
     @property
     def period(self) -> float:
@@ -637,6 +637,8 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
             )
     _wrap_phase(result)
     _flag_unexcited(result, mechanics)
+    if data.velocity_derived:
+        result.warnings.append("no piston velocity recorded: x2 is the derivative of x1 (7-sample cubic fit)")
     scale_force = float(np.sqrt(np.mean((area * data.x3) ** 2)))
     scale_dx3 = float(np.sqrt(np.mean(np.gradient(data.x3, data.period) ** 2)))
     scale_x4 = float(np.sqrt(np.mean(data.x4**2)))
@@ -716,7 +718,7 @@ def _flag_unexcited(result: Identification, mechanics: _Fit) -> None:
 
 def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
     """The run of a bag on the command ticks; BagError naming each topic that is missing."""
-    from eh_bag.align import align  # noqa: PLC0415
+    from eh_bag.align import align, control_period  # noqa: PLC0415
     from eh_bag.bagread import load_run  # noqa: PLC0415
     from eh_msgs_py import topics as contract  # noqa: PLC0415
 
@@ -728,6 +730,10 @@ def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
     if absent:
         raise BagError(f"{bag}: cannot identify without {', '.join(absent)}")
     trace = align(run)
+    derived = not np.isfinite(trace["x2"]).any()
+    if derived and trace["t"].size > VELOCITY_WINDOW:
+        # No velocity sensor (the contract allows an empty JointState.velocity): differentiate x1.
+        trace["x2"] = velocity_from_position(trace["x1"], control_period(trace["stamp"]))
     valid = np.ones(trace["t"].size, dtype=bool)
     for column in ("x1", "x2", "x3", "x4", "u"):
         valid &= np.isfinite(trace[column])
@@ -735,12 +741,32 @@ def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
     # Keep the contiguous stretch from the first complete tick (the fit needs evenly spaced samples).
     last = first + int(np.argmin(valid[first:])) if not valid[first:].all() else trace["t"].size
     pick = slice(first, last)
-    data = RunArrays(*(np.ascontiguousarray(trace[c][pick]) for c in ("t", "x1", "x2", "x3", "x4", "u")))
+    picked = {c: np.ascontiguousarray(trace[c][pick]) for c in ("t", "x1", "x2", "x3", "x4", "u")}
+    data = RunArrays(
+        picked["t"], picked["x1"], picked["x2"], picked["x3"], picked["x4"], picked["u"], derived
+    )
     try:
         check_arrays(data)
     except BagError as err:
         raise BagError(f"{bag}: {err}") from None
     return data
+
+
+VELOCITY_WINDOW = 7
+"""Savitzky-Golay window [samples] (cubic) of the velocity derived from x1 when x2 is not recorded."""
+
+
+def velocity_from_position(position: FloatArray, period: float) -> FloatArray:
+    """x2 [m/s] from the sampled x1 [m]: the derivative of a local cubic fit over 7 samples."""
+    from scipy.signal import savgol_filter  # noqa: PLC0415
+
+    finite = np.isfinite(position)
+    out = np.full(position.size, math.nan)
+    if np.count_nonzero(finite) > VELOCITY_WINDOW:
+        filled = np.interp(np.arange(position.size), np.flatnonzero(finite), position[finite])
+        out = np.asarray(savgol_filter(filled, VELOCITY_WINDOW, 3, deriv=1, delta=period), dtype=float)
+        out[~finite] = math.nan
+    return out
 
 
 def load_base(path: Path | str | None) -> dict[str, Any]:

@@ -54,12 +54,16 @@ class LawChoice:
     kind: str
     preset: str | None
     overrides: Mapping[str, Any]
+    design_from: Path | None = None
+    """Plant file whose model the law is designed for (None: the preset's model)."""
 
     def label(self) -> str:
-        """``kind/preset`` plus overrides, for the terminal."""
+        """``kind/preset`` plus overrides (and the design's plant file), for the terminal."""
         text = f"{self.kind}/{self.preset or 'default'}"
         if self.overrides:
             text += " " + " ".join(f"{k}={v}" for k, v in self.overrides.items())
+        if self.design_from is not None:
+            text += f" designed for {self.design_from}"
         return text
 
 
@@ -112,7 +116,11 @@ def make_law(choice: LawChoice, sample_time: float) -> Any:
 
     try:
         return make_controller(
-            choice.kind, choice.preset, dict(choice.overrides) or None, sample_time=sample_time
+            choice.kind,
+            choice.preset,
+            dict(choice.overrides) or None,
+            sample_time=sample_time,
+            design_from=choice.design_from,
         )
     except (ParameterError, ValueError, KeyError, TypeError) as err:
         raise BagError(f"controller {choice.label()}: {err}") from None
@@ -221,9 +229,17 @@ class RecordedReference:
 
 
 def predict(
-    run: RunData, laws: Mapping[str, Any], t_start: float, progress: bool
+    run: RunData,
+    laws: Mapping[str, Any],
+    t_start: float,
+    progress: bool,
+    plant_file: Path | None = None,
 ) -> dict[str, dict[str, float]]:
-    """Tracking metrics of each law in closed loop with the simulation plant, from the recorded start."""
+    """Tracking metrics of each law in closed loop with the simulation plant, from the recorded start.
+
+    ``plant_file``: the plant simulated (None: eh_plant_sim's default, the paper's); with
+    ``--design-from`` it is that file, the best model of the rig the bag came from.
+    """
     from eh_controller.core.closed_loop import run as closed_loop  # noqa: PLC0415 - only when predicting
     from eh_plant_sim.core.parameters import load_simulation_config  # noqa: PLC0415
     from eh_plant_sim.core.plant import SimulationPlant  # noqa: PLC0415
@@ -239,7 +255,7 @@ def predict(
     duration = float(trace["stamp"][-1] - trace["stamp"][first]) + period
     metrics: dict[str, dict[str, float]] = {}
     for name, law in laws.items():
-        plant = SimulationPlant(load_simulation_config())
+        plant = SimulationPlant(load_simulation_config(plant_file))
         plant.reset(np.asarray(start_state, dtype=float), time=float(trace["t"][first]))
         source = RecordedReference(reference, offset=float(trace["stamp"][first] - trace["t"][first]))
         law.reset()
@@ -264,8 +280,16 @@ def replay(
     overrides: Mapping[str, Any] | None = None,
     t_start: float = 2.0,
     progress: bool = True,
+    design_from: Path | str | None = None,
 ) -> ReplayResult:
-    """Replay ``bag`` through the controller core; see the module docstring."""
+    """Replay ``bag`` through the controller core; see the module docstring.
+
+    ``design_from``: a plant file (``eh-bag identify --out``); the replayed law is designed for
+    its model, and the prediction simulates that plant for both laws.
+    """
+    plant_file = Path(design_from) if design_from is not None else None
+    if plant_file is not None and not plant_file.is_file():
+        raise BagError(f"{plant_file}: no such plant file (--design-from)")
     run = load_run(bag, progress=progress)
     ticks, u_recorded = command_ticks(run)
     if not ticks.size:
@@ -280,7 +304,7 @@ def replay(
     chosen_kind = kind or base.kind
     if preset is None and chosen_kind == base.kind:
         preset = base.preset
-    choice = LawChoice(chosen_kind, preset, dict(overrides or {}))
+    choice = LawChoice(chosen_kind, preset, dict(overrides or {}), plant_file)
     period = control_period(ticks)
     law = make_law(choice, period)
     u_replayed, stepped, held = recompute(run, law, progress)
@@ -296,7 +320,7 @@ def replay(
     if recorded is not None and choice != recorded:
         try:
             laws = {"recorded": make_law(recorded, period), "replayed": make_law(choice, period)}
-            result.predicted = predict(run, laws, t_start, progress)
+            result.predicted = predict(run, laws, t_start, progress, plant_file)
             trace = align(run)
             valid = np.isfinite(trace["r"]) & np.isfinite(trace["x1"])
             result.predicted["measured"] = tracking_metrics(
@@ -344,7 +368,12 @@ def format_replay(result: ReplayResult) -> str:
         )
     if result.predicted:
         p = result.predicted
-        lines.append("predicted tracking (simulation plant from the recorded start, recorded reference):")
+        plant = (
+            f"plant {result.replayed_law.design_from}"
+            if result.replayed_law.design_from
+            else "simulation plant"
+        )
+        lines.append(f"predicted tracking ({plant} from the recorded start, recorded reference):")
         for name in ("measured", "recorded", "replayed"):
             if name in p:
                 label = {
