@@ -194,6 +194,14 @@ def test_launch_files_name_declared_packages(package: str) -> None:
         )
 
 
+def test_the_recorder_declares_the_message_packages_it_imports_by_name() -> None:
+    """recorder_node imports each contract topic's message module with importlib (invisible to ast)."""
+    from eh_msgs_py import topics
+
+    packages = {topic.type_name.split("/", maxsplit=1)[0] for topic in topics.ALL_TOPICS}
+    assert packages <= manifest("eh_bag", RUN_DEPENDS), sorted(packages - manifest("eh_bag", RUN_DEPENDS))
+
+
 def test_package_graph_has_no_cycle_and_nodes_meet_only_in_the_contract() -> None:
     graph = {p: manifest(p, ALL_DEPENDS) & set(PACKAGES) for p in PACKAGES}
     order = list(graphlib.TopologicalSorter(graph).static_order())  # CycleError on a cycle
