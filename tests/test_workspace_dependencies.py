@@ -38,6 +38,23 @@ SRC = ROOT / "src"
 PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / "package.xml").is_file())
 ROSDEP_SOURCE = ROOT / "rosdep.yaml"
 
+ROSDISTRO_KEYS = frozenset(
+    {
+        "python3-numpy",
+        "python3-scipy",
+        "python3-yaml",
+        "python3-matplotlib",
+        "python3-tqdm",
+        "python3-numba",
+        "python3-rosbags-pip",
+        "mcap-ros2-support",
+        "python3-pytest",
+        "python3-pytest-timeout",
+        "python3-setuptools",
+    }
+)
+"""Keys of rosdistro's rosdep/python.yaml used here (looked up in ros/rosdistro, August 2026)."""
+
 IMPORT_KEYS = {
     # rosdistro rosdep/python.yaml
     "numpy": "python3-numpy",
@@ -228,8 +245,8 @@ def _pinned() -> dict[str, str]:
 def test_workspace_rosdep_keys_are_pip_packages_pinned_in_requirements() -> None:
     source = yaml.safe_load(ROSDEP_SOURCE.read_text(encoding="utf-8"))
     pins = _pinned()
-    custom = {key for key in IMPORT_KEYS.values() if key.endswith("-pip") and key != "python3-rosbags-pip"}
-    assert custom <= set(source), f"rosdep.yaml must define {sorted(custom - set(source))}"
+    custom = set(IMPORT_KEYS.values()) - ROSDISTRO_KEYS
+    assert custom == set(source), f"rosdep.yaml must define exactly {sorted(custom)}"
     for key, rules in source.items():
         for os_name in ("ubuntu", "debian"):
             packages = rules[os_name]["pip"]["packages"]
