@@ -47,6 +47,12 @@ law:
   pressure_noise: 0.0    # [Pa] std of the x3 reading error (0: clean; sensors lower the estimate's bandwidth)
   pressure_estimate_noise: 1.0e+7  # [Pa/s] wd <= T (this / pressure_noise)^2
   pressure_floor: 1.0e+5 # [Pa]
+delay:                  # known command delay (a driver in its own process): 0 = none, the plain law
+  periods: 0            # [periods]
+  velocity_observer_bandwidth: 0.0  # [rad/s] used by the prediction only
+  valve_an: 2.5676e+5    # [1/s^2] servovalve eq. (6) of the prediction (the simulation plant's)
+  valve_bn: 625.29      # [1/s]
+  valve_cn: 2.4315e+5    # [1/s^2]
 velocity:               # x2 when the piston velocity is not measured (docs/controller.md, sensors)
   source: observer      # observer (design model (8), x1 and x3) | levant (differentiator) | measured
   always: false         # true: estimate x2 even when it is published (a noisy tachometer)

@@ -10,9 +10,11 @@ over t >= 2 s).
 The jitter table holds each command back by a random number of periods
 drawn from a :class:`DelayProfile` (seeded), the plant applying the newest
 command that has arrived (the compiled loop of ``bench.robustness``), for
-each shipped preset: the profiles are the real-time simulator's
-``command_delay_<n>_total`` histograms of live runs, and ``bench.controller
---tune`` ranks the ``realtime`` preset on them.
+each shipped preset: constant 0, 1, 2 periods, one period +-1 (0, 1, 2 at
+random: a driver's cycle with jitter) and the real-time simulator's
+``command_delay_<n>_total`` histograms of live runs (``bench.controller
+--tune`` ranks the ``realtime`` preset on the busy one). The ``driver``
+preset is the law designed for one period (:mod:`eh_controller.core.delay`).
 
 In real time the reference also ticks on its own timer, so the newest
 reference sample is up to a period (plus its latency) older than the
@@ -62,10 +64,13 @@ QUIET = DelayProfile("quiet", (0.75, 0.21, 0.02, 0.02))
 BUSY = DelayProfile("busy", (0.30, 0.38, 0.17, 0.10, 0.05))
 """Live, ``timing: sensor`` on a loaded host (the bare sleep loop 92-98 % on time): 0.30 / 0.38 /
 0.17 / 0.14 (3+), the 3+ share split over 3 and 4 periods."""
+ONE_JITTER = DelayProfile("1+-1", (1 / 3, 1 / 3, 1 / 3))
+"""One period of delay +-1: 0, 1 or 2 periods, equally likely (a driver's cycle with a period of jitter)."""
 DELAY_PROFILES = (
     DelayProfile("none", (1.0,)),
     DelayProfile("1 period", (0.0, 1.0)),
     DelayProfile("2 periods", (0.0, 0.0, 1.0)),
+    ONE_JITTER,
     QUIET,
     BUSY,
 )
@@ -107,14 +112,16 @@ def jitter_errors(
     profiles: tuple[DelayProfile, ...],
     config: SimulationConfig,
     references: npt.NDArray[np.float64],
-) -> list[float]:
-    """RMS tracking error [m] of ``kind``/``preset`` per delay profile on ``config``'s plant and
-    ``references`` (:func:`reference_table`), compiled loop."""
+) -> list[tuple[float, float]]:
+    """(RMS, max) tracking error [m] of ``kind``/``preset`` per delay profile on ``config``'s plant and
+    ``references`` (:func:`reference_table`), compiled loop, errors for t >= 2 s (inf: diverged)."""
     arrays = controller_arrays(kind, preset, {})
     result = []
+    start = round(METRICS_START_S / config.control_period)
     for profile in profiles:
         errors, _, done = simulate(*arrays, config, references, profile.schedule(references.shape[0]))
-        result.append(rms_after(errors, done, config.control_period))
+        rms = rms_after(errors, done, config.control_period)
+        result.append((rms, float(np.max(np.abs(errors[start:]))) if np.isfinite(rms) else rms))
     return result
 
 
@@ -133,16 +140,17 @@ def main(argv: list[str] | None = None) -> None:
         for delay in range(args.max_delay + 1):
             rms, peak = delayed_errors(kind, delay, args.duration)
             print(f"{kind:12s} {delay * CONTROL_PERIOD_S * 1e3:8.0f} {rms * 1e3:8.3f} {peak * 1e3:8.3f}")
-    print("delay jitter: RMS mm per preset and delay profile (P(0), P(1), ... periods; compiled loop)")
+    print("delay jitter: RMS / max mm per preset and delay profile (P(0), P(1), ... periods; compiled loop)")
     for profile in DELAY_PROFILES:
-        print(f"  {profile.name:10s} {profile.probabilities}")
-    print(f"{'preset':22s}" + "".join(f"{p.name:>11s}" for p in DELAY_PROFILES))
+        print(f"  {profile.name:10s} {tuple(round(p, 3) for p in profile.probabilities)}")
+    print(f"{'preset':22s}" + "".join(f"{p.name:>14s}" for p in DELAY_PROFILES))
     config = load_simulation_config()
     references = reference_table(config, args.duration)
     for kind in CONTROLLER_KINDS:
         for preset in PRESETS[kind]:
-            rms_values = jitter_errors(kind, preset, DELAY_PROFILES, config, references)
-            print(f"{kind + '/' + preset:22s}" + "".join(f"{v * 1e3:11.3f}" for v in rms_values))
+            values = jitter_errors(kind, preset, DELAY_PROFILES, config, references)
+            cells = "".join(f"{rms * 1e3:7.3f}/{peak * 1e3:6.3f}" for rms, peak in values)
+            print(f"{kind + '/' + preset:22s}" + cells)
     lag_ms = args.reference_lag * 1e3
     print(f"reference sampled 0..{lag_ms:g} ms before the measurement: as sampled vs aligned (bcsm-hinf)")
     print(f"{'reference':12s} {'delay ms':>8s} {'rms mm':>8s} {'max mm':>8s}")

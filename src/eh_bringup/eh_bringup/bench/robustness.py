@@ -34,6 +34,7 @@ import numpy.typing as npt
 from numba import njit
 
 from eh_controller.core import _kernels as law
+from eh_controller.core import delay as delay_law
 from eh_controller.core.registry import CONTROLLER_KINDS, make_controller
 from eh_plant_sim.core import _kernels as plant_kernels
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
@@ -44,6 +45,8 @@ IntArray = npt.NDArray[np.int64]
 
 LAW_BCSM = 0
 LAW_PID = 1
+LAW_BCSM_DELAY = 2
+"""The bcsm law designed for a known command delay (``delay.periods`` > 0, ``eh_controller.core.delay``)."""
 
 EVALUATION_START = 2.0
 """Errors are measured for t >= 2 s (after the engagement blend), as in eh-sim."""
@@ -90,6 +93,20 @@ def closed_loop(
         r = references[k, 1]
         if kind == LAW_BCSM:
             u, _ = law.bcsm_step(
+                c,
+                s,
+                x[0],
+                x[1],
+                x[2],
+                x[3],
+                r,
+                references[k, 2],
+                references[k, 3],
+                references[k, 4],
+                references[k, 5],
+            )
+        elif kind == LAW_BCSM_DELAY:
+            u, _ = delay_law.delay_step(
                 c,
                 s,
                 x[0],
@@ -154,6 +171,8 @@ def controller_arrays(
     controller: Any = make_controller(kind, preset, overrides)
     if kind == "pid":
         return LAW_PID, controller.constants, law.T_SIZE
+    if controller.config.delay.periods > 0:
+        return LAW_BCSM_DELAY, controller.constants, delay_law.E_SIZE
     return LAW_BCSM, controller.constants, law.S_SIZE
 
 
@@ -170,7 +189,7 @@ def simulate(
     ``delays``: per period, how many periods late its command reaches the plant (None: none).
     """
     state = np.zeros(state_size)
-    if law_id == LAW_BCSM:
+    if law_id in (LAW_BCSM, LAW_BCSM_DELAY):
         state[law.S_SPOOL] = math.nan
         state[law.S_LAST_X3] = math.nan
     x = np.asarray(config.initial_state, dtype=float).copy()

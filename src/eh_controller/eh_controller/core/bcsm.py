@@ -41,6 +41,7 @@ from collections.abc import Callable
 from types import ModuleType
 
 import numpy as np
+import scipy.linalg
 
 from eh_controller.core.base import SAFE_COMMAND, ControlOutput
 from eh_controller.core.config import BcsmConfig, SlidingModeLaw
@@ -111,6 +112,29 @@ def nonfinite_reason(measurement: Measurement, reference: ReferenceSample) -> st
     }
     bad = [name for name, value in names.items() if not math.isfinite(value)]
     return "non-finite input: " + ", ".join(bad)
+
+
+def delay_compensated(
+    config: BcsmConfig, constants: np.ndarray, sample_time: float
+) -> tuple[np.ndarray, np.ndarray, KernelStep, Callable[[np.ndarray, np.ndarray], None]]:
+    """Constants, states, step and hold of the law designed for ``config.delay`` (:mod:`.delay`)."""
+    from eh_controller.core import delay  # noqa: PLC0415 - defer the numba import
+
+    c = np.zeros(delay.D_SIZE)
+    c[: constants.size] = constants
+    settings = config.delay
+    c[delay.D_PERIODS] = settings.periods
+    bandwidth = settings.velocity_observer_bandwidth
+    c[delay.D_DOB2_GAIN] = 1.0 - math.exp(-bandwidth * sample_time) if bandwidth > 0.0 else 0.0
+    c[delay.D_AN], c[delay.D_BN], c[delay.D_CN] = settings.valve_an, settings.valve_bn, settings.valve_cn
+    # Servovalve (6) over one period with u held: the exponential of the augmented matrix [[A, B], [0, 0]].
+    augmented = np.zeros((3, 3))
+    augmented[0, 1] = 1.0
+    augmented[1, :] = (-settings.valve_an, -settings.valve_bn, settings.valve_cn)
+    transition = scipy.linalg.expm(augmented * sample_time)
+    c[delay.D_PHI : delay.D_PHI + 4] = transition[:2, :2].ravel()
+    c[delay.D_PHI + 4 : delay.D_PHI + 6] = transition[:2, 2]
+    return c, np.zeros(delay.E_SIZE), delay.delay_step, delay.delay_hold
 
 
 def pressure_estimate_bandwidth(law: SlidingModeLaw, sample_time: float) -> float:
@@ -189,7 +213,10 @@ class BcsmController:
         c[k.C_VELOCITY : k.C_VELOCITY + velocity.size] = velocity
         self._c = c
         self._s = np.zeros(k.S_SIZE)
-        self._step = k.bcsm_step
+        self._step: KernelStep = k.bcsm_step
+        self._hold: Callable[[np.ndarray, np.ndarray], None] = k.bcsm_hold
+        if config.delay.periods > 0:
+            self._c, self._s, self._step, self._hold = delay_compensated(config, c, sample_time)
         self.reset()
 
     @property
@@ -225,7 +252,7 @@ class BcsmController:
 
     def hold(self) -> None:
         """A period without data: integrals frozen, the observer follows the safe command."""
-        self._k.bcsm_hold(self._c, self._s)
+        self._hold(self._c, self._s)
 
     def step(self, measurement: Measurement, reference: ReferenceSample) -> ControlOutput:
         """One period of the law: z1..z4, the discrete control on z4, the bound, the observer."""

@@ -152,6 +152,52 @@ class SlidingModeLaw:
         validate_fields(self)
 
 
+MAX_DELAY_PERIODS = 8
+"""Largest command delay the delay-compensated law is built for [control periods]."""
+
+
+@dataclass(frozen=True)
+class DelayCompensation:
+    """The law designed for a known command delay (docs/controller.md, "A law for a driver's delay").
+
+    A hardware driver with a read-update-write cycle applies the command computed from the sample at
+    t_k at the next period boundary or later. With ``periods`` = d > 0 the law predicts, with the
+    design model (8), the state at t_k + d T over the d commands still pending, and answers that
+    state and the reference at that instant; 0 is the plain law.
+    """
+
+    periods: int = spec(
+        0,
+        unit="periods",
+        low=0,
+        high=MAX_DELAY_PERIODS,
+        description="command delay the law is designed for, whole control periods (0: no prediction)",
+    )
+    velocity_observer_bandwidth: float = spec(
+        0.0,
+        unit="rad/s",
+        low=0.0,
+        description="bandwidth of the estimate of the velocity-equation error (the unknown force w / m "
+        "of (8)) used in the prediction only; 0: the prediction takes w = 0",
+    )
+    valve_an: float = spec(
+        2.5676e5,
+        unit="1/s^2",
+        low=0.0,
+        low_inclusive=False,
+        description="an of the servovalve (6) the prediction uses: x4'' = -an x4 - bn x4' + cn u",
+    )
+    valve_bn: float = spec(
+        625.29, unit="1/s", low=0.0, low_inclusive=False, description="bn of the servovalve (6)"
+    )
+    valve_cn: float = spec(
+        2.4315e5, unit="1/s^2", low=0.0, low_inclusive=False, description="cn of the servovalve (6)"
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
 @dataclass(frozen=True)
 class VelocityEstimation:
     """The piston-velocity estimate the law uses when x2 is not measured (or not trusted)."""
@@ -204,6 +250,9 @@ class BcsmConfig:
     law: SlidingModeLaw = spec(SlidingModeLaw(), description="control on z4 and the spool observer")
     velocity: VelocityEstimation = spec(
         VelocityEstimation(), description="x2 estimate when the piston velocity is not measured"
+    )
+    delay: DelayCompensation = spec(
+        DelayCompensation(), description="compensation of a known command delay (a driver's cycle)"
     )
 
     def __post_init__(self) -> None:

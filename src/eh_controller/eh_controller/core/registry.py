@@ -34,7 +34,7 @@ DEFAULT_PRESETS: dict[str, str] = {"bcsm-hinf": "tuned", "bcsm-ref13": "tuned", 
 """Preset used when none is named."""
 
 PRESETS: dict[str, tuple[str, ...]] = {
-    "bcsm-hinf": ("tuned", "paper", "realtime"),
+    "bcsm-hinf": ("tuned", "paper", "realtime", "driver"),
     "bcsm-ref13": ("tuned",),
     "pid": ("tuned",),
 }
