@@ -152,6 +152,30 @@ def test_a_node_refuses_a_parameter_it_does_not_declare(
 
 
 @pytest.mark.ros
+def test_the_container_refuses_a_parameter_one_of_its_nodes_does_not_declare(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """``ros2 run eh_bringup container --nodes ...``: the composed nodes check as they do alone."""
+    path = write_params_file(tmp_path / "params.yaml", {"reference_node": {"no_such_param": 1}})
+    argv = [
+        executable("container"),
+        "--nodes",
+        "reference,controller",
+        "--ros-args",
+        "--params-file",
+        str(path),
+    ]
+    proc = subprocess.run(
+        argv, env=ros_env, capture_output=True, text=True, timeout=START_TIMEOUT_S, check=False
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    mentions = [line for line in proc.stderr.splitlines() if "no_such_param" in line]
+    assert mentions == [
+        "container: unknown parameter reference_node.no_such_param (not declared by reference_node)"
+    ]
+
+
+@pytest.mark.ros
 def test_a_node_accepts_declared_nested_and_standard_parameters(
     ros_processes: ProcessGroup, tmp_path: Path
 ) -> None:

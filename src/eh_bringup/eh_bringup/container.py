@@ -53,7 +53,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from eh_msgs_py.executors import SHUTDOWN, install_shutdown_signals, make_executor
+from eh_msgs_py.executors import SHUTDOWN, check_parameter_overrides, install_shutdown_signals, make_executor
 from eh_msgs_py.params import ParameterError
 
 PROG = "container"
@@ -197,6 +197,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         for kind in kinds:
             nodes[kind] = _factory(kind, cycle)()
+            check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
     except (ParameterError, ParameterException) as err:
         print(f"{PROG}: {err}", file=sys.stderr)
         for node in nodes.values():
