@@ -17,7 +17,7 @@ velocity estimators side by side (closed loop, and their x2 error along
 the rig run's readings); the cost of one controller step with the
 estimator; the robustness Monte Carlo of ``bench.robustness`` (same draws)
 with rig sensors and no velocity sensor, each plant with its own noise
-seed (``--runs`` plants, default 100; the Python loop, so slower than the
+seed (``--runs`` plants, default 40; the Python loop, so slower than the
 compiled sweep).
 """
 
@@ -179,7 +179,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         prog="python -m eh_bringup.bench.sensors", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
-    parser.add_argument("--runs", type=int, default=100, help="Monte Carlo plants (default 100; 0: skip)")
+    parser.add_argument("--runs", type=int, default=40, help="Monte Carlo plants (default 40; 0: skip)")
     parser.add_argument(
         "--seed", type=int, default=20090901, help="seed of the plant draws (bench.robustness)"
     )
