@@ -70,6 +70,13 @@ MIN_DURATION_S = 2.0
 """Shortest run accepted [s] of complete samples (the load frequency needs a few periods)."""
 MIN_UNSATURATED_FRACTION = 0.2
 """At least this share of the ticks must have the valve command off its extreme value."""
+LOAD_FLOOR = 1e-3
+"""A load sine below this share of the RMS of La x3 (or below 3x its interval) is not seen: without
+noise the intervals only measure the model's discretisation error, and a spurious line of a few
+tenths of a newton comes out 'significant' (measured 0.26 N +- 2e-6 N with no load sine at all)."""
+HUMP_SEEN = 0.05
+"""Static friction and Stribeck velocity are 'not resolved' when the hump (Fs - Fc) exp(-(|x2| - vb)
+/ vs) has decayed below this share where the kept (slip) data begin."""
 EXCITED_RELATIVE_CI = 0.5
 """A parameter whose 95 % interval half-width exceeds this share of its value is 'not excited'."""
 SEPARATION_CORRELATION = 0.995
@@ -267,27 +274,45 @@ def _solve(
     result = least_squares(scaled, z0, bounds=(lower, upper), method="trf", x_scale="jac", max_nfev=200)
     x = result.x * scale
     res = np.asarray(residual(x), dtype=float)
-    jac = np.asarray(result.jac, dtype=float) / scale
+    jac = _jacobian(residual, x, scale)
+    if basis is not None:
+        jac = basis.T @ jac
     dof = max(res.size - x.size, 1)
     variance = float(res @ res) / dof * _correlation_time(res)
-    cov = np.linalg.pinv(jac.T @ jac) * variance
+    # In the scaled parameters (each ~1) J^T J is well conditioned; in SI units it spans 1e20 and a
+    # pseudo-inverse drops the weakly determined directions (intervals 1000x too narrow, measured).
+    jac_scaled = jac * scale
+    cov = np.linalg.pinv(jac_scaled.T @ jac_scaled, rcond=1e-12) * variance * np.outer(scale, scale)
     sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = cov / np.outer(sigma, sigma)
     return _Fit(x, CI_SIGMAS * sigma, correlation, res, float(np.sqrt(np.mean(res**2))))
 
 
+def _jacobian(residual: Callable[[FloatArray], FloatArray], x: FloatArray, scale: FloatArray) -> FloatArray:
+    """d residual / d x at ``x`` by central differences (steps 1e-6 of each parameter's scale)."""
+    columns = []
+    for i in range(x.size):
+        step = np.zeros(x.size)
+        step[i] = 1e-6 * scale[i]
+        columns.append((residual(x + step) - residual(x - step)) / (2.0 * step[i]))
+    return np.column_stack(columns)
+
+
 INSTRUMENT_LAG = 3
 """Lag [samples] of the instruments: the two-period integrals use samples k-1..k+1, so samples
-k-4..k-2 and k+2..k+4 share no sensor noise with them."""
+k-4..k-2 share no sensor noise with them. Only past samples: in closed loop the command, and so
+the later spool and pressure, answer the noise of the samples before them."""
 
 
 def lagged_instruments(columns: FloatArray, lag: int = INSTRUMENT_LAG) -> FloatArray:
-    """The columns shifted by -lag and +lag samples (edges padded with the nearest row)."""
-    n = columns.shape[0]
-    back = np.concatenate([np.repeat(columns[:1], lag, axis=0), columns[: n - lag]])
-    ahead = np.concatenate([columns[lag:], np.repeat(columns[-1:], lag, axis=0)])
-    return np.column_stack([back, ahead])
+    """The columns delayed by ``lag`` and ``lag + 1`` samples (the first rows repeated)."""
+    out = []
+    for shift in (lag, lag + 1):
+        out.append(
+            np.concatenate([np.repeat(columns[:1], shift, axis=0), columns[: columns.shape[0] - shift]])
+        )
+    return np.column_stack(out)
 
 
 def noise_level(values: FloatArray) -> float:
@@ -635,15 +660,12 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
             result.estimates[name] = Estimate(
                 name, float(fit.x[i]), float(fit.ci[i]), nominal[name], UNITS[name]
             )
-    _wrap_phase(result)
-    _flag_unexcited(result, mechanics)
-    if data.velocity_derived:
-        result.warnings.append("no piston velocity recorded: x2 is the derivative of x1 (7-sample cubic fit)")
     scale_force = float(np.sqrt(np.mean((area * data.x3) ** 2)))
     scale_dx3 = float(np.sqrt(np.mean(np.gradient(data.x3, data.period) ** 2)))
     scale_x4 = float(np.sqrt(np.mean(data.x4**2)))
     result.fit = {
         "mechanics_rms_N": mechanics.rms,
+        "force_rms_N": scale_force,
         "mechanics_nrmse": mechanics.rms / scale_force if scale_force else math.nan,
         "pressure_rms_Pa_per_s": pressure.rms,
         "pressure_nrmse": pressure.rms / scale_dx3 if scale_dx3 else math.nan,
@@ -655,6 +677,12 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
     }
     velocity, noise = friction_velocity(data.x2)
     keep = slip_mask(velocity, stick + 2.0 * noise)
+    result.fit["velocity_noise_m_per_s"] = noise_level(data.x2)
+    result.fit["slip_edge_m_per_s"] = STICK_MARGIN * (stick + 2.0 * noise)
+    _wrap_phase(result)
+    _flag_unexcited(result, mechanics, stick)
+    if data.velocity_derived:
+        result.warnings.append("no piston velocity recorded: x2 is the derivative of x1 (7-sample cubic fit)")
     result.curves = {
         "t_mechanics": data.t[1:-1][keep],
         "mechanics_residual_N": mechanics.residual,
@@ -681,7 +709,7 @@ def _wrap_phase(result: Identification) -> None:
     )
 
 
-def _flag_unexcited(result: Identification, mechanics: _Fit) -> None:
+def _flag_unexcited(result: Identification, mechanics: _Fit, stick_velocity: float) -> None:
     for name, estimate in list(result.estimates.items()):
         if name == "load_phase":
             continue
@@ -709,6 +737,47 @@ def _flag_unexcited(result: Identification, mechanics: _Fit) -> None:
                     f"the run cannot separate {body[i]} and {body[j]} (estimates correlated {rho:+.4f}); "
                     "excite more frequencies (eh_reference kind 'excitation')"
                 )
+    # Inside the left-out band the Stribeck hump is not seen; when it has decayed to a few percent
+    # at the edge of the kept data, Fs and vs trade off (a large Fs with a small vs fits alike).
+    vs = result.estimates["stribeck_velocity"].value
+    seen = math.exp(-max(result.fit.get("slip_edge_m_per_s", 0.0) - stick_velocity, 0.0) / vs)
+    if seen < HUMP_SEEN and result.estimates["static_friction"].excited:
+        for name in ("static_friction", "stribeck_velocity"):
+            e = result.estimates[name]
+            result.estimates[name] = Estimate(
+                name,
+                e.value,
+                e.ci,
+                e.base,
+                e.unit,
+                excited=False,
+                note=f"not resolved: {'the plant file keeps the base value'}",
+            )
+            result.warnings.append(
+                f"{name} not resolved by this run: {e.value:.4g} {e.unit}, but the Stribeck hump has "
+                f"decayed to {seen * 100:.1f} % where the kept data begin (|x2| > "
+                f"{result.fit['slip_edge_m_per_s']:.3g} m/s, widened for the velocity noise); kept at the "
+                f"base value {e.base:.4g}"
+            )
+    amplitude = result.estimates["load_amplitude"]
+    floor = max(3.0 * amplitude.ci, LOAD_FLOOR * result.fit["force_rms_N"])
+    if amplitude.excited and amplitude.value < floor:
+        result.estimates["load_amplitude"] = Estimate(
+            amplitude.name, amplitude.value, amplitude.ci, amplitude.base, amplitude.unit, excited=False
+        )
+        result.warnings.append(
+            f"load_amplitude not resolved: {amplitude.value:.3g} N is below {floor:.3g} N (3x its interval, "
+            f"or {LOAD_FLOOR:g} of the RMS of La x3); kept at the base value {amplitude.base:.4g} N"
+        )
+    if not result.estimates["load_amplitude"].excited and result.estimates["load_frequency"].excited:
+        e = result.estimates["load_frequency"]
+        result.estimates["load_frequency"] = Estimate(
+            e.name, e.value, e.ci, e.base, e.unit, excited=False, note="no load sine to time"
+        )
+        result.warnings.append(
+            f"load_frequency not resolved: the load's sine is not seen (amplitude not excited); kept at "
+            f"the base value {e.base:.4g} rad/s"
+        )
     if result.estimates["load_amplitude"].excited and not result.estimates["load_frequency"].excited:
         result.warnings.append("load_frequency not resolved: the run is shorter than a few load periods")
 

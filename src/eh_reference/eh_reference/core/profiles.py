@@ -118,8 +118,10 @@ def excitation_components(
 
     Frequencies: harmonics of ``min_frequency``, log-spaced up to ``max_frequency`` (rounded to
     distinct harmonics, so the signal is periodic with period 1 / min_frequency). Amplitudes fall
-    as 1/f (equal velocity per component: the mass, damping and valve terms are excited across
-    the band, not only the spring at the lowest line), phases after Schroeder (low crest factor).
+    as 1/sqrt(f), between equal position (the spring dominates) and equal velocity per line
+    (measured with eh-bag identify and the 'rig' sensors: 1/f reached 0.15 m/s and left the
+    Coulomb friction and bd unresolved, 1/sqrt(f) reaches 0.25 m/s and resolves them to 6 % and
+    18 %); phases after Schroeder (low crest factor).
     The whole is scaled so that over one period |r| <= ``amplitude``, |r'| <= ``max_velocity``
     and |r''| <= ``max_acceleration`` (checked on a grid of 64 points per period of the highest
     line): the stroke, the valve flow and the force the run may ask for.
@@ -129,7 +131,7 @@ def excitation_components(
     frequencies = harmonics * min_frequency
     count = frequencies.size
     phases = -math.pi * np.arange(count) * (np.arange(count) + 1) / count
-    shape = 1.0 / frequencies
+    shape = 1.0 / np.sqrt(frequencies)
     period = 1.0 / min_frequency
     grid = np.arange(0.0, period, 1.0 / (64.0 * frequencies[-1]))
     omega = 2.0 * math.pi * frequencies

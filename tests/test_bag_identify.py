@@ -1,0 +1,371 @@
+"""Plant identification (eh_bag.identify) on runs of the offline loop, and `eh-bag identify` errors.
+
+The plant is the simulation plant with the issue's changes (mass +15 %,
+alpha -20 %, gamma +10 %, friction x1.5); the controller is the nominal
+bcsm-hinf design. Identified from the Chen tracking run and from the
+excitation profile, noise-free and with the 'rig' sensor figures. The
+identification from a bag recorded through the real nodes is in
+tests/test_bag_identify_ros.py.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.typesys import Stores, get_typestore
+
+from eh_bag import cli
+from eh_bag.identify import Identification, RunArrays, identify_arrays, load_base
+from eh_bag.storage import BagWriter, TopicInfo, message_definition
+from eh_controller.core.closed_loop import run
+from eh_controller.core.registry import make_controller
+from eh_msgs_py import topics as contract
+from eh_msgs_py.config import config_file
+from eh_msgs_py.params import load_yaml, replace, to_mapping
+from eh_plant_sim.core import SimulationPlant
+from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
+from eh_plant_sim.sensors import Sensors, load_sensor_model
+from eh_reference.core import ReferenceConfig, make_reference
+
+DURATION = 10.0
+CHANGES = {"mass": 1.15, "alpha": 0.8, "gamma": 1.1}
+FRICTION_SCALE = 1.5
+
+
+def changed_config() -> SimulationConfig:
+    """The paper's plant with the issue's changes."""
+    config = load_simulation_config()
+    plant = replace(config.plant, **{k: getattr(config.plant, k) * f for k, f in CHANGES.items()})
+    return replace(
+        config, plant=plant, disturbance=replace(config.disturbance, friction_scale=FRICTION_SCALE)
+    )
+
+
+def truth(config: SimulationConfig) -> dict[str, float]:
+    p, d = config.plant, config.disturbance
+    return {
+        "m": p.mass,
+        "ks": p.spring_stiffness,
+        "bd": p.viscous_damping,
+        "alpha": p.alpha,
+        "beta": p.beta,
+        "gamma": p.gamma,
+        "an": p.valve_an,
+        "bn": p.valve_bn,
+        "cn": p.valve_cn,
+        "load_offset": d.load_offset,
+        "load_amplitude": d.load_amplitude * d.load_scale,
+        "load_frequency": d.load_frequency,
+        "static_friction": d.static_friction * d.friction_scale,
+        "coulomb_friction": d.coulomb_friction * d.friction_scale,
+        "stribeck_velocity": d.stribeck_velocity,
+    }
+
+
+class RecordingSensors:
+    """The simulator's sensor model, keeping each period's readings (what a bag would hold)."""
+
+    def __init__(self, preset: str) -> None:
+        self._sensors = Sensors(load_sensor_model(preset))
+        self.rows: list[tuple[float, float, float, float]] = []
+
+    def read(
+        self, period: int, x1: float, x2: float, x3: float, x4: float
+    ) -> tuple[float, float, float, float]:
+        out = self._sensors.read(period, x1, x2, x3, x4)
+        if period == len(self.rows):
+            self.rows.append(out)
+        return out
+
+
+def offline_run(config: SimulationConfig, kind: str, sensors: str | None = None) -> RunArrays:
+    """A run of the nominal bcsm-hinf design on ``config``, as the sensors read it."""
+    reference_config = replace(
+        load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml")), kind=kind
+    )
+    plant = SimulationPlant(config)
+    reference = make_reference(reference_config, 0.0, 0.0)
+    reader = RecordingSensors(sensors) if sensors else None
+    trace = run(plant, reference, make_controller("bcsm-hinf"), DURATION, progress=False, sensors=reader)
+    if reader is None:
+        return RunArrays(trace.t, trace.x1, trace.x2, trace.x3, trace.x4, trace.u)
+    m = np.asarray(reader.rows)
+    return RunArrays(trace.t, m[:, 0].copy(), m[:, 1].copy(), m[:, 2].copy(), m[:, 3].copy(), trace.u)
+
+
+@pytest.fixture(scope="module")
+def base() -> dict[str, Any]:
+    return load_base(None)
+
+
+@pytest.fixture(scope="module")
+def chen(base: dict[str, Any]) -> Identification:
+    return identify_arrays(offline_run(changed_config(), "chen"), base)
+
+
+@pytest.fixture(scope="module")
+def excitation(base: dict[str, Any]) -> Identification:
+    return identify_arrays(offline_run(changed_config(), "excitation"), base)
+
+
+NOISE_FREE_TOLERANCE = {
+    "m": 0.01,
+    "ks": 0.01,
+    "bd": 0.08,
+    "alpha": 0.01,
+    "beta": 0.1,
+    "gamma": 0.01,
+    "an": 0.01,
+    "bn": 0.01,
+    "cn": 0.01,
+    "load_offset": 0.01,
+    "load_amplitude": 0.02,
+    "load_frequency": 0.005,
+    "static_friction": 0.05,
+    "coulomb_friction": 0.03,
+    "stribeck_velocity": 0.1,
+}
+"""Relative tolerances of the noise-free runs (measured errors in docs/identification.md)."""
+
+
+def _check(result: Identification, expected: dict[str, float], tolerance: dict[str, float]) -> None:
+    for name, tol in tolerance.items():
+        estimate = result.estimates[name]
+        assert estimate.excited, f"{name} flagged as not excited: {result.warnings}"
+        assert estimate.value == pytest.approx(expected[name], rel=tol), name
+
+
+@pytest.mark.parametrize("run_name", ["chen", "excitation"])
+def test_noise_free_runs_recover_the_changed_plant(run_name: str, request: pytest.FixtureRequest) -> None:
+    result: Identification = request.getfixturevalue(run_name)
+    _check(result, truth(changed_config()), NOISE_FREE_TOLERANCE)
+    # The changes themselves are far outside the tolerances: the test would see a nominal estimate.
+    nominal = truth(load_simulation_config())
+    for name in ("m", "alpha", "gamma", "static_friction", "coulomb_friction"):
+        assert abs(result.estimates[name].value / nominal[name] - 1.0) > 0.09, name
+    # The first-order valve of the design model (eq. 7) keeps the second-order one's DC gain.
+    assert result.estimates["Ka"].value == pytest.approx(truth(changed_config())["cn"] / 2.5676e5, rel=0.01)
+    assert 1e-3 < result.estimates["tau"].value < 5e-3
+
+
+RIG_TOLERANCE = {
+    "m": 0.03,
+    "ks": 0.05,
+    "alpha": 0.03,
+    "gamma": 0.03,
+    "an": 0.05,
+    "bn": 0.05,
+    "cn": 0.05,
+    "load_offset": 0.02,
+    "load_amplitude": 0.1,
+    "load_frequency": 0.01,
+    "coulomb_friction": 0.2,
+}
+"""Relative tolerances with the 'rig' sensors (x2 noise 5 mm/s, x3 35 kPa, x4 20 um)."""
+
+
+@pytest.mark.parametrize("kind", ["chen", "excitation"])
+def test_rig_sensor_noise_recovers_the_changed_plant_or_says_what_it_cannot(
+    kind: str, base: dict[str, Any]
+) -> None:
+    result = identify_arrays(offline_run(changed_config(), kind, sensors="rig"), base)
+    expected = truth(changed_config())
+    _check(result, expected, RIG_TOLERANCE)
+    # Static friction and Stribeck velocity trade off against each other under velocity noise:
+    # either they are recovered, or the result says the run does not resolve them.
+    for name, tol in (("static_friction", 0.3), ("stribeck_velocity", 0.5), ("bd", 0.3), ("beta", 0.5)):
+        estimate = result.estimates[name]
+        if estimate.excited:
+            assert estimate.value == pytest.approx(expected[name], rel=tol), name
+        else:
+            assert any(w.startswith(name) for w in result.warnings), name
+
+
+def test_intervals_cover_the_error_with_noise(base: dict[str, Any]) -> None:
+    """With sensor noise the 95 % intervals are the right size: the error is within 3 half-widths."""
+    result = identify_arrays(offline_run(changed_config(), "chen", sensors="rig"), base)
+    expected = truth(changed_config())
+    for name in ("m", "alpha", "gamma", "an", "load_offset"):
+        estimate = result.estimates[name]
+        assert abs(estimate.value - expected[name]) <= 3.0 * estimate.ci, name
+        assert estimate.ci < 0.05 * abs(estimate.value), name
+
+
+def test_an_unexcited_parameter_is_named_and_keeps_its_base_value(base: dict[str, Any]) -> None:
+    """Without the external load's sine (amplitude 0) its frequency cannot be identified."""
+    config = changed_config()
+    config = replace(config, disturbance=replace(config.disturbance, load_amplitude=0.0))
+    result = identify_arrays(offline_run(config, "chen"), base)
+    assert not result.estimates["load_frequency"].excited
+    assert any(w.startswith("load_frequency") for w in result.warnings)
+    assert result.value("load_frequency") == base["disturbance"]["load_frequency"]
+    assert result.estimates["m"].excited
+
+
+# --- eh-bag identify on bags --------------------------------------------------------------------------
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+T = TYPESTORE.types
+
+
+def _joint(
+    ns: int, name: str, position: float, velocity: float | None = None, effort: float | None = None
+) -> bytes:
+    msg = T["sensor_msgs/msg/JointState"](
+        header=T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""
+        ),
+        name=[name],
+        position=np.asarray([] if effort is not None else [position], dtype=np.float64),
+        velocity=np.asarray([] if velocity is None else [velocity], dtype=np.float64),
+        effort=np.asarray([] if effort is None else [effort], dtype=np.float64),
+    )
+    return bytes(TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+
+
+def _pressure(ns: int, value: float) -> bytes:
+    header = T["std_msgs/msg/Header"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""
+    )
+    msg = T["sensor_msgs/msg/FluidPressure"](header=header, fluid_pressure=value, variance=0.0)
+    return bytes(TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/FluidPressure"))
+
+
+def write_bag(path: Path, data: RunArrays, skip: tuple[contract.Topic, ...] = ()) -> Path:
+    """The run as the recorder writes it (lockstep: every topic stamped t_k)."""
+    writer = BagWriter(path)
+    index: dict[contract.Topic, int] = {}
+    for topic in (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND):
+        if topic not in skip:
+            info = TopicInfo(topic.resolve(), topic.type_name, (), message_definition(topic.type_name)[1])
+            index[topic] = writer.add_topic(info)
+    for k in range(data.t.size):
+        ns = round(float(data.t[k]) * 1e9)
+        messages = {
+            contract.JOINT_STATES: _joint(ns, contract.PISTON_JOINT, data.x1[k], data.x2[k]),
+            contract.LOAD_PRESSURE: _pressure(ns, data.x3[k]),
+            contract.SPOOL: _joint(ns, contract.SPOOL_JOINT, data.x4[k]),
+            contract.SERVOVALVE_COMMAND: _joint(ns, contract.SERVOVALVE_JOINT, 0.0, effort=data.u[k]),
+        }
+        for topic, channel in index.items():
+            writer.write(channel, 1_700_000_000 * 10**9 + ns, messages[topic])
+    writer.close()
+    return path
+
+
+@pytest.fixture(scope="module")
+def short_run() -> RunArrays:
+    data = offline_run(changed_config(), "chen")
+    keep = data.t < 4.0
+    return RunArrays(*(getattr(data, c)[keep] for c in ("t", "x1", "x2", "x3", "x4", "u")))
+
+
+def _eh_bag(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = cli.main(["--no-progress", *args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_identify_cli_writes_a_plant_file_the_simulator_and_the_design_load(
+    tmp_path: Path, short_run: RunArrays, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = write_bag(tmp_path / "bag", short_run)
+    out, plot = tmp_path / "plant.yaml", tmp_path / "fit.png"
+    code, text, err = _eh_bag(["identify", str(bag), "--out", str(out), "--plot", str(plot)], capsys)
+    assert code == 0, err
+    assert "m " in text
+    assert "alpha" in text
+    loaded = load_simulation_config(out)
+    assert loaded.plant.mass == pytest.approx(24.0 * 1.15, rel=0.01)
+    assert loaded.plant.alpha == pytest.approx(1.51e10 * 0.8, rel=0.01)
+    assert loaded.disturbance.friction_scale == 1.0
+    assert loaded.disturbance.coulomb_friction == pytest.approx(150.0, rel=0.05)
+    assert plot.stat().st_size > 10_000
+    controller = make_controller("bcsm-hinf", design_from=out)
+    assert controller.config.model.m == pytest.approx(loaded.plant.mass)  # type: ignore[attr-defined]
+    assert controller.config.model.tau == pytest.approx(loaded.plant.valve_time_constant)  # type: ignore[attr-defined]
+    # The file keeps the schema: every key of plant.yaml, nothing else.
+    document = yaml.safe_load(out.read_text(encoding="utf-8"))
+    assert document.keys() == to_mapping(load_simulation_config()).keys()
+
+
+def test_identify_cli_json(tmp_path: Path, short_run: RunArrays, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = write_bag(tmp_path / "bag", short_run)
+    code, text, _ = _eh_bag(["identify", str(bag), "--json"], capsys)
+    assert code == 0
+    document = yaml.safe_load(text)
+    assert document["estimates"]["gamma"]["value"] == pytest.approx(7.28e8 * 1.1, rel=0.01)
+    assert document["estimates"]["gamma"]["ci95"] > 0.0
+
+
+def _bad(data: RunArrays, **changes: Any) -> RunArrays:
+    values = {c: getattr(data, c) for c in ("t", "x1", "x2", "x3", "x4", "u")}
+    values.update(changes)
+    return RunArrays(**values)
+
+
+@pytest.mark.parametrize(
+    ("case", "expected"),
+    [
+        ("no spool", "cannot identify without /eh/spool"),
+        ("no command", "cannot identify without /eh/servovalve_command"),
+        ("too short", "too short: 0.999 s"),
+        ("saturated", "servovalve command saturated at |u| = 0.02 in 100 %"),
+        ("zero command", "servovalve command is 0 throughout"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_nothing_written(
+    case: str, expected: str, tmp_path: Path, short_run: RunArrays, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = short_run
+    skip: tuple[contract.Topic, ...] = ()
+    if case == "no spool":
+        skip = (contract.SPOOL,)
+    elif case == "no command":
+        skip = (contract.SERVOVALVE_COMMAND,)
+    elif case == "too short":
+        keep = data.t < 1.0
+        data = RunArrays(*(getattr(data, c)[keep] for c in ("t", "x1", "x2", "x3", "x4", "u")))
+    elif case == "saturated":
+        data = _bad(data, u=np.where(np.arange(data.t.size) % 2 == 0, 0.02, -0.02))
+    else:
+        data = _bad(data, u=np.zeros(data.t.size))
+    bag = write_bag(tmp_path / "bag", data, skip)
+    out, plot = tmp_path / "plant.yaml", tmp_path / "fit.png"
+    code, text, err = _eh_bag(["identify", str(bag), "--out", str(out), "--plot", str(plot)], capsys)
+    assert code == 2
+    assert text == ""
+    assert err.count("\n") == 1
+    assert err.startswith("eh-bag: error: ")
+    assert expected in err, err
+    assert not out.exists()
+    assert not plot.exists()
+
+
+def test_excitation_profile_stays_within_its_bounds() -> None:
+    config = replace(
+        load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml")), kind="excitation"
+    )
+    reference = make_reference(replace(config, blend_time=0.0), 0.0, 0.0)
+    samples = [reference.sample(t) for t in np.arange(0.0, 1.0 / config.excitation_min_frequency, 2e-4)]
+    r = np.array([s.r for s in samples])
+    v = np.array([s.r_d1 for s in samples])
+    a = np.array([s.r_d2 for s in samples])
+    assert np.max(np.abs(r)) <= config.excitation_amplitude * 1.001
+    assert np.max(np.abs(v)) <= config.excitation_max_velocity * 1.001
+    assert np.max(np.abs(a)) <= config.excitation_max_acceleration * 1.001
+    # One bound is reached (the scaling is the tightest of the three), and the signal is rich:
+    ratios = [
+        np.max(np.abs(r)) / config.excitation_amplitude,
+        np.max(np.abs(v)) / config.excitation_max_velocity,
+    ]
+    ratios.append(np.max(np.abs(a)) / config.excitation_max_acceleration)
+    assert max(ratios) > 0.99
+    spectrum = np.abs(np.fft.rfft(r))
+    assert np.count_nonzero(spectrum > 0.01 * spectrum.max()) >= 10
+    # Its derivatives are exact: compare with finite differences.
+    assert np.allclose(np.gradient(r, 2e-4)[5:-5], v[5:-5], atol=1e-3 * np.max(np.abs(v)))
