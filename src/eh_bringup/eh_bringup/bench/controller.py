@@ -23,6 +23,11 @@ each command held back by a random 0..4 periods (``bench.delay.BUSY``, a
 live histogram of a loaded host), score the worst of the nominal plant and
 the hard corners under that jitter and the nominal plant with every command
 two periods late.
+
+``--tune-driver`` ranks the weights of the ``driver`` preset (the law
+designed for one period of command delay, ``eh_controller.core.delay``) by
+the tuned preset's rule on runs with every command one period late and with
+0, 1 or 2 periods at random (``bench.delay.ONE_JITTER``).
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from eh_bag.metrics import tracking_metrics
-from eh_bringup.bench.delay import BUSY
+from eh_bringup.bench.delay import BUSY, ONE_JITTER
 from eh_bringup.bench.robustness import (
     control_variation,
     controller_arrays,
@@ -237,6 +242,37 @@ def tune_realtime(duration: float) -> None:
         )
 
 
+def tune_driver(duration: float) -> None:
+    """Rank the weights of the ``driver`` preset (module docstring); prints the best five."""
+    config = load_simulation_config()
+    references = reference_table(config, duration)
+    schedules = (np.ones(references.shape[0], dtype=np.int64), ONE_JITTER.schedule(references.shape[0]))
+    ranked = []
+    for w1, w3, wd in itertools.product(
+        (200.0, 225.0, 250.0, 275.0, 300.0), (35.0, 50.0, 70.0), (1000.0, 3000.0)
+    ):
+        overrides: dict[str, Any] = {**_hinf_weights(w1, w3, wd), "delay.periods": 1}
+        overrides["delay.velocity_observer_bandwidth"] = 1000.0
+        scores = [_score("bcsm-hinf", overrides, references, config, delays) for delays in schedules]
+        nominal = max(score[0] for score in scores)
+        corner = max(score[1] for score in scores)
+        variation = max(score[2] for score in scores)
+        ranked.append(
+            (variation > CHATTER_LIMIT, max(nominal, corner), nominal, corner, variation, w1, w3, wd)
+        )
+    ranked.sort(key=lambda row: (row[0], row[1]))
+    print(
+        f"\ntuning bcsm-hinf driver (delay.periods 1): {len(ranked)} candidates, score = max(nominal, "
+        "hard corners) RMS with every command 1 period late and 0-2 periods at random, "
+        f"control variation <= {CHATTER_LIMIT:g} /s first; best five:"
+    )
+    for _, score, nominal, corner, variation, w1, w3, wd in ranked[:5]:
+        print(
+            f"  score {score * 1e3:8.4f} mm  nominal {nominal * 1e3:8.4f}  corners {corner * 1e3:8.4f}  "
+            f"du/s {variation:6.3f}  w1 {w1:g} w3 {w3:g} wd {wd:g}"
+        )
+
+
 def tune(duration: float) -> None:
     """Grid searches behind the presets (see the module docstring); prints the best of each."""
     config = load_simulation_config()
@@ -283,7 +319,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
     parser.add_argument("--tune", action="store_true", help="rerun the tuning grids instead of the table")
+    parser.add_argument(
+        "--tune-driver", action="store_true", help="rank the driver preset's weights instead of the table"
+    )
     args = parser.parse_args(argv)
+    if args.tune_driver:
+        tune_driver(args.duration)
+        return
     if args.tune:
         tune(args.duration)
         tune_realtime(args.duration)
@@ -337,6 +379,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     for kind, preset in (
         ("bcsm-hinf", "tuned"),
         ("bcsm-hinf", "paper"),
+        ("bcsm-hinf", "driver"),
         ("bcsm-ref13", "tuned"),
         ("pid", "tuned"),
     ):

@@ -151,6 +151,14 @@ def main(argv: list[str] | None = None) -> None:
             values = jitter_errors(kind, preset, DELAY_PROFILES, config, references)
             cells = "".join(f"{rms * 1e3:7.3f}/{peak * 1e3:6.3f}" for rms, peak in values)
             print(f"{kind + '/' + preset:22s}" + cells)
+    # bench.controller imports this module (the delay profiles), so its step timer is imported here.
+    from eh_bringup.bench.controller import step_cost  # noqa: PLC0415
+
+    costs = {preset: step_cost(make_controller("bcsm-hinf", preset)) for preset in ("tuned", "driver")}
+    print(
+        "one controller step (median over a recorded 5 s loop): "
+        + ", ".join(f"bcsm-hinf/{preset} {cost * 1e6:.1f} us" for preset, cost in costs.items())
+    )
     lag_ms = args.reference_lag * 1e3
     print(f"reference sampled 0..{lag_ms:g} ms before the measurement: as sampled vs aligned (bcsm-hinf)")
     print(f"{'reference':12s} {'delay ms':>8s} {'rms mm':>8s} {'max mm':>8s}")
