@@ -14,8 +14,3 @@ velocity:               # x2 when the piston velocity is not measured (docs/cont
   always: false         # true: estimate x2 even when it is published (a noisy tachometer)
   observer_bandwidth: 600.0   # [rad/s] observer poles
   levant_lipschitz: 2000.0    # [m/s^3] levant: bound on the third derivative of x1
-velocity:               # x2 when the piston velocity is not measured (docs/controller.md, sensors)
-  source: observer      # observer (design model (8), x1 and x3) | levant (differentiator) | measured
-  always: false         # true: estimate x2 even when it is published (a noisy tachometer)
-  observer_bandwidth: 600.0   # [rad/s] observer poles
-  levant_lipschitz: 2000.0    # [m/s^3] levant: bound on the third derivative of x1

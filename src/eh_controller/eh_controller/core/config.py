@@ -280,10 +280,6 @@ class PidConfig:
         VelocityEstimation(),
         description="x2 estimate when the piston velocity is not measured (observer: nominal design model)",
     )
-    velocity: VelocityEstimation = spec(
-        VelocityEstimation(),
-        description="x2 estimate when the piston velocity is not measured (observer: nominal design model)",
-    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
