@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from eh_bringup.bringup import node_set, preset_file
+from eh_bringup.bringup import LAYOUTS, node_set, preset_file, process_set
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "src"
@@ -30,24 +30,50 @@ BIN = Path(sys.executable).parent
 
 def _substitute(text: str, args: dict[str, str]) -> str:
     text = re.sub(r"\$\(find-pkg-share (\w+)\)", lambda m: str(SRC / m.group(1)), text)
-    return re.sub(r"\$\(var (\w+)\)", lambda m: args[m.group(1)], text)
+    text = re.sub(r"\$\(env \w+ ([^)]*)\)", lambda m: m.group(1), text)
+    text = re.sub(r"\$\(var (\w+)\)", lambda m: args[m.group(1)], text)
+    # $(eval '<python expression>'), quotes inside escaped as \' (what launch's PythonExpression gets).
+    return re.sub(
+        r"\$\(eval '((?:[^'\\]|\\.)*)'\)",
+        lambda m: str(eval(m.group(1).replace("\\'", "'"), {"__builtins__": {}}, {})),
+        text,
+    )
 
 
-def launched(args: dict[str, str]) -> list[tuple[str, str, str, list[Path]]]:
-    """(package, executable, name, parameter files) of every node the launch file starts with ``args``."""
+def _condition(element: ET.Element, values: dict[str, str]) -> bool:
+    """launch's if/unless: 'true'/'false' in any case (a Python expression's True/False too)."""
+    for attribute, wanted in (("if", True), ("unless", False)):
+        text = _substitute(element.get(attribute, str(wanted)), values).lower()
+        assert text in ("true", "false"), (attribute, text)
+        if (text == "true") != wanted:
+            return False
+    return True
+
+
+def launched(args: dict[str, str]) -> list[tuple[str, str, str, str, list[Path]]]:
+    """(package, executable, arguments, name, parameter files) of every process the launch file starts
+    with ``args``."""
     root = ET.parse(LAUNCH).getroot()
     values = {a.get("name", ""): a.get("default", "") for a in root.iter("arg")}
     values.update(args)
     for name, value in list(values.items()):
         values[name] = _substitute(value, values)
     nodes = []
-    for node in root.iter("node"):
-        condition = _substitute(node.get("if", "true"), values)
-        assert condition in ("true", "false"), condition
-        if condition == "false":
+    for element in root:
+        if element.tag == "let":
+            values[element.get("name", "")] = _substitute(element.get("value", ""), values)
+        if element.tag != "node" or not _condition(element, values):
             continue
-        files = [Path(_substitute(p.get("from", ""), values)) for p in node.iter("param") if p.get("from")]
-        nodes.append((node.get("pkg", ""), node.get("exec", ""), node.get("name", ""), files))
+        files = [Path(_substitute(p.get("from", ""), values)) for p in element.iter("param") if p.get("from")]
+        nodes.append(
+            (
+                element.get("pkg", ""),
+                element.get("exec", ""),
+                _substitute(element.get("args", ""), values),
+                element.get("name", ""),
+                files,
+            )
+        )
     return nodes
 
 
@@ -66,10 +92,11 @@ def _console_scripts(package: str) -> list[str]:
 
 
 CASES = [
-    {"mode": mode, "use_sim": sim, "record": record}
+    {"mode": mode, "use_sim": sim, "record": record, "layout": layout}
     for mode in ("realtime", "lockstep")
     for sim in ("true", "false")
     for record in ("true", "false")
+    for layout in LAYOUTS
     if not (mode == "lockstep" and sim == "false")
 ]
 
@@ -78,7 +105,7 @@ CASES = [
 def test_launch_names_existing_packages_executables_and_params(args: dict[str, str]) -> None:
     nodes = launched(args)
     assert nodes, "the launch file starts no node"
-    for package, exe, name, files in nodes:
+    for package, exe, _, name, files in nodes:
         assert (SRC / package / "package.xml").is_file(), f"no package {package}"
         assert exe in _console_scripts(package), f"{package} declares no executable {exe}"
         assert (BIN / exe).is_file(), f"{exe} is not installed in {BIN}"
@@ -86,28 +113,50 @@ def test_launch_names_existing_packages_executables_and_params(args: dict[str, s
         for path in files:
             assert path.is_file(), f"{name}: no parameter file {path}"
             sections = yaml.safe_load(path.read_text(encoding="utf-8"))
-            assert "ros__parameters" in sections.get(name, {}), f"{path} has no section for {name}"
+            # A container (no name of its own: launch's name would rename every node in it) hosts
+            # the nodes its --nodes names, each reading its own section.
+            for hosted in [name] if name else _hosted(args):
+                assert "ros__parameters" in sections.get(hosted, {}), f"{path} has no section for {hosted}"
             # setup.py installs config/*.yaml into share/<pkg>/config: the file must match that glob.
             assert path.parent.name == "config"
             assert path.suffix == ".yaml"
     mode = args["mode"]
-    for _, _, _, files in nodes:
+    for _, _, _, _, files in nodes:
         assert files == [preset_file(mode)], "the launch file and the bringup must load the same preset"
 
 
+def _hosted(args: dict[str, str]) -> list[str]:
+    """The node names the bringup's container hosts for ``args``."""
+    processes = process_set(
+        simulator=args["use_sim"] == "true",
+        record=args["record"] == "true",
+        layout=args["layout"],
+        mode=args["mode"],
+    )
+    return [n.name for p in processes if p.executable == "container" for n in p.nodes]
+
+
 @pytest.mark.parametrize("args", CASES, ids=lambda a: "-".join(a.values()))
-def test_bringup_starts_the_same_nodes_as_the_launch_file(args: dict[str, str]) -> None:
-    from_launch = sorted((p, e, n) for p, e, n, _ in launched(args))
+def test_bringup_starts_the_same_processes_as_the_launch_file(args: dict[str, str]) -> None:
+    from_launch = sorted((p, e, a) for p, e, a, _, _ in launched(args))
     sim, record = args["use_sim"] == "true", args["record"] == "true"
-    from_bringup = sorted((n.package, n.executable, n.name) for n in node_set(simulator=sim, record=record))
+    processes = process_set(simulator=sim, record=record, layout=args["layout"], mode=args["mode"])
+    from_bringup = sorted((p.package, p.executable, " ".join(p.args)) for p in processes)
     assert from_launch == from_bringup
     cli = (
-        [str(BIN / "eh-bringup"), "nodes"]
+        [str(BIN / "eh-bringup"), "nodes", "--layout", args["layout"], "--mode", args["mode"]]
         + ([] if sim else ["--no-sim"])
         + ([] if record else ["--no-record"])
     )
     printed = subprocess.run(cli, capture_output=True, text=True, check=True).stdout.split("\n")
-    assert sorted(tuple(line.split()) for line in printed if line.strip()) == from_bringup
+    expected = sorted(
+        " ".join([p.package, p.executable, *p.args]) + ": " + ", ".join(n.name for n in p.nodes)
+        for p in processes
+    )
+    assert sorted(line for line in printed if line.strip()) == expected
+    # Every node of the run, wherever it is hosted: the loop, and the recorder when recording.
+    hosted = sorted(n.name for p in processes for n in p.nodes)
+    assert hosted == sorted(n.name for n in node_set(simulator=sim, record=record))
 
 
 def test_setup_installs_launch_and_config() -> None:

@@ -1,7 +1,9 @@
 """Recorder node: every contract topic + /diagnostics (+ /clock) into a rosbag2 MCAP bag.
 
 Run it as its own process (``recorder_node`` / ``ros2 run eh_bag
-recorder_node``), never inside the control loop's process. Subscriptions
+recorder_node``), or in the container's process for a lockstep run
+(:mod:`eh_bringup.container`: :meth:`Recorder.run` in a thread of its own),
+never beside a real-time loop in one process. Subscriptions
 are raw (``raw=True``): the CDR bytes DDS delivers go to the bag untouched,
 nothing is decoded or re-encoded. The node is not spun by an executor:
 rclpy's SingleThreadedExecutor costs about 100 us of Python per message
@@ -224,10 +226,11 @@ class Recorder(Node):
                 taken_total += taken
         return taken_total
 
-    def run(self) -> None:
-        """Take messages until rclpy shuts down (SIGINT/SIGTERM); poll the graph for QoS meanwhile."""
+    def run(self, stop: threading.Event | None = None) -> None:
+        """Take messages until rclpy shuts down (SIGINT/SIGTERM) or ``stop`` is set (a host process, the
+        container, stops it after the loop's nodes); poll the graph for QoS meanwhile."""
         next_qos_poll = time.monotonic()
-        while rclpy_ok(context=self.context) and self.failure is None:
+        while rclpy_ok(context=self.context) and self.failure is None and not (stop and stop.is_set()):
             if not self.drain():
                 time.sleep(IDLE_SLEEP_S)
             now = time.monotonic()

@@ -8,17 +8,18 @@ plant_sim_node:
     config_file: ""                  # empty: eh_plant_sim/config/plant.yaml
     duration_s: 0.0                  # [s] stop at this sim time (0: until SIGINT; the bringup sets it)
     resend_period_s: 0.05            # [s] re-send the sample while peers are still discovering
-    # Matched subscriptions each sensor topic and /clock needs before the first step: the loop's own
-    # (joint_states: reference + controller; load_pressure, spool: controller; /clock: reference).
-    # The bringup adds one for the recorder when it records.
+    # Matched subscriptions each sensor topic and /clock needs before the first step. In the container's
+    # cycle (the default layout) the loop's nodes take the samples directly: none. The bringup adds
+    # the loop's own for --layout processes (joint_states: reference + controller; load_pressure,
+    # spool: controller; /clock: reference) and one for the recorder when it records.
     min_subscribers:
-      joint_states: 2
-      load_pressure: 1
-      spool: 1
-      clock: 1
+      joint_states: 0
+      load_pressure: 0
+      spool: 0
+      clock: 0
     settle_s: 0.4                    # [s] after matching, for discovery to complete on both sides
     startup_timeout_s: 30.0          # [s] give up (exit 1) when the subscribers did not match by then
-    flush_timeout_s: 1.0             # [s] at exit, wait for the last samples to be acknowledged
+    flush_timeout_s: 5.0             # [s] at exit, wait (at most) for the last samples to be acknowledged
     diagnostics_period_s: 0.1        # [s]
     publish_spool_velocity: true
     load_enabled: true               # external load M(t) = 1500 + 240 sin(12 t) N (Sec. IV)
@@ -32,10 +33,11 @@ reference_node:
     namespace: /eh
     config_file: ""                  # empty: eh_reference/config/reference.yaml
     kind: ""                         # empty: the file's (chen)
-    min_subscribers: 1               # reference subscribers before the first sample (controller; +1 recorder)
+    min_subscribers: 0               # reference subscribers before the first sample (+1 controller in
+                                     # --layout processes, +1 recorder)
     settle_s: 0.4                    # [s]
     startup_timeout_s: 30.0          # [s]
-    flush_timeout_s: 1.0             # [s]
+    flush_timeout_s: 5.0             # [s]
     diagnostics_period_s: 0.1
     executor: events
 controller_node:

@@ -81,15 +81,24 @@ RECORDER = NodeLaunch("recorder_node", "eh_bag", "recorder_node")
 
 
 SIMULATOR_TOPICS = ("joint_states", "load_pressure", "spool", "clock")
+PROCESS_LAYOUT_SUBSCRIBERS = {"joint_states": 2, "load_pressure": 1, "spool": 1, "clock": 1, "reference": 1}
+"""Lockstep, separate processes: the loop's own subscriptions of the simulator's topics (joint_states:
+reference and controller; the others: controller; /clock: reference) and of ``reference`` (controller)."""
 """The simulator's ``min_subscribers.<topic>`` parameters (its publishers the recorder records)."""
 
 
 LAYOUTS = ("composed", "processes")
 """composed (the default): the loop's nodes in one container process (with the simulator, in the
-ordered cycle), the recorder beside it; processes: every node a process of its own."""
+ordered cycle); the recorder in it for lockstep, beside it in real time (see eh_bringup.container);
+processes: every node a process of its own."""
 CONTAINER = "container"
 """Process name (log file, exit code) and console script of the container."""
-CONTAINER_KINDS = {REFERENCE.name: "reference", CONTROLLER.name: "controller", SIMULATOR.name: "simulator"}
+CONTAINER_KINDS = {
+    RECORDER.name: "recorder",
+    REFERENCE.name: "reference",
+    CONTROLLER.name: "controller",
+    SIMULATOR.name: "simulator",
+}
 
 
 @dataclass(frozen=True)
@@ -113,7 +122,7 @@ def node_set(*, simulator: bool = True, record: bool = True) -> tuple[NodeLaunch
 
 
 def process_set(
-    *, simulator: bool = True, record: bool = True, layout: str = "composed"
+    *, simulator: bool = True, record: bool = True, layout: str = "composed", mode: str = "lockstep"
 ) -> tuple[ProcessLaunch, ...]:
     """The processes a run starts, in start order, and the nodes each hosts."""
     if layout not in LAYOUTS:
@@ -121,12 +130,13 @@ def process_set(
     nodes = node_set(simulator=simulator, record=record)
     if layout == "processes":
         return tuple(ProcessLaunch(n.name, n.package, n.executable, (n,)) for n in nodes)
-    hosted = tuple(n for n in nodes if n is not RECORDER)
+    # Real time: the recorder beside the container (in it, it would hold the interpreter lock the cycle
+    # needs on time); lockstep: in it (it then receives inside the participant and misses no step).
+    beside = tuple(n for n in nodes if n is RECORDER and mode == "realtime")
+    hosted = tuple(n for n in nodes if n not in beside)
     kinds = ",".join(CONTAINER_KINDS[n.name] for n in hosted)
     container = ProcessLaunch(CONTAINER, "eh_bringup", CONTAINER, hosted, ("--nodes", kinds))
-    return (
-        (ProcessLaunch(RECORDER.name, RECORDER.package, RECORDER.executable, (RECORDER,)),) if record else ()
-    ) + (container,)
+    return (*(ProcessLaunch(n.name, n.package, n.executable, (n,)) for n in beside), container)
 
 
 def cycle_composed(options: RunOptions) -> bool:
@@ -244,21 +254,18 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
         params.setdefault(RECORDER.name, {})["output"] = str(bag_dir)
         params[RECORDER.name]["record_clock"] = options.mode == "lockstep"
     if options.mode == "lockstep":
-        # The first step waits for the recorder too, so the bag misses no sample. In the container's
-        # cycle the loop's nodes take each other's samples directly: only the recorder subscribes.
-        recorder = int(bag_dir is not None)
+        # The first step waits for every subscriber, so no node and no bag misses a sample: in the
+        # container's cycle only the recorder subscribes (the loop's nodes take the samples directly);
+        # with separate nodes the loop's own subscriptions too.
+        extra = int(bag_dir is not None)
+        own = {} if cycle_composed(options) else PROCESS_LAYOUT_SUBSCRIBERS
         wanted = params[SIMULATOR.name].setdefault("min_subscribers", {})
+        for topic in SIMULATOR_TOPICS:
+            wanted[topic] = int(wanted.get(topic, 0)) + own.get(topic, 0) + extra
         reference = params[REFERENCE.name]
-        if cycle_composed(options):
-            wanted.update(dict.fromkeys(SIMULATOR_TOPICS, recorder))
-            reference["min_subscribers"] = recorder
-            if not recorder:
-                # Nobody to wait for: no settle time either.
-                params[SIMULATOR.name]["settle_s"] = reference["settle_s"] = 0.0
-        elif recorder:
-            for topic in SIMULATOR_TOPICS:
-                wanted[topic] = int(wanted.get(topic, 1)) + 1
-            reference["min_subscribers"] = int(reference.get("min_subscribers", 1)) + 1
+        reference["min_subscribers"] = (
+            int(reference.get("min_subscribers", 0)) + own.get("reference", 0) + extra
+        )
     for name, extra in options.node_params.items():
         params.setdefault(name, {}).update(extra)
     return params
@@ -357,7 +364,9 @@ def run_stack(options: RunOptions) -> RunResult:
     group = ProcessGroup(env, run_dir)
     try:
         monitor = _Monitor(domain)
-        processes = process_set(simulator=options.simulator, record=options.record, layout=options.layout)
+        processes = process_set(
+            simulator=options.simulator, record=options.record, layout=options.layout, mode=options.mode
+        )
         # The process that owns time: its exit ends a lockstep run.
         timekeeper = next((p.name for p in processes if SIMULATOR in p.nodes), None)
         for proc in processes:
@@ -606,6 +615,7 @@ def build_parser() -> argparse.ArgumentParser:
     nodes.add_argument("--no-sim", dest="simulator", action="store_false")
     nodes.add_argument("--no-record", dest="record", action="store_false")
     nodes.add_argument("--layout", choices=LAYOUTS, default="composed")
+    nodes.add_argument("--mode", choices=MODES, default="lockstep")
     return parser
 
 
@@ -613,7 +623,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``eh-bringup``."""
     args = build_parser().parse_args(argv)
     if args.command == "nodes":
-        for proc in process_set(simulator=args.simulator, record=args.record, layout=args.layout):
+        for proc in process_set(
+            simulator=args.simulator, record=args.record, layout=args.layout, mode=args.mode
+        ):
             print(
                 " ".join([proc.package, proc.executable, *proc.args])
                 + ": "

@@ -31,9 +31,14 @@ the cycle runs in a thread of its own.
   up with the held command (the rig does not wait), counted as
   ``late_periods_total`` on the simulator's /diagnostics.
 
-The recorder is not hosted here: it runs its own take loop
-(:mod:`eh_bag.recorder_node`), which in this process would compete with the
-cycle for the interpreter lock; it runs beside the container.
+The recorder (``--nodes ...,recorder``) runs its own take loop in a thread
+(:mod:`eh_bag.recorder_node`; it is not spun by the executor) and is stopped
+last, after the loop's nodes flushed their last samples to it. Hosted here,
+it receives inside the participant, so a lockstep cycle running at several
+times real time loses nothing to a full transport queue (measured: 4513 and
+4977 of 5000 commands in two 5 s runs with the recorder in its own process on
+a loaded host, all 5000 in the container). In real time it competes with the
+cycle for the interpreter lock, so eh-bringup runs it beside the container.
 """
 
 from __future__ import annotations
@@ -53,14 +58,15 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from eh_bag.storage import BagError
 from eh_msgs_py.executors import SHUTDOWN, check_parameter_overrides, install_shutdown_signals, make_executor
 from eh_msgs_py.params import ParameterError
 
 PROG = "container"
-NODE_KINDS = ("reference", "controller", "simulator")
-"""What ``--nodes`` may name, in construction order (the reference and the controller are ready before
-the simulator publishes its first sample)."""
-CYCLE_NODES = frozenset(NODE_KINDS)
+NODE_KINDS = ("recorder", "reference", "controller", "simulator")
+"""What ``--nodes`` may name, in construction order (the recorder subscribes first; the reference and the
+controller are ready before the simulator publishes its first sample)."""
+CYCLE_NODES = frozenset(("reference", "controller", "simulator"))
 """With all of these in the process, the ordered cycle drives them."""
 SWITCH_INTERVAL_S = 5e-4
 """Interpreter-lock switch interval in real time: a waking cycle thread waits at most this long for the
@@ -79,6 +85,10 @@ class CycleStats:
 
 def _factory(kind: str, cycle: bool) -> Callable[[], Node]:
     # The node packages are imported only when asked for, so a container of two loads no third.
+    if kind == "recorder":
+        from eh_bag.recorder_node import Recorder  # noqa: PLC0415
+
+        return Recorder
     if kind == "reference":
         from eh_reference.node import ReferenceNode  # noqa: PLC0415
 
@@ -174,8 +184,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--nodes",
-        default=",".join(NODE_KINDS),
-        help=f"comma-separated subset of {', '.join(NODE_KINDS)} (default: all three)",
+        default=",".join(sorted(CYCLE_NODES)),
+        help=f"comma-separated subset of {', '.join(NODE_KINDS)} (default: reference,controller,simulator)",
     )
     parser.add_argument("--executor", choices=("events", "single"), default="events", help="rclpy executor")
     return parser
@@ -198,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for kind in kinds:
             nodes[kind] = _factory(kind, cycle)()
             check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
-    except (ParameterError, ParameterException) as err:
+    except (ParameterError, ParameterException, BagError, ValueError) as err:
         print(f"{PROG}: {err}", file=sys.stderr)
         for node in nodes.values():
             node.destroy_node()
@@ -210,9 +220,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
     """Spin until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
     executor = make_executor(executor_kind)
-    for node in nodes.values():
-        executor.add_node(node)
+    recorder: Any = nodes.get("recorder")
+    for kind, node in nodes.items():
+        if kind != "recorder":
+            executor.add_node(node)
     stop = threading.Event()
+    stop_recording = threading.Event()
+    recording: threading.Thread | None = None
+    if recorder is not None:
+        recording = threading.Thread(target=recorder.run, args=(stop_recording,), name="eh_recorder")
+        recording.start()
     stats = CycleStats()
     thread: threading.Thread | None = None
     sim: Any = nodes.get("simulator")
@@ -253,6 +270,8 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
             if kind in nodes:
                 executor.remove_node(nodes[kind])
                 _finish(nodes[kind])
+        if recorder is not None and recording is not None:
+            code = max(code, _finish_recorder(recorder, recording, stop_recording))
         executor.shutdown()
         rclpy.utilities.try_shutdown()
     if cycle:
@@ -262,6 +281,21 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
             file=sys.stderr,
         )
     return code
+
+
+def _finish_recorder(recorder: Any, thread: threading.Thread, stop: threading.Event) -> int:
+    """Stop the recorder's take loop, take what is still waiting, close the bag; 1 if writing failed."""
+    stop.set()
+    thread.join()
+    while recorder.drain():
+        pass
+    recorder.finish()
+    print(f"{PROG}: bag {recorder.writer.folder} closed\n{recorder.summary()}", file=sys.stderr)
+    failed = recorder.failure is not None
+    if failed:
+        print(f"{PROG}: writing {recorder.writer.folder} failed: {recorder.failure}", file=sys.stderr)
+    recorder.destroy_node()
+    return int(failed)
 
 
 def _finish(node: Node) -> None:

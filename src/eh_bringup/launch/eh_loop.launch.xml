@@ -4,9 +4,10 @@
     ros2 launch eh_bringup eh_loop.launch.xml                      # real time, simulator, recorder
     ros2 launch eh_bringup eh_loop.launch.xml use_sim:=false       # a hardware driver runs instead
     ros2 launch eh_bringup eh_loop.launch.xml mode:=lockstep       # deterministic, as fast as possible
+    ros2 launch eh_bringup eh_loop.launch.xml layout:=processes    # every node a process of its own
 
   Parameters come from eh_bringup/config/<mode>.yaml (one ROS params file, a section per node);
-  pass params_file:=... to use another. `eh-bringup run` starts the same set of nodes
+  pass params_file:=... to use another. `eh-bringup run` starts the same processes and nodes
   (tests/test_launch_files.py checks it). Lockstep needs the simulator: it owns time.
 -->
 <launch>
@@ -20,16 +21,26 @@
   <set_env name="FASTRTPS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
   <set_env name="FASTDDS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
 
-  <node pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" if="$(var record)">
+  <arg name="layout" default="composed" description="composed: the loop's nodes in one container process (with the simulator, a fixed read-update-write order each period); processes: one process per node"/>
+  <!-- The container hosts the loop's nodes; the recorder too in lockstep (so it misses no step of a loop
+       faster than real time), beside it in real time (eh_bringup.container, eh-bringup: the same split). -->
+  <let name="composed" value="$(eval '\'$(var layout)\' == \'composed\'')"/>
+  <let name="recorder_inside" value="$(eval '$(var composed) and \'$(var mode)\' == \'lockstep\' and \'$(var record)\' == \'true\'')"/>
+  <let name="container_nodes" value="$(eval '\',\'.join(kind for kind, on in ((\'recorder\', $(var recorder_inside)), (\'controller\', True), (\'reference\', True), (\'simulator\', \'$(var use_sim)\' == \'true\')) if on)')"/>
+
+  <node pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)" output="screen" if="$(var composed)">
     <param from="$(var params_file)"/>
   </node>
-  <node pkg="eh_controller" exec="controller_node" name="controller_node" output="screen">
+  <node pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" if="$(eval '\'$(var record)\' == \'true\' and not $(var recorder_inside)')">
     <param from="$(var params_file)"/>
   </node>
-  <node pkg="eh_reference" exec="reference_node" name="reference_node" output="screen">
+  <node pkg="eh_controller" exec="controller_node" name="controller_node" output="screen" unless="$(var composed)">
     <param from="$(var params_file)"/>
   </node>
-  <node pkg="eh_plant_sim" exec="plant_sim_node" name="plant_sim_node" output="screen" if="$(var use_sim)">
+  <node pkg="eh_reference" exec="reference_node" name="reference_node" output="screen" unless="$(var composed)">
+    <param from="$(var params_file)"/>
+  </node>
+  <node pkg="eh_plant_sim" exec="plant_sim_node" name="plant_sim_node" output="screen" if="$(eval '\'$(var use_sim)\' == \'true\' and not $(var composed)')">
     <param from="$(var params_file)"/>
   </node>
 </launch>

@@ -62,7 +62,7 @@ from eh_msgs_py.executors import (
     steady_clock,
 )
 from eh_msgs_py.params import replace
-from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, publisher_qos
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
@@ -140,11 +140,10 @@ class PlantSimNode(Node):
         self._start_ns = 0
 
         ns = self._ns
-        self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.resolve(ns), CONTROL_QOS)
-        self._pub_pressure = self.create_publisher(
-            FluidPressure, topics.LOAD_PRESSURE.resolve(ns), CONTROL_QOS
-        )
-        self._pub_spool = self.create_publisher(JointState, topics.SPOOL.resolve(ns), CONTROL_QOS)
+        out_qos = publisher_qos(self.mode)
+        self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.resolve(ns), out_qos)
+        self._pub_pressure = self.create_publisher(FluidPressure, topics.LOAD_PRESSURE.resolve(ns), out_qos)
+        self._pub_spool = self.create_publisher(JointState, topics.SPOOL.resolve(ns), out_qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         if not cycle:
             # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
@@ -157,7 +156,9 @@ class PlantSimNode(Node):
         self._contract_pubs = [self._pub_piston, self._pub_pressure, self._pub_spool]
         self._started = self.mode != "lockstep"
         if self.mode == "lockstep":
-            self._pub_clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
+            self._pub_clock = self.create_publisher(
+                Clock, topics.CLOCK.name, publisher_qos(self.mode, CLOCK_QOS)
+            )
             self._contract_pubs.append(self._pub_clock)
             self._progress_at_check = -1
             if not cycle:
