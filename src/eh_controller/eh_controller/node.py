@@ -90,7 +90,7 @@ from eh_msgs_py.executors import (
     steady_now,
 )
 from eh_msgs_py.params import ParameterError
-from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS, publisher_qos
+from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.validation import (
     ParamSpecs,
@@ -206,9 +206,7 @@ class ControllerNode(Node):
         self._command_msg = JointState()
 
         ns = p["namespace"]
-        self._pub_cmd = self.create_publisher(
-            JointState, topics.SERVOVALVE_COMMAND.resolve(ns), publisher_qos(self.mode)
-        )
+        self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
         # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).

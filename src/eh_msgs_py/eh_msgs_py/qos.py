@@ -39,26 +39,3 @@ CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-LOCKSTEP_DEPTH = 1000
-"""Writer history of the loop's publishers in lockstep: 1 s of steps at 1 kHz."""
-
-
-def publisher_qos(mode: str, base: QoSProfile = CONTROL_QOS) -> QoSProfile:
-    """QoS of a loop publisher (sensors, /clock, reference, command) in time mode ``mode``.
-
-    Real time: ``base`` (depth 10: a late reader gets the newest samples, not a backlog). Lockstep:
-    the same with a history of :data:`LOCKSTEP_DEPTH`, so that a reliable reader that fell behind a
-    loop running faster than real time (the recorder on a busy machine; the container's cycle runs
-    at several times real time) gets every lost step retransmitted instead of a gap: measured, a 5 s
-    composed lockstep run recorded 4605 of 5000 commands with depth 10 and all 5000 with depth 1000.
-    Compatible with every reader (depth is not part of QoS matching).
-    """
-    if mode != "lockstep":
-        return base
-    return QoSProfile(
-        history=base.history,
-        depth=max(base.depth, LOCKSTEP_DEPTH),
-        reliability=base.reliability,
-        durability=base.durability,
-    )

@@ -62,7 +62,7 @@ from eh_msgs_py.executors import (
     steady_clock,
 )
 from eh_msgs_py.params import replace
-from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, publisher_qos
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
@@ -140,7 +140,7 @@ class PlantSimNode(Node):
         self._start_ns = 0
 
         ns = self._ns
-        out_qos = publisher_qos(self.mode)
+        out_qos = CONTROL_QOS
         self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.resolve(ns), out_qos)
         self._pub_pressure = self.create_publisher(FluidPressure, topics.LOAD_PRESSURE.resolve(ns), out_qos)
         self._pub_spool = self.create_publisher(JointState, topics.SPOOL.resolve(ns), out_qos)
@@ -156,9 +156,7 @@ class PlantSimNode(Node):
         self._contract_pubs = [self._pub_piston, self._pub_pressure, self._pub_spool]
         self._started = self.mode != "lockstep"
         if self.mode == "lockstep":
-            self._pub_clock = self.create_publisher(
-                Clock, topics.CLOCK.name, publisher_qos(self.mode, CLOCK_QOS)
-            )
+            self._pub_clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
             self._contract_pubs.append(self._pub_clock)
             self._progress_at_check = -1
             if not cycle:

@@ -67,7 +67,7 @@ from eh_msgs_py.executors import (
     steady_now,
 )
 from eh_msgs_py.params import load_yaml, replace
-from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, publisher_qos
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
@@ -116,7 +116,7 @@ class ReferenceNode(Node):
         self._flush_timeout = float(p["flush_timeout_s"])
 
         ns = p["namespace"]
-        self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), publisher_qos(self.mode))
+        self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
         self._sub_piston = (
