@@ -257,14 +257,14 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
         # The first step waits for every subscriber, so no node and no bag misses a sample: in the
         # container's cycle only the recorder subscribes (the loop's nodes take the samples directly);
         # with separate nodes the loop's own subscriptions too.
-        extra = int(bag_dir is not None)
-        own = {} if cycle_composed(options) else PROCESS_LAYOUT_SUBSCRIBERS
+        recorder = int(bag_dir is not None)
+        own: dict[str, int] = {} if cycle_composed(options) else PROCESS_LAYOUT_SUBSCRIBERS
         wanted = params[SIMULATOR.name].setdefault("min_subscribers", {})
         for topic in SIMULATOR_TOPICS:
-            wanted[topic] = int(wanted.get(topic, 0)) + own.get(topic, 0) + extra
+            wanted[topic] = int(wanted.get(topic, 0)) + own.get(topic, 0) + recorder
         reference = params[REFERENCE.name]
         reference["min_subscribers"] = (
-            int(reference.get("min_subscribers", 0)) + own.get("reference", 0) + extra
+            int(reference.get("min_subscribers", 0)) + own.get("reference", 0) + recorder
         )
     for name, extra in options.node_params.items():
         params.setdefault(name, {}).update(extra)

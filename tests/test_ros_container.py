@@ -1,0 +1,182 @@
+"""The container and eh-bringup's process handling, with real processes over real DDS.
+
+- composed (one container process, the ordered cycle) and separate processes publish the same lockstep
+  commands, both the offline loop's;
+- the ``container`` console script refuses a bad ``--nodes`` with one line and exit status 2;
+- SIGINT, SIGTERM and SIGHUP to ``eh-bringup`` stop the run the same way: every node stopped, the bag
+  closed and readable, exit status 128 + the signal, no process left behind;
+- a SIGKILLed ``eh-bringup``: its nodes notice (PR_SET_PDEATHSIG), the controller's last command is the
+  safe command, the recorder closes its bag, nothing is left running within a few seconds.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
+from sensor_msgs.msg import JointState
+
+from eh_bag.info import bag_info
+from eh_bringup.bringup import RunOptions, run_stack
+from eh_msgs_py import topics
+from eh_msgs_py.qos import CONTROL_QOS
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+BIN = Path(sys.executable).parent
+
+
+def _lockstep_commands(run_dir: Path, domain: int, layout: str) -> np.ndarray:
+    result = run_stack(
+        RunOptions(
+            mode="lockstep",
+            duration=2.0,
+            record=False,
+            run_dir=run_dir,
+            progress=False,
+            domain_id=domain,
+            layout=layout,
+        )
+    )
+    assert result.completed, f"{layout} lockstep run did not complete; logs in {run_dir}"
+    assert all(code == 0 for code in result.exit_codes.values()), result.exit_codes
+    expected = {
+        "composed": {"container"},
+        "processes": {"controller_node", "reference_node", "plant_sim_node"},
+    }
+    assert set(result.exit_codes) == expected[layout]
+    log = np.genfromtxt(result.controller_log, delimiter=",", names=True)
+    assert len(log) == 2000
+    assert log["ok"].all()
+    return log
+
+
+def test_composed_and_separate_processes_publish_the_same_lockstep_commands(
+    tmp_path: Path, ros_domain: int
+) -> None:
+    composed = _lockstep_commands(tmp_path / "composed", ros_domain, "composed")
+    separate = _lockstep_commands(tmp_path / "processes", ros_domain, "processes")
+    np.testing.assert_array_equal(composed["t"], separate["t"])
+    # The same law on the same samples: equal to rounding (both equal the offline loop, test_ros_lockstep).
+    np.testing.assert_allclose(composed["u"], separate["u"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(composed["x1"], separate["x1"], rtol=0, atol=1e-12)
+    assert np.max(np.abs(composed["u"])) > 1e-3, "the commands must not be trivially zero"
+
+
+def test_container_refuses_unknown_node_kinds(ros_env: dict[str, str]) -> None:
+    done = subprocess.run(
+        [str(BIN / "container"), "--nodes", "reference,planner"],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert "'planner' is not one of" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+
+
+def _children(pid: int) -> list[int]:
+    """Every process started with EH_PARENT_PID=pid (the bringup's node processes)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            environ = (entry / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if f"EH_PARENT_PID={pid}".encode() in environ:
+            found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text(encoding="utf-8")
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def _start_bringup(tmp_path: Path, env: dict[str, str], name: str) -> tuple[subprocess.Popen[str], Path]:
+    """A recorded real-time eh-bringup run, long enough to be stopped; returns once the loop tracks."""
+    bag = tmp_path / f"{name}-bag"
+    proc = subprocess.Popen(
+        [
+            *(str(BIN / "eh-bringup"), "run", "--mode", "realtime", "--duration", "120"),
+            *("--run-dir", str(tmp_path / name), "--bag", str(bag)),
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    assert proc.stdout is not None
+    end = time.monotonic() + 90.0
+    for line in proc.stdout:
+        if "controller OK" in line or time.monotonic() > end:
+            break
+    assert proc.poll() is None, "eh-bringup ended before the loop tracked"
+    assert len(_children(proc.pid)) == 2, "expected the container and the recorder"
+    return proc, bag
+
+
+def _commands_in(bag: Path) -> int:
+    """Commands in a closed, readable bag (bag_info raises BagError on an unclosed or damaged one)."""
+    info = bag_info(bag, progress=False)
+    return int(next(t["count"] for t in info["topics"] if t["name"] == topics.SERVOVALVE_COMMAND.resolve()))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
+def test_bringup_stops_every_node_on_sigint_sigterm_sighup(
+    tmp_path: Path, ros_env: dict[str, str], sig: signal.Signals
+) -> None:
+    proc, bag = _start_bringup(tmp_path, ros_env, sig.name)
+    children = _children(proc.pid)
+    try:
+        time.sleep(1.0)
+        proc.send_signal(sig)
+        output, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 128 + sig, output
+    assert f"{sig.name}: every node stopped" in output
+    assert not [pid for pid in children if _alive(pid)], "a node outlived eh-bringup"
+    assert _commands_in(bag) > 500, "the bag was not closed with the run's commands"
+
+
+def test_nodes_of_a_killed_bringup_stop_cleanly(
+    tmp_path: Path, ros_env: dict[str, str], ros_probe: RosProbe
+) -> None:
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    proc, bag = _start_bringup(tmp_path, ros_env, "killed")
+    children = _children(proc.pid)
+    try:
+        assert wait_until(lambda: any(m.effort[0] != 0.0 for m in commands.since(time.monotonic() - 0.5)), 10)
+        killed = time.monotonic()
+        proc.kill()
+        proc.wait(timeout=10)
+        # The nodes notice at once (SIGTERM from the kernel) and stop cleanly: bounded, not a timing goal.
+        assert wait_until(lambda: not any(_alive(pid) for pid in children), 15.0), "nodes still running"
+        stopped = time.monotonic() - killed
+    finally:
+        for pid in children:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+    print(f"nodes of the killed eh-bringup stopped {stopped:.2f} s after the SIGKILL")
+    received = commands.since(killed - 1.0)
+    assert received, "no command seen around the kill"
+    assert received[-1].effort[0] == 0.0, "the controller's last command must be the safe command"
+    assert _commands_in(bag) > 500, "the bag was not closed with the run's commands"
