@@ -24,7 +24,7 @@ from eh_controller.core.config import MAX_DELAY_PERIODS, BcsmConfig, DelayCompen
 from eh_controller.core.registry import PRESETS, load_controller_config, make_controller
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.samples import Measurement, ReferenceSample
-from eh_plant_sim.core import SimulationConfig, SimulationPlant
+from eh_plant_sim.core import DesignModelPlant, SimulationConfig, SimulationPlant
 from eh_reference.core import ReferenceConfig, ReferenceGenerator, make_reference
 
 PERIOD = 1e-3
@@ -141,6 +141,51 @@ def test_prediction_of_the_spool_matches_the_second_order_step_response() -> Non
     assert x[4] == pytest.approx(x5, rel=1e-5)
 
 
+def test_first_order_valve_option_predicts_the_design_models_spool() -> None:
+    config = load_controller_config("bcsm-hinf", "driver", {"delay.valve": "first-order"})
+    assert isinstance(config, BcsmConfig)
+    controller = BcsmController(config, PERIOD)
+    c = controller.constants
+    model = config.model
+    u = 0.01
+    x = np.array([0.0, 0.0, 0.0, 2e-4, 0.0])
+    delay.predict_period(c, x, u, 0.0, 0.0)
+    decay = math.exp(-PERIOD / model.tau)
+    assert x[3] == pytest.approx(decay * 2e-4 + (1.0 - decay) * model.Ka * u, rel=1e-5)
+    s = np.zeros(delay.E_SIZE)
+    s[delay.E_LAST_X4] = 1e-3
+    assert delay.spool_velocity(c, s, 2e-3) == 0.0  # (7) has no spool velocity
+
+
+@pytest.mark.parametrize(
+    ("plant_type", "right", "wrong"),
+    [
+        (SimulationPlant, "second-order", "first-order"),
+        (DesignModelPlant, "first-order", "second-order"),
+    ],
+)
+def test_the_predictions_valve_must_be_the_plants(plant_type: type, right: str, wrong: str) -> None:
+    # 20 s, one period late: on the simulation plant (valve (6)) 0.061 mm against 0.201 mm with (7);
+    # on the design model (valve (7)) 0.056 mm against 0.151 mm with (6).
+    rms = {}
+    for valve in (right, wrong):
+        controller = make_controller("bcsm-hinf", "driver", {"delay.valve": valve})
+        plant = plant_type(SimulationConfig())
+        reference = make_chen()
+        pending = 0.0
+        errors = []
+        for k in range(6000):
+            x = plant.state
+            sample = reference.sample(k * PERIOD)
+            out = controller.step(Measurement(k * PERIOD, x[0], x[1], x[2], x[3]), sample)
+            plant.step(pending)
+            pending = out.u
+            errors.append(x[0] - sample.r)
+        rms[valve] = float(np.sqrt(np.mean(np.square(errors[2000:]))))
+    assert rms[right] < 0.6 * rms[wrong], rms
+    assert rms[right] < 1e-4, rms
+
+
 def test_spool_velocity_is_rebuilt_from_two_spool_samples() -> None:
     c = _driver_constants()
     phi = c[delay.D_PHI : delay.D_PHI + 4].reshape(2, 2)
@@ -189,5 +234,7 @@ def test_delay_settings_are_validated_and_the_driver_preset_has_one_period() -> 
         DelayCompensation(periods=MAX_DELAY_PERIODS + 1)
     with pytest.raises(ParameterError, match="periods"):
         load_controller_config("bcsm-hinf", "tuned", {"delay.periods": -1})
+    with pytest.raises(ParameterError, match="valve"):
+        load_controller_config("bcsm-hinf", "driver", {"delay.valve": "third-order"})
     two = dataclasses.replace(driver, delay=dataclasses.replace(driver.delay, periods=2))
     assert BcsmController(two, PERIOD).constants[delay.D_PERIODS] == 2.0

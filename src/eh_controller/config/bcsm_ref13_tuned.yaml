@@ -54,6 +54,7 @@ law:
 delay:                  # known command delay (a driver in its own process): 0 = none, the plain law
   periods: 0            # [periods]
   velocity_observer_bandwidth: 0.0  # [rad/s] used by the prediction only
+  valve: second-order   # valve of the prediction: second-order (6) | first-order (7), the rig's
   valve_an: 2.5676e+5    # [1/s^2] servovalve eq. (6) of the prediction (the simulation plant's)
   valve_bn: 625.29      # [1/s]
   valve_cn: 2.4315e+5    # [1/s^2]

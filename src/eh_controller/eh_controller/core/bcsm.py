@@ -127,6 +127,8 @@ def delay_compensated(
     bandwidth = settings.velocity_observer_bandwidth
     c[delay.D_DOB2_GAIN] = 1.0 - math.exp(-bandwidth * sample_time) if bandwidth > 0.0 else 0.0
     c[delay.D_AN], c[delay.D_BN], c[delay.D_CN] = settings.valve_an, settings.valve_bn, settings.valve_cn
+    c[delay.D_FIRST_ORDER_VALVE] = 1.0 if settings.valve == "first-order" else 0.0
+    c[delay.D_INV_TAU] = 1.0 / config.model.tau
     # Servovalve (6) over one period with u held: the exponential of the augmented matrix [[A, B], [0, 0]].
     augmented = np.zeros((3, 3))
     augmented[0, 1] = 1.0

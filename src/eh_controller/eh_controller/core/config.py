@@ -155,6 +155,9 @@ class SlidingModeLaw:
 MAX_DELAY_PERIODS = 8
 """Largest command delay the delay-compensated law is built for [control periods]."""
 
+PREDICTION_VALVES = ("second-order", "first-order")
+"""The servovalve model of the delay law's prediction: eq. (6) or the design model's eq. (7)."""
+
 
 @dataclass(frozen=True)
 class DelayCompensation:
@@ -179,6 +182,12 @@ class DelayCompensation:
         low=0.0,
         description="bandwidth of the estimate of the velocity-equation error (the unknown force w / m "
         "of (8)) used in the prediction only; 0: the prediction takes w = 0",
+    )
+    valve: str = spec(
+        "second-order",
+        choices=PREDICTION_VALVES,
+        description="the valve the prediction uses: second-order (6) with an, bn, cn (the paper's "
+        "simulation valve) or first-order (7) with the design model's Ka, tau; pick the one the rig has",
     )
     valve_an: float = spec(
         2.5676e5,

@@ -17,7 +17,8 @@ the command will meet:
    model (8) plus delta2, delta3 (RK4, ``SUBSTEPS`` per period), the spool
    by the second-order servovalve (6) from its measurement and its velocity
    x5 (not measured: reconstructed from the last two spool samples and the
-   command applied between them, exact for (6)), the observer
+   command applied between them, exact for (6); ``delay.valve:
+   first-order`` uses the design model's valve (7) instead), the observer
    x^4 stepped with the same commands, the reference shifted by its Taylor
    series (all five of r..r4, the same instant), and the integrals extended
    over the horizon by the predicted z1, z3: measured past plus predicted
@@ -55,7 +56,10 @@ D_DOB2_GAIN = k.C_SIZE + 1
 D_AN = k.C_SIZE + 2
 D_BN = k.C_SIZE + 3
 D_CN = k.C_SIZE + 4
-D_PHI = k.C_SIZE + 5
+D_FIRST_ORDER_VALVE = k.C_SIZE + 5
+"""1: the prediction's spool follows the first-order valve (7) of the design model instead of (6)."""
+D_INV_TAU = k.C_SIZE + 6
+D_PHI = k.C_SIZE + 7
 """Phi11, Phi12, Phi21, Phi22, Gamma1, Gamma2: the valve (6) over one period with u held (zero-order hold)."""
 D_SIZE = D_PHI + 6
 
@@ -88,12 +92,17 @@ def model_rates(
     c: FloatArray, x: FloatArray, u: float, delta2: float, delta3: float, out: FloatArray
 ) -> None:
     """x1'..x5' into ``out``: the design model (8) with the estimated errors delta2 [m/s^2] and
-    delta3 [Pa/s], the spool x4, x5 = x4' by the second-order servovalve (6)."""
+    delta3 [Pa/s], the spool x4, x5 = x4' by the second-order servovalve (6) (or x4 by the
+    first-order valve (7), x5 unused, when ``delay.valve`` says so)."""
     out[0] = x[1]
     out[1] = c[k.C_B2] * x[2] - c[k.C_A21] * x[0] - c[k.C_A22] * x[1] + delta2
     out[2] = k.pressure_rate(c, x[1], x[2], x[3]) + delta3
-    out[3] = x[4]
-    out[4] = c[D_CN] * u - c[D_AN] * x[3] - c[D_BN] * x[4]
+    if c[D_FIRST_ORDER_VALVE] != 0.0:
+        out[3] = c[k.C_KA_TAU] * u - c[D_INV_TAU] * x[3]
+        out[4] = 0.0
+    else:
+        out[3] = x[4]
+        out[4] = c[D_CN] * u - c[D_AN] * x[3] - c[D_BN] * x[4]
 
 
 @njit(cache=True)
@@ -126,7 +135,7 @@ def spool_velocity(c: FloatArray, s: FloatArray, x4: float) -> float:
     last estimate and the command applied meanwhile, corrected so that it reproduces the new x4
     (deadbeat: exact for a valve that is (6), after one period)."""
     last = s[E_LAST_X4]
-    if math.isnan(last):
+    if math.isnan(last) or c[D_FIRST_ORDER_VALVE] != 0.0:
         return 0.0
     p11, p12, p21, p22, g1, g2 = (
         c[D_PHI],
