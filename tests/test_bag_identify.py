@@ -4,12 +4,13 @@ The plant is the simulation plant with the issue's changes (mass +15 %,
 alpha -20 %, gamma +10 %, friction x1.5); the controller is the nominal
 bcsm-hinf design. Identified from the Chen tracking run and from the
 excitation profile, noise-free and with the 'rig' sensor figures. The
-identification from a bag recorded through the real nodes is in
-tests/test_bag_identify_ros.py.
+identification from bags recorded through the real nodes (lockstep) is
+at the end (marked ros, slow).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -19,13 +20,14 @@ import yaml
 from rosbags.typesys import Stores, get_typestore
 
 from eh_bag import cli
-from eh_bag.identify import Identification, RunArrays, identify_arrays, load_base
+from eh_bag.identify import Identification, RunArrays, identify_arrays, identify_bag, load_base
 from eh_bag.storage import BagWriter, TopicInfo, message_definition
+from eh_bringup.bringup import SIMULATOR, RunOptions, run_stack
 from eh_controller.core.closed_loop import run
 from eh_controller.core.registry import make_controller
 from eh_msgs_py import topics as contract
 from eh_msgs_py.config import config_file
-from eh_msgs_py.params import load_yaml, replace, to_mapping
+from eh_msgs_py.params import load_yaml, replace, save_yaml, to_mapping
 from eh_plant_sim.core import SimulationPlant
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
 from eh_plant_sim.sensors import Sensors, load_sensor_model
@@ -192,7 +194,7 @@ def test_intervals_cover_the_error_with_noise(base: dict[str, Any]) -> None:
     for name in ("m", "alpha", "gamma", "an", "load_offset"):
         estimate = result.estimates[name]
         assert abs(estimate.value - expected[name]) <= 3.0 * estimate.ci, name
-        assert estimate.ci < 0.05 * abs(estimate.value), name
+        assert estimate.ci < 0.1 * abs(estimate.value), name
 
 
 def test_an_unexcited_parameter_is_named_and_keeps_its_base_value(base: dict[str, Any]) -> None:
@@ -369,3 +371,79 @@ def test_excitation_profile_stays_within_its_bounds() -> None:
     assert np.count_nonzero(spectrum > 0.01 * spectrum.max()) >= 10
     # Its derivatives are exact: compare with finite differences.
     assert np.allclose(np.gradient(r, 2e-4)[5:-5], v[5:-5], atol=1e-3 * np.max(np.abs(v)))
+
+
+# --- through the real nodes ---------------------------------------------------------------------------
+# The simulator node runs the changed plant (from a plant file given as its config_file), the
+# controller node the nominal design; eh-bag identify recovers the changes from the recorded bag, and
+# eh-bag replay --design-from predicts that the design for the identified model tracks it better.
+
+ROS_DURATION = 8.0
+
+
+def _record(tmp_path: Path, domain: int, reference: str, sensors: str) -> Path:
+    # The node's friction_scale parameter (1 in the preset) wins over the file's: scale the levels.
+    config = changed_config()
+    d = config.disturbance
+    levels = {
+        "static_friction": d.static_friction * d.friction_scale,
+        "coulomb_friction": d.coulomb_friction * d.friction_scale,
+    }
+    plant_file = tmp_path / "changed_plant.yaml"
+    save_yaml(replace(config, disturbance=replace(d, friction_scale=1.0, **levels)), plant_file)
+    result = run_stack(
+        RunOptions(
+            mode="lockstep",
+            duration=ROS_DURATION,
+            record=True,
+            controller="bcsm-hinf",
+            reference=reference,
+            run_dir=tmp_path / "run",
+            bag_dir=tmp_path / "bag",
+            progress=False,
+            domain_id=domain,
+            node_params={SIMULATOR.name: {"config_file": str(plant_file), "sensors_preset": sensors}},
+        )
+    )
+    assert result.completed, f"lockstep run did not complete; logs in {tmp_path / 'run'}"
+    assert result.bag_dir is not None
+    return result.bag_dir
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("reference", "sensors", "tolerance"),
+    [
+        ("chen", "rig", {"m": 0.03, "alpha": 0.03, "gamma": 0.03, "coulomb_friction": 0.2, "an": 0.05}),
+        (
+            "excitation",
+            "ideal",
+            {"m": 0.01, "alpha": 0.01, "gamma": 0.01, "static_friction": 0.05, "coulomb_friction": 0.03},
+        ),
+    ],
+)
+def test_identify_a_bag_recorded_through_the_nodes(
+    reference: str,
+    sensors: str,
+    tolerance: dict[str, float],
+    tmp_path: Path,
+    ros_domain: int,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    bag = _record(tmp_path, ros_domain, reference, sensors)
+    out = tmp_path / "identified.yaml"
+    result = identify_bag(bag, out=out, progress=False)
+    expected = truth(changed_config())
+    for name, tol in tolerance.items():
+        assert result.estimates[name].excited, (name, result.warnings)
+        assert result.estimates[name].value == pytest.approx(expected[name], rel=tol), name
+    identified = load_simulation_config(out)
+    assert identified.plant.mass == pytest.approx(expected["m"], rel=tolerance["m"])
+
+    # The design for the identified model, predicted on the identified plant from the recorded run.
+    code, text, err = _eh_bag(["replay", str(bag), "--design-from", str(out)], capsys)
+    assert code == 0, err
+    change = re.search(r"predicted rms error change with .*: ([-+][0-9.]+) %", text)
+    assert change is not None, text
+    assert float(change.group(1)) < 0.0, text

@@ -105,7 +105,7 @@ class RunArrays:
 
     @property
     def period(self) -> float:
-        """Median sample spacing [s]."""
+        """Median sample spacing [s] (the grid is even; missing ticks are NaN rows)."""
         return float(np.median(np.diff(self.t)))
 
 
@@ -204,16 +204,20 @@ def check_arrays(data: RunArrays) -> None:
     n = data.t.size
     if n < 2:
         raise BagError(f"only {n} complete samples; identification needs at least {MIN_DURATION_S:g} s")
-    duration = float(data.t[-1] - data.t[0])
+    period = data.period
+    complete = np.isfinite(data.x1) & np.isfinite(data.x2) & np.isfinite(data.x3) & np.isfinite(data.x4)
+    complete &= np.isfinite(data.u)
+    duration = float(np.count_nonzero(complete) * period) - period
     if duration < MIN_DURATION_S:
         raise BagError(
             f"too short: {duration:.3g} s of complete samples, identification needs at least "
             f"{MIN_DURATION_S:g} s"
         )
-    peak = float(np.max(np.abs(data.u)))
+    u = data.u[complete]
+    peak = float(np.max(np.abs(u)))
     if peak == 0.0:
         raise BagError("servovalve command is 0 throughout: nothing excites the plant")
-    at_bound = np.abs(data.u) >= peak * (1.0 - 1e-9)
+    at_bound = np.abs(u) >= peak * (1.0 - 1e-9)
     if np.mean(~at_bound) < MIN_UNSATURATED_FRACTION:
         raise BagError(
             f"servovalve command saturated at |u| = {peak:.4g} in {np.mean(at_bound) * 100:.0f} % of the "
@@ -317,7 +321,7 @@ def lagged_instruments(columns: FloatArray, lag: int = INSTRUMENT_LAG) -> FloatA
 
 def noise_level(values: FloatArray) -> float:
     """Sensor noise std estimated from the second difference (var 6 s^2 for white noise)."""
-    return float(np.std(np.diff(values, 2)) / math.sqrt(6.0))
+    return float(np.nanstd(np.diff(values, 2)) / math.sqrt(6.0))
 
 
 # --- the three parts ----------------------------------------------------------------------------------
@@ -374,6 +378,24 @@ def slip_mask(velocity: FloatArray, stick_velocity: float) -> npt.NDArray[np.boo
     return np.asarray(clear[:-2] & clear[1:-1] & clear[2:] & same_side, dtype=bool)
 
 
+def complete_rows(data: RunArrays) -> npt.NDArray[np.bool_]:
+    """For k = 1 .. n-2, True where samples k - INSTRUMENT_LAG - 2 .. k + 1 are all present.
+
+    A bag can miss ticks (NaN rows on the even grid): the two-period integrals need k-1..k+1 and
+    their instruments (the rows :data:`INSTRUMENT_LAG` and one more before) the samples down to
+    k - INSTRUMENT_LAG - 2.
+    """
+    present = np.isfinite(data.x1) & np.isfinite(data.x2) & np.isfinite(data.x3) & np.isfinite(data.x4)
+    present &= np.isfinite(data.u)
+    span = INSTRUMENT_LAG + 4
+    # Windows of ``span`` samples ending at k + 1, for k = 1 .. n-2.
+    counts = np.convolve(present.astype(float), np.ones(span), mode="full")[: present.size]
+    window = counts >= span - 0.5
+    out = np.zeros(present.size - 2, dtype=bool)
+    out[:] = window[2:]
+    return out
+
+
 def _load_frequency_guess(residual: FloatArray, keep: npt.NDArray[np.bool_], period: float) -> float:
     """Angular frequency [rad/s] of the strongest line of ``residual`` in :data:`LOAD_FREQUENCY_RANGE`.
 
@@ -420,7 +442,18 @@ def friction_velocity(velocity: FloatArray) -> tuple[FloatArray, float]:
     noise = noise_level(velocity)
     if noise <= VELOCITY_NOISE_SMOOTHING:
         return velocity, noise
-    return np.asarray(savgol_filter(velocity, 15, 2), dtype=float), SMOOTHING_NOISE_GAIN * noise
+    # Gaps (NaN) stay gaps: the filter runs on the interpolated signal, its output there is dropped.
+    smoothed = np.asarray(savgol_filter(_filled(velocity), 15, 2), dtype=float)
+    return np.where(np.isfinite(velocity), smoothed, math.nan), SMOOTHING_NOISE_GAIN * noise
+
+
+def _filled(values: FloatArray) -> FloatArray:
+    """``values`` with NaN gaps linearly interpolated (for filters; the gaps are masked afterwards)."""
+    finite = np.isfinite(values)
+    if finite.all() or not finite.any():
+        return values
+    index = np.arange(values.size)
+    return np.interp(index, index[finite], values[finite])
 
 
 def fit_mechanics(data: RunArrays, area: float, stick_velocity: float, base: dict[str, float]) -> _Fit:
@@ -433,7 +466,7 @@ def fit_mechanics(data: RunArrays, area: float, stick_velocity: float, base: dic
     period = data.period
     two = 2.0 * period
     velocity, noise = friction_velocity(data.x2)
-    keep = slip_mask(velocity, stick_velocity + 2.0 * noise)
+    keep = slip_mask(velocity, stick_velocity + 2.0 * noise) & complete_rows(data)
     if np.count_nonzero(keep) < 20 * len(MECHANICS):
         raise BagError(
             f"the piston hardly moves: {np.count_nonzero(keep)} periods outside the stick band "
@@ -520,7 +553,7 @@ def fit_pressure(data: RunArrays, supply: float, stick_velocity: float, base: di
     period = data.period
     two = 2.0 * period
     velocity, noise = friction_velocity(data.x2)
-    keep = slip_mask(velocity, stick_velocity + 2.0 * noise)
+    keep = slip_mask(velocity, stick_velocity + 2.0 * noise) & complete_rows(data)
     dx3 = central_difference(data.x3)[keep] / two
     regressors = np.column_stack(
         [
@@ -547,14 +580,26 @@ def fit_pressure(data: RunArrays, supply: float, stick_velocity: float, base: di
     return _solve(residual, start, ([0.0, 0.0, 0.0], [np.inf, np.inf, np.inf]), instruments)
 
 
-def _simulate_valve(b: FloatArray, a: FloatArray, data: RunArrays) -> FloatArray:
+def segments(data: RunArrays, shortest: int = 10) -> list[slice]:
+    """The gap-free stretches (x4 and u present) of at least ``shortest`` samples."""
+    present = np.isfinite(data.x4) & np.isfinite(data.u)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], present.astype(np.int8), [0]])))
+    return [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= shortest]
+
+
+def _simulate_valve(b: FloatArray, a: FloatArray, x4: FloatArray, u: FloatArray) -> FloatArray:
     """x4 of the discrete valve (b, a) driven by u, started on the first recorded samples."""
     order = a.size - 1
-    past_y = data.x4[order - 1 :: -1] if order else np.empty(0)
-    past_u = data.u[order - 1 :: -1] if order else np.empty(0)
+    past_y = x4[order - 1 :: -1] if order else np.empty(0)
+    past_u = u[order - 1 :: -1] if order else np.empty(0)
     zi = lfiltic(b, a, past_y, past_u)
-    out, _ = lfilter(b, a, data.u[order:], zi=zi)
-    return np.concatenate([data.x4[:order], out])
+    out, _ = lfilter(b, a, u[order:], zi=zi)
+    return np.concatenate([x4[:order], out])
+
+
+def _valve_residual(b: FloatArray, a: FloatArray, data: RunArrays, parts: list[slice]) -> FloatArray:
+    """Simulated minus measured x4 over every gap-free stretch (each started on its own samples)."""
+    return np.concatenate([_simulate_valve(b, a, data.x4[p], data.u[p]) - data.x4[p] for p in parts])
 
 
 def first_order_valve(ka: float, tau: float, period: float) -> tuple[FloatArray, FloatArray]:
@@ -581,7 +626,9 @@ def _arx(data: RunArrays, order: int) -> tuple[FloatArray, FloatArray]:
     rows = [data.x4[order - i : n - i] for i in range(1, order + 1)]
     rows += [data.u[order - i : n - i] for i in range(1, order + 1)]
     columns = np.column_stack(rows)
-    coef, *_ = np.linalg.lstsq(columns, data.x4[order:], rcond=None)
+    target = data.x4[order:]
+    ok = np.isfinite(columns).all(axis=1) & np.isfinite(target)
+    coef, *_ = np.linalg.lstsq(columns[ok], target[ok], rcond=None)
     a = np.concatenate([[1.0], -coef[:order]])
     b = np.concatenate([[0.0], coef[order:]])
     return b, a
@@ -615,13 +662,15 @@ def fit_valve(data: RunArrays, base: dict[str, float]) -> tuple[_Fit, _Fit, dict
     tau0 = -period / math.log(pole) if 0.0 < pole < 1.0 else base["tau"]
     ka0 = float(np.sum(b1) / np.sum(a1)) if 0.0 < pole < 1.0 else base["Ka"]
 
+    parts = segments(data)
+
     def residual_first(p: FloatArray) -> FloatArray:
         b, a = first_order_valve(p[0], p[1], period)
-        return np.asarray(_simulate_valve(b, a, data) - data.x4, dtype=float)
+        return np.asarray(_valve_residual(b, a, data, parts), dtype=float)
 
     def residual_second(p: FloatArray) -> FloatArray:
         b, a = second_order_valve(p[0], p[1], p[2], period)
-        return np.asarray(_simulate_valve(b, a, data) - data.x4, dtype=float)
+        return np.asarray(_valve_residual(b, a, data, parts), dtype=float)
 
     inf = np.inf
     first = _solve(residual_first, np.array([ka0, tau0]), ([1e-6, 1e-5], [inf, 1.0]))
@@ -649,7 +698,13 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
     mechanics = fit_mechanics(data, area, stick, nominal)
     pressure = fit_pressure(data, supply, stick, nominal)
     first, second, arx = fit_valve(data, nominal)
-    result = Identification({}, duration_s=float(data.t[-1] - data.t[0]))
+    present = np.isfinite(data.x1) & np.isfinite(data.x3) & np.isfinite(data.x4) & np.isfinite(data.u)
+    result = Identification({}, duration_s=float(np.count_nonzero(present) * data.period))
+    missing = int(present.size - np.count_nonzero(present))
+    if missing:
+        result.warnings.append(
+            f"{missing} of {present.size} ticks incomplete in the bag (missing samples); fitted around them"
+        )
     for names, fit in (
         (MECHANICS, mechanics),
         (PRESSURE, pressure),
@@ -660,9 +715,9 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
             result.estimates[name] = Estimate(
                 name, float(fit.x[i]), float(fit.ci[i]), nominal[name], UNITS[name]
             )
-    scale_force = float(np.sqrt(np.mean((area * data.x3) ** 2)))
-    scale_dx3 = float(np.sqrt(np.mean(np.gradient(data.x3, data.period) ** 2)))
-    scale_x4 = float(np.sqrt(np.mean(data.x4**2)))
+    scale_force = float(np.sqrt(np.nanmean((area * data.x3) ** 2)))
+    scale_dx3 = float(np.sqrt(np.nanmean(np.gradient(data.x3, data.period) ** 2)))
+    scale_x4 = float(np.sqrt(np.nanmean(data.x4**2)))
     result.fit = {
         "mechanics_rms_N": mechanics.rms,
         "force_rms_N": scale_force,
@@ -676,7 +731,7 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
         **arx,
     }
     velocity, noise = friction_velocity(data.x2)
-    keep = slip_mask(velocity, stick + 2.0 * noise)
+    keep = slip_mask(velocity, stick + 2.0 * noise) & complete_rows(data)
     result.fit["velocity_noise_m_per_s"] = noise_level(data.x2)
     result.fit["slip_edge_m_per_s"] = STICK_MARGIN * (stick + 2.0 * noise)
     _wrap_phase(result)
@@ -688,10 +743,10 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
         "mechanics_residual_N": mechanics.residual,
         "t": data.t[1:-1][keep],
         "pressure_residual_Pa_per_s": pressure.residual,
-        "t_valve": data.t,
-        "x4": data.x4,
-        "x4_first_order": data.x4 + first.residual,
-        "x4_second_order": data.x4 + second.residual,
+        "t_valve": np.concatenate([data.t[p] for p in segments(data)]),
+        "x4": np.concatenate([data.x4[p] for p in segments(data)]),
+        "x4_first_order": np.concatenate([data.x4[p] for p in segments(data)]) + first.residual,
+        "x4_second_order": np.concatenate([data.x4[p] for p in segments(data)]) + second.residual,
     }
     return result
 
@@ -787,7 +842,7 @@ def _flag_unexcited(result: Identification, mechanics: _Fit, stick_velocity: flo
 
 def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
     """The run of a bag on the command ticks; BagError naming each topic that is missing."""
-    from eh_bag.align import align, control_period  # noqa: PLC0415
+    from eh_bag.align import command_ticks, control_period, latest_at, run_mode  # noqa: PLC0415
     from eh_bag.bagread import load_run  # noqa: PLC0415
     from eh_msgs_py import topics as contract  # noqa: PLC0415
 
@@ -798,22 +853,34 @@ def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
     ]
     if absent:
         raise BagError(f"{bag}: cannot identify without {', '.join(absent)}")
-    trace = align(run)
-    derived = not np.isfinite(trace["x2"]).any()
-    if derived and trace["t"].size > VELOCITY_WINDOW:
+    stamps, u = command_ticks(run)
+    period = control_period(stamps)
+    grid = np.round((stamps - stamps[0]) / period).astype(np.int64)
+    n = int(grid[-1]) + 1
+    t = stamps[0] + period * np.arange(n)
+    columns = {name: np.full(n, math.nan) for name in ("x1", "x2", "x3", "x4", "u")}
+    columns["u"][grid] = u
+    exact = run_mode(run) == "lockstep"
+    for topic, names in (
+        (contract.JOINT_STATES, ("x1", "x2")),
+        (contract.LOAD_PRESSURE, ("x3",)),
+        (contract.SPOOL, ("x4",)),
+    ):
+        series = run.series[topic.name]
+        index = latest_at(series, stamps)
+        found = index >= 0
+        if exact:
+            # Lockstep: the sample the controller answered carries the command's stamp exactly; a
+            # missing one is a gap (NaN), never the previous sample held.
+            found &= np.abs(series.stamp[np.clip(index, 0, None)] - stamps) < 1e-7
+        for name in names:
+            values = series.values[name][np.clip(index, 0, None)]
+            columns[name][grid[found]] = values[found]
+    derived = not np.isfinite(columns["x2"]).any()
+    if derived and n > VELOCITY_WINDOW:
         # No velocity sensor (the contract allows an empty JointState.velocity): differentiate x1.
-        trace["x2"] = velocity_from_position(trace["x1"], control_period(trace["stamp"]))
-    valid = np.ones(trace["t"].size, dtype=bool)
-    for column in ("x1", "x2", "x3", "x4", "u"):
-        valid &= np.isfinite(trace[column])
-    first = int(np.argmax(valid)) if valid.any() else trace["t"].size
-    # Keep the contiguous stretch from the first complete tick (the fit needs evenly spaced samples).
-    last = first + int(np.argmin(valid[first:])) if not valid[first:].all() else trace["t"].size
-    pick = slice(first, last)
-    picked = {c: np.ascontiguousarray(trace[c][pick]) for c in ("t", "x1", "x2", "x3", "x4", "u")}
-    data = RunArrays(
-        picked["t"], picked["x1"], picked["x2"], picked["x3"], picked["x4"], picked["u"], derived
-    )
+        columns["x2"] = velocity_from_position(columns["x1"], period)
+    data = RunArrays(t, columns["x1"], columns["x2"], columns["x3"], columns["x4"], columns["u"], derived)
     try:
         check_arrays(data)
     except BagError as err:
