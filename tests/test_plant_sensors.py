@@ -12,7 +12,15 @@ import pytest
 
 from eh_bringup.offline import main as eh_sim
 from eh_msgs_py.params import ParameterError
-from eh_plant_sim.sensors import SENSOR_PRESETS, SensorModel, Sensors, load_sensor_model
+from eh_plant_sim.sensors import (
+    SENSOR_PRESETS,
+    SensorModel,
+    Sensors,
+    load_sensor_model,
+    noise_table,
+    quantisation_steps,
+    quantise,
+)
 
 TRUE = (0.0123, -0.0456, 2.345e6, 1.5e-3)
 
@@ -91,6 +99,18 @@ def test_quantisation_rounds_to_the_grid() -> None:
     pressure = readings[:, 2]
     np.testing.assert_allclose(pressure / rig.load_pressure_step, np.round(pressure / rig.load_pressure_step))
     assert np.std(pressure - TRUE[2]) == pytest.approx(math.sqrt(rig.load_pressure_variance), rel=0.03)
+
+
+def test_noise_table_and_quantise_reproduce_the_readings() -> None:
+    # What the compiled Monte Carlo loop applies (bench.sensors) is the sensor model itself.
+    rig = load_sensor_model("rig")
+    periods = 3000
+    table = noise_table(rig, periods)
+    steps = quantisation_steps(rig)
+    sensors = Sensors(rig)
+    for k in range(periods):
+        expected = [quantise(TRUE[i] + table[k, i], steps[i]) for i in range(4)]
+        assert sensors.read(k, *TRUE) == tuple(expected)
 
 
 def test_eh_sim_with_rig_sensors_and_no_velocity_sensor(tmp_path: Path) -> None:

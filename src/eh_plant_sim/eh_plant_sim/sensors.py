@@ -26,12 +26,22 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
+from numba import njit
 
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import ParameterError, load_yaml, spec, validate_fields
 
 SENSOR_PRESETS = ("ideal", "rig", "poor")
 """The shipped sensor presets: ``config/sensors_<name>.yaml``."""
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@njit(cache=True)
+def quantise(value: float, step: float) -> float:
+    """The reading of ``value`` on a grid of ``step`` (0: no grid): step floor(value / step + 1/2)."""
+    return step * math.floor(value / step + 0.5) if step > 0.0 else value
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,36 @@ def load_sensor_model(preset: str | Path) -> SensorModel:
     return load_yaml(SensorModel, path)
 
 
+def noise_table(model: SensorModel, periods: int) -> FloatArray:
+    """The noise [SI] a :class:`Sensors` of ``model`` adds in periods 0..periods-1, shape (periods, 4).
+
+    The same draws in the same order (one generator, four normals per period): reading k of
+    channel i is ``quantise(x_i + table[k, i], step_i)``, which lets a compiled closed loop apply
+    this sensor model without a second copy of it.
+    """
+    std = np.array(
+        [
+            model.piston_position_noise,
+            model.piston_velocity_noise,
+            model.load_pressure_noise,
+            model.spool_position_noise,
+        ]
+    )
+    return np.asarray(std * np.random.default_rng(model.seed).standard_normal((periods, 4)), dtype=float)
+
+
+def quantisation_steps(model: SensorModel) -> FloatArray:
+    """The quantisation steps of x1..x4 [m, m/s, Pa, m] (0: none), for :func:`quantise`."""
+    return np.array(
+        [
+            model.piston_position_step,
+            model.piston_velocity_step,
+            model.load_pressure_step,
+            model.spool_position_step,
+        ]
+    )
+
+
 class Sensors:
     """Applies a :class:`SensorModel` to the true (x1, x2, x3, x4), one draw per control period."""
 
@@ -88,12 +128,7 @@ class Sensors:
                 model.spool_position_noise,
             ]
         )
-        self._step = [
-            model.piston_position_step,
-            model.piston_velocity_step,
-            model.load_pressure_step,
-            model.spool_position_step,
-        ]
+        self._step = quantisation_steps(model).tolist()
         self._rng = np.random.default_rng(model.seed)
         self._ideal = not np.any(self._std) and not any(self._step)
         self._last_period = -1
@@ -109,10 +144,7 @@ class Sensors:
         if self._ideal:
             return x1, x2, x3, x4
         values = (np.array([x1, x2, x3, x4]) + self._std * self._rng.standard_normal(4)).tolist()
-        out = [
-            step * math.floor(value / step + 0.5) if step > 0.0 else value
-            for value, step in zip(values, self._step, strict=True)
-        ]
+        out = [float(quantise(value, step)) for value, step in zip(values, self._step, strict=True)]
         return out[0], out[1], out[2], out[3]
 
     def read(
@@ -125,4 +157,13 @@ class Sensors:
         return self._last
 
 
-__all__ = ["SENSOR_PRESETS", "SensorModel", "Sensors", "load_sensor_model", "sensor_preset_file"]
+__all__ = [
+    "SENSOR_PRESETS",
+    "SensorModel",
+    "Sensors",
+    "load_sensor_model",
+    "noise_table",
+    "quantisation_steps",
+    "quantise",
+    "sensor_preset_file",
+]

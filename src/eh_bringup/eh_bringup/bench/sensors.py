@@ -17,8 +17,10 @@ velocity estimators side by side (closed loop, and their x2 error along
 the rig run's readings); the cost of one controller step with the
 estimator; the robustness Monte Carlo of ``bench.robustness`` (same draws)
 with rig sensors and no velocity sensor, each plant with its own noise
-seed (``--runs`` plants, default 40; the Python loop, so slower than the
-compiled sweep).
+seed (``--runs`` plants, default 200), on a compiled loop
+(:func:`sensed_loop`: the laws' and the plant's kernels, the sensor model's
+own draws and :func:`eh_plant_sim.sensors.quantise`), checked against the
+offline loop on the nominal plant.
 """
 
 from __future__ import annotations
@@ -34,21 +36,43 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
+from numba import njit
 
 from eh_bag.metrics import tracking_metrics
-from eh_bringup.bench.robustness import perturbations, perturbed
+from eh_bringup.bench.robustness import (
+    BLOW_UP,
+    LAW_BCSM,
+    control_variation,
+    controller_arrays,
+    perturbations,
+    perturbed,
+    reference_table,
+    rms_after,
+)
 from eh_bringup.closed_loop import Trace, run
 from eh_bringup.offline import sensor_overrides
+from eh_controller.core import _kernels as law
 from eh_controller.core.config import VelocityEstimation
 from eh_controller.core.estimator import VelocityEstimator
 from eh_controller.core.registry import make_controller
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import load_yaml
 from eh_msgs_py.samples import Measurement, ReferenceSample
+from eh_plant_sim.core import _kernels as plant_kernels
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
-from eh_plant_sim.core.plant import SimulationPlant
-from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
+from eh_plant_sim.core.plant import SimulationPlant, disturbance_array, plant_array
+from eh_plant_sim.sensors import (
+    SensorModel,
+    Sensors,
+    load_sensor_model,
+    noise_table,
+    quantisation_steps,
+    quantise,
+)
 from eh_reference.core import ReferenceConfig, make_reference
+
+FloatArray = npt.NDArray[np.float64]
 
 START = 2.0
 """Metrics window start [s], as eh-sim."""
@@ -139,33 +163,138 @@ def step_cost(kind: str, piston_velocity: bool, trace: Trace) -> float:
     return statistics.median(samples) * 1e-9
 
 
+@njit(cache=True)
+def sensed_loop(
+    kind: int,
+    c: FloatArray,
+    s: FloatArray,
+    x: FloatArray,
+    memory: FloatArray,
+    p: FloatArray,
+    d: FloatArray,
+    substeps: int,
+    substep: float,
+    per_sample: int,
+    references: FloatArray,
+    noise: FloatArray,
+    steps: FloatArray,
+    errors: FloatArray,
+    commands: FloatArray,
+) -> int:
+    """One compiled closed loop without a velocity sensor; return the periods completed.
+
+    As :func:`eh_bringup.bench.robustness.closed_loop` without delays, with the readings of the
+    sensor model: reading k of x_i is ``quantise(x_i + noise[k, i], steps[i])``
+    (:func:`eh_plant_sim.sensors.noise_table`, the simulator's own draws), and x2 NaN.
+    """
+    n = int(references.shape[0])
+    for k in range(n):
+        t = references[k, 0]
+        r = references[k, 1]
+        m1 = quantise(x[0] + noise[k, 0], steps[0])
+        m3 = quantise(x[2] + noise[k, 2], steps[2])
+        m4 = quantise(x[3] + noise[k, 3], steps[3])
+        if kind == LAW_BCSM:
+            u, _ = law.bcsm_step(
+                c,
+                s,
+                m1,
+                math.nan,
+                m3,
+                m4,
+                r,
+                references[k, 2],
+                references[k, 3],
+                references[k, 4],
+                references[k, 5],
+            )
+        else:
+            u, _ = law.pid_step(
+                c,
+                s,
+                m1,
+                math.nan,
+                m3,
+                m4,
+                r,
+                references[k, 2],
+                references[k, 3],
+                references[k, 4],
+                references[k, 5],
+            )
+        errors[k] = x[0] - r
+        commands[k] = u
+        if not abs(errors[k]) < BLOW_UP:
+            return k
+        if not plant_kernels.advance(x, memory, u, t, substeps, substep, per_sample, p, d, False):
+            return k
+    return n
+
+
+def simulate_sensed(
+    kind: str, sensors: SensorModel, config: SimulationConfig, references: FloatArray
+) -> tuple[FloatArray, FloatArray, int]:
+    """(errors x1 - r [m], commands, periods completed) of ``kind`` without a velocity sensor, compiled."""
+    law_id, constants, size = controller_arrays(kind, None, sensor_overrides(kind, sensors, {}))
+    state = np.zeros(size)
+    if law_id == LAW_BCSM:
+        state[law.S_SPOOL] = math.nan
+        state[law.S_LAST_X3] = math.nan
+    x = np.asarray(config.initial_state, dtype=float).copy()
+    memory = np.array([x[1], 0.0])
+    n = references.shape[0]
+    errors = np.full(n, np.nan)
+    commands = np.full(n, np.nan)
+    done: int = sensed_loop(
+        law_id,
+        constants,
+        state,
+        x,
+        memory,
+        plant_array(config.plant),
+        disturbance_array(config.disturbance),
+        config.substeps,
+        config.substep,
+        config.substeps_per_friction_sample,
+        references,
+        noise_table(sensors, n),
+        quantisation_steps(sensors),
+        errors,
+        commands,
+    )
+    return errors, commands, int(done)
+
+
 _WORKER: dict[str, Any] = {}
 
 
 def _monte_carlo_run(job: tuple[str, int, tuple[float, ...]]) -> tuple[float, float]:
     kind, index, factors = job
     sensors = dataclasses.replace(_WORKER["sensors"], seed=_WORKER["sensors"].seed + index)
-    metrics, _ = closed_loop(kind, sensors, False, config=perturbed(_WORKER["config"], factors))
-    return metrics["rms_error_m"], metrics["control_variation"]
+    config = perturbed(_WORKER["config"], factors)
+    errors, commands, done = simulate_sensed(kind, sensors, config, _WORKER["references"])
+    period = config.control_period
+    return rms_after(errors, done, period), control_variation(commands, done, period)
 
 
-def _init(sensors: SensorModel) -> None:
+def _init(sensors: SensorModel, duration: float) -> None:
     _WORKER["sensors"] = sensors
     _WORKER["config"] = load_simulation_config()
+    _WORKER["references"] = reference_table(_WORKER["config"], duration)
 
 
 def monte_carlo(
-    runs: int, seed: int, workers: int, sensors: SensorModel
+    runs: int, seed: int, workers: int, sensors: SensorModel, duration: float
 ) -> tuple[dict[str, list[tuple[float, float]]], float]:
     """(RMS [m], control variation [1/s]) per controller over ``runs`` perturbed plants, and the wall time."""
     draws = perturbations(runs, seed)
     jobs = [(kind, i, tuple(float(v) for v in row)) for kind in KINDS for i, row in enumerate(draws)]
     begin = time.perf_counter()
     if workers > 1:
-        with multiprocessing.get_context("fork").Pool(workers, _init, (sensors,)) as pool:
+        with multiprocessing.get_context("fork").Pool(workers, _init, (sensors, duration)) as pool:
             values = pool.map(_monte_carlo_run, jobs, chunksize=max(1, len(jobs) // (8 * workers)))
     else:
-        _init(sensors)
+        _init(sensors, duration)
         values = [_monte_carlo_run(job) for job in jobs]
     out: dict[str, list[tuple[float, float]]] = {kind: [] for kind in KINDS}
     for (kind, _, _), value in zip(jobs, values, strict=True):
@@ -179,7 +308,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         prog="python -m eh_bringup.bench.sensors", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
-    parser.add_argument("--runs", type=int, default=40, help="Monte Carlo plants (default 40; 0: skip)")
+    parser.add_argument("--runs", type=int, default=200, help="Monte Carlo plants (default 200; 0: skip)")
     parser.add_argument(
         "--seed", type=int, default=20090901, help="seed of the plant draws (bench.robustness)"
     )
@@ -245,10 +374,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     if args.runs <= 0:
         return
-    mc, wall = monte_carlo(args.runs, args.seed, args.workers, presets["rig"])
+    rig_sensors = presets["rig"]
+    config = load_simulation_config()
+    references = reference_table(config, args.duration)
+    # Compile before the clock starts (workers inherit it), and check the compiled loop against eh-sim's.
+    errors, _, done = simulate_sensed("bcsm-hinf", rig_sensors, config, references)
+    compiled = rms_after(errors, done, config.control_period)
+    mc, wall = monte_carlo(args.runs, args.seed, args.workers, rig_sensors, args.duration)
     print(
         f"\nrobustness with rig sensors, no x2: {args.runs} plants x {len(KINDS)} controllers "
-        f"(bench.robustness draws, seed {args.seed}), {args.duration:g} s each"
+        f"(bench.robustness draws, seed {args.seed}), {args.duration:g} s each, compiled loop "
+        f"(nominal plant: {compiled * 1e3:.6f} mm RMS, offline loop {rig['rms_error_m'] * 1e3:.6f} mm)"
     )
     print(
         f"{'controller':<12} {'median mm':>10} {'p90 mm':>10} {'worst mm':>10} {'du/s median':>12} "
