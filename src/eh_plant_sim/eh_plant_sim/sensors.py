@@ -130,6 +130,7 @@ class Sensors:
         )
         self._step = quantisation_steps(model).tolist()
         self._rng = np.random.default_rng(model.seed)
+        quantise(0.0, 1.0)  # compiles (or loads) the kernel now, not in the first period of a run
         self._ideal = not np.any(self._std) and not any(self._step)
         self._last_period = -1
         self._last: tuple[float, float, float, float] = (math.nan, math.nan, math.nan, math.nan)
