@@ -2,7 +2,11 @@
 
 Subscribes to ``servovalve_command``; publishes ``joint_states``,
 ``load_pressure``, ``spool`` (and ``/clock`` in lockstep mode) and
-``/diagnostics``. Two time modes (parameter ``mode``):
+``/diagnostics``. The published values pass the sensor model of
+:mod:`eh_plant_sim.sensors` (``sensors_preset`` ideal / rig / poor, each
+``sensors.*`` parameter overriding it; one reading per step, as ``eh-sim
+--sensors``); ``publish_piston_velocity: false`` leaves the piston velocity
+empty, a rig without a velocity sensor. Two time modes (parameter ``mode``):
 
 - ``lockstep``: the simulator owns time. It publishes the sensors and
   /clock stamped t_k and advances one control period only when the command
