@@ -456,7 +456,9 @@ def _filled(values: FloatArray) -> FloatArray:
     return np.interp(index, index[finite], values[finite])
 
 
-def fit_mechanics(data: RunArrays, area: float, stick_velocity: float, base: dict[str, float]) -> _Fit:
+def fit_mechanics(
+    data: RunArrays, area: float, stick_velocity: float, base: dict[str, float], two_stage: bool = True
+) -> _Fit:
     """Eq. (2) in integral form by equation error; parameters in the order of :data:`MECHANICS`.
 
     Over every two periods clear of the stick band (:func:`slip_mask`),
@@ -529,7 +531,7 @@ def fit_mechanics(data: RunArrays, area: float, stick_velocity: float, base: dic
         [0.0, 0.0, 0.0, -inf, 0.0, LOAD_FREQUENCY_RANGE[0], -2 * math.pi, 0.0, 0.0, 1e-4],
         [inf, inf, inf, inf, inf, LOAD_FREQUENCY_RANGE[1], 2 * math.pi, inf, inf, 1.0],
     )
-    return _solve(residual, start, bounds, instruments)
+    return _solve(residual, start, bounds, instruments if two_stage else None)
 
 
 PRESSURE = ("alpha", "beta", "gamma")
@@ -540,7 +542,9 @@ def pressure_regressor(x3: FloatArray, x4: FloatArray, supply: float) -> FloatAr
     return np.sqrt(np.clip(supply - np.sign(x4) * x3, 0.0, None)) * x4
 
 
-def fit_pressure(data: RunArrays, supply: float, stick_velocity: float, base: dict[str, float]) -> _Fit:
+def fit_pressure(
+    data: RunArrays, supply: float, stick_velocity: float, base: dict[str, float], two_stage: bool = True
+) -> _Fit:
     """Eq. (5) in integral form by equation error (Simpson over two periods); alpha, beta, gamma.
 
     Two-stage least squares with lagged instruments: alpha x2 and gamma sqrt(.) x4 nearly cancel
@@ -577,7 +581,8 @@ def fit_pressure(data: RunArrays, supply: float, stick_velocity: float, base: di
     def residual(p: FloatArray) -> FloatArray:
         return np.asarray(columns @ p - dx3, dtype=float)
 
-    return _solve(residual, start, ([0.0, 0.0, 0.0], [np.inf, np.inf, np.inf]), instruments)
+    bounds = ([0.0, 0.0, 0.0], [np.inf, np.inf, np.inf])
+    return _solve(residual, start, bounds, instruments if two_stage else None)
 
 
 def segments(data: RunArrays, shortest: int = 10) -> list[slice]:
@@ -682,10 +687,11 @@ def fit_valve(data: RunArrays, base: dict[str, float]) -> tuple[_Fit, _Fit, dict
 # --- the whole identification -------------------------------------------------------------------------
 
 
-def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
+def identify_arrays(data: RunArrays, base: dict[str, Any], two_stage: bool = True) -> Identification:
     """Identify the plant from ``data`` with the base plant file ``base`` (a plant.yaml mapping).
 
-    The base file supplies the piston area, the supply pressure and the
+    ``two_stage`` False: plain least squares instead of the two-stage fit (for the benchmark's
+    comparison). The base file supplies the piston area, the supply pressure and the
     stick-band half-width (not identified), the start values where needed,
     and the values kept for parameters the run does not excite.
     """
@@ -695,8 +701,8 @@ def identify_arrays(data: RunArrays, base: dict[str, Any]) -> Identification:
     area = float(plant["piston_area"])
     supply = float(plant["supply_pressure"])
     stick = float(base["disturbance"]["stick_velocity"])
-    mechanics = fit_mechanics(data, area, stick, nominal)
-    pressure = fit_pressure(data, supply, stick, nominal)
+    mechanics = fit_mechanics(data, area, stick, nominal, two_stage)
+    pressure = fit_pressure(data, supply, stick, nominal, two_stage)
     first, second, arx = fit_valve(data, nominal)
     present = np.isfinite(data.x1) & np.isfinite(data.x3) & np.isfinite(data.x4) & np.isfinite(data.u)
     result = Identification({}, duration_s=float(np.count_nonzero(present) * data.period))
