@@ -8,7 +8,8 @@ without SCHED_FIFO the deadline loop sees several milliseconds of delay
 and stale data, which the PID tolerates and the sliding-mode design (tuned
 for the 1 ms zero-delay loop) does not. The fault tests (preset timing)
 use a 50 ms watchdog so that scheduling hiccups of other work do not read
-as faults.
+as faults. A killed simulator (five kills and restarts) and a killed
+controller are tests/test_ros_faults.py's.
 """
 
 from __future__ import annotations
@@ -188,42 +189,6 @@ def test_bad_messages_and_invalid_parameters_are_rejected(
     assert during, "no commands while bad messages arrived"
     assert all(math.isfinite(u) and abs(u) <= u_max for u in during)
     assert _wait_tracking(status, 30.0), "controller did not return to OK after the bad messages"
-
-
-def test_simulator_killed_gives_safe_command_and_error_then_recovers(
-    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
-) -> None:
-    status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
-    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
-    params = _start_loop(ros_processes, tmp_path)
-    assert _wait_tracking(status, 60.0), "controller never reported OK"
-    time.sleep(1.0)
-
-    killed = time.monotonic()
-    ros_processes[SIMULATOR.name].kill()
-    assert wait_until(lambda: 0.0 in _commands(commands, killed), 5.0), "no safe command after the kill"
-    messages, times = commands.snapshot()
-    first_safe = next(t for m, t in zip(messages, times, strict=True) if t >= killed and m.effort[0] == 0.0)
-    delay_ms = 1e3 * (first_safe - killed)
-    print(f"safe command {delay_ms:.1f} ms after SIGKILL (watchdog {STALE_TIMEOUT * 1e3:.0f} ms)")
-    assert first_safe - killed < STALE_TIMEOUT + 0.5
-    assert wait_until(
-        lambda: any(
-            s.level == diag.ERROR and "stale" in s.message for s in _controller_statuses(status, killed)
-        ),
-        5.0,
-    ), "no ERROR naming the stale data"
-    time.sleep(0.5)
-    held = _commands(commands, time.monotonic() - 0.3)
-    assert held, "the controller stopped publishing"
-    assert all(u == 0.0 for u in held), "commands must stay at the safe value while the plant is gone"
-
-    restarted = time.monotonic()
-    ros_processes.start(SIMULATOR.name, ros_argv(SIMULATOR.executable, [params]))
-    assert _wait_tracking(status, 60.0), "controller did not recover after the restart"
-    assert wait_until(lambda: any(u != 0.0 for u in _commands(commands, restarted)), 5.0)
-    recovered = [s for s in _controller_statuses(status, restarted) if s.level == diag.OK]
-    assert (recovered[-1].number("faults_total") or 0) >= 1
 
 
 def _drive(

@@ -95,6 +95,9 @@ KEY_COMMAND_TIMEOUTS_TOTAL = "command_timeouts_total"
 """Plant (real time): times the valve was centred because no command came for ``command_timeout_s``."""
 KEY_LAST_CENTRED = "last_centred_steady_s"
 """Plant (real time): steady time [s, CLOCK_MONOTONIC] of the last such centring (-1: none yet)."""
+KEY_LAST_COMMAND = "last_command_steady_s"
+"""Plant (real time): steady time [s] the last valid command arrived (-1: none yet); the valve is centred
+when :data:`KEY_LAST_CENTRED` is later."""
 KEY_TICK_GAP_MAX = "tick_gap_max_s"
 """Plant (real time): longest interval [s] between two ticks of its loop in the reporting window."""
 COMMAND_DELAY_KEYS = (

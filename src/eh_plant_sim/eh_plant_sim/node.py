@@ -449,6 +449,7 @@ class PlantSimNode(Node):
             **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
             diag.KEY_COMMAND_TIMEOUTS_TOTAL: self._command_timeouts,
             diag.KEY_LAST_CENTRED: self._last_centred_s,
+            diag.KEY_LAST_COMMAND: self._last_command_wall,
             diag.KEY_TICK_GAP_MAX: self._tick_gap_max_ns * 1e-9,
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),

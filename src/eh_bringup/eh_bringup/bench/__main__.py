@@ -24,6 +24,7 @@ BENCHMARKS: dict[str, str] = {
     "realtime": "1 kHz real-time loop: ticks on time, jitter, latency, CPU (issue 4)",
     "lockstep": "three-process lockstep loop: sim seconds per wall second (issue 4)",
     "recorder": "recorder under 1 kHz load on every topic: drops, throughput, CPU (issue 5)",
+    "faults": "SIGKILL of each loop process: survivors' reaction, profile vs none, DDS CPU (issue 11)",
 }
 
 
