@@ -447,3 +447,58 @@ def test_identify_a_bag_recorded_through_the_nodes(
     change = re.search(r"predicted rms error change with .*: ([-+][0-9.]+) %", text)
     assert change is not None, text
     assert float(change.group(1)) < 0.0, text
+
+
+# --- the design model from a plant file -----------------------------------------------------------------
+
+
+def test_design_from_a_plant_file_replaces_the_design_model_and_overrides_still_apply(tmp_path: Path) -> None:
+    from eh_controller.core.registry import load_controller_config
+    from eh_msgs_py.params import ParameterError
+
+    plant_file = tmp_path / "plant.yaml"
+    save_yaml(changed_config(), plant_file)
+    config = load_controller_config("bcsm-hinf", design_from=plant_file)
+    assert config.model.m == pytest.approx(24.0 * 1.15)  # type: ignore[union-attr]
+    assert config.model.alpha == pytest.approx(1.51e10 * 0.8)  # type: ignore[union-attr]
+    assert config.model.gamma == pytest.approx(7.28e8 * 1.1)  # type: ignore[union-attr]
+    overridden = load_controller_config("bcsm-hinf", overrides={"model.m": 30.0}, design_from=plant_file)
+    assert overridden.model.m == 30.0  # type: ignore[union-attr]
+    nominal = load_controller_config("bcsm-hinf")
+    assert nominal.model.m == 24.0  # type: ignore[union-attr]
+    with pytest.raises(ParameterError, match=r"design_from: .*cannot read"):
+        load_controller_config("bcsm-hinf", design_from=tmp_path / "missing.yaml")
+    (tmp_path / "bad.yaml").write_text("plant: {mass: 1.0}\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"design_from: .*missing parameter"):
+        load_controller_config("bcsm-hinf", design_from=tmp_path / "bad.yaml")
+
+
+def test_eh_sim_design_from_changes_the_design_and_rejects_a_bad_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from eh_bringup import offline
+
+    changed = tmp_path / "changed.yaml"
+    save_yaml(changed_config(), changed)
+    runs = {}
+    for name, extra in (("nominal", []), ("designed", ["--design-from", str(changed)])):
+        out = tmp_path / f"{name}.json"
+        argv = ["--duration", "3", "--plant-config", str(changed), "--quiet", "--json", str(out), *extra]
+        assert offline.main(argv) == 0
+        runs[name] = yaml.safe_load(out.read_text(encoding="utf-8"))["metrics"]["rms_error_m"]
+    # The design for the plant that runs tracks it better than the paper's design.
+    assert runs["designed"] < runs["nominal"]
+    code = offline.main(["--duration", "1", "--quiet", "--design-from", str(tmp_path / "missing.yaml")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "missing.yaml" in err
+
+
+def test_replay_design_from_a_missing_file_is_one_line(
+    tmp_path: Path, short_run: RunArrays, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = write_bag(tmp_path / "bag", short_run)
+    code, _, err = _eh_bag(["replay", str(bag), "--design-from", str(tmp_path / "nope.yaml")], capsys)
+    assert code == 2
+    assert "nope.yaml: no such plant file (--design-from)" in err
