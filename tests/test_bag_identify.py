@@ -318,6 +318,7 @@ def _bad(data: RunArrays, **changes: Any) -> RunArrays:
         ("too short", "too short: 0.999 s"),
         ("saturated", "servovalve command saturated at |u| = 0.02 in 100 %"),
         ("zero command", "servovalve command is 0 throughout"),
+        ("no motion", "the piston hardly moves: "),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(
@@ -332,6 +333,8 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(
     elif case == "too short":
         keep = data.t < 1.0
         data = RunArrays(*(getattr(data, c)[keep] for c in ("t", "x1", "x2", "x3", "x4", "u")))
+    elif case == "no motion":
+        data = offline_run(changed_config(), "hold")
     elif case == "saturated":
         data = _bad(data, u=np.where(np.arange(data.t.size) % 2 == 0, 0.02, -0.02))
     else:

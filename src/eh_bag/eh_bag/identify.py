@@ -31,8 +31,9 @@ It is fitted in three independent parts, each with
 
 Both equation-error fits are two-stage least squares with instruments
 lagged by :data:`INSTRUMENT_LAG` samples (:func:`_solve`): with sensor
-noise, plain least squares is biased (measured at the 'rig' sensor
-figures: m -45 %, alpha and gamma -67 %; 2SLS: within 1 %). Choices and
+noise, plain least squares is biased (measured on a 20 s Chen run with the
+'rig' sensors, ``python -m eh_bringup.bench identify``: m -38 %, alpha and
+gamma -13 %; two-stage: -0.5 %). Choices and
 their measured effect: docs/identification.md. A simulation-error fit of
 the mechanics and pressure would integrate the plant 20 000 periods per
 Jacobian column and, open-loop, drifts (the valve integrates into
@@ -89,9 +90,10 @@ LOAD_FREQUENCY_RANGE = (0.5, 200.0)
 
 @dataclass(frozen=True)
 class RunArrays:
-    """A run on the controller's ticks: the state samples at t_k and the command u_k held to t_k+1.
+    """A run on an even grid of the controller's ticks: samples at t_k, the command u_k held to t_k+1.
 
-    ``x5`` (spool velocity) may be all NaN: it is not used by the fit.
+    A missing tick is a NaN row (the fits leave out what touches it). The spool velocity is not
+    used: the valve fits need only x4.
     """
 
     t: FloatArray
@@ -549,7 +551,8 @@ def fit_pressure(
 
     Two-stage least squares with lagged instruments: alpha x2 and gamma sqrt(.) x4 nearly cancel
     (the flow sets the velocity), x3' is their small difference, so sensor noise in x2 and x4 biased
-    the plain least squares by -67 % at the 'rig' sensor figures (measured), the 2SLS by <2 %.
+    the plain least squares by -13 % with the 'rig' sensors (bench identify, 20 s Chen run), the
+    two-stage fit by -0.6 %.
     The periods in the stick band are left out here too: the friction's 0.1 ms switching there
     puts content into x2 and x3 that 1 kHz samples cannot integrate (measured with the true
     parameters: residual 1.5e6 Pa/s RMS with them, 1.3e5 Pa/s without).
@@ -1010,7 +1013,12 @@ def identify_bag(
     """``eh-bag identify``: read, identify, then (only when all of that worked) write the files."""
     base = load_base(base_path)
     data = arrays_from_bag(bag, progress)
-    result = identify_arrays(data, base)
+    try:
+        result = identify_arrays(data, base)
+    except BagError as err:
+        raise BagError(f"{bag}: {err}") from None
+    except (np.linalg.LinAlgError, ValueError) as err:
+        raise BagError(f"{bag}: the fit failed ({' '.join(str(err).split())})") from None
     if out is not None:
         write_plant_yaml(result, base, out, str(bag))
     if plot is not None:
