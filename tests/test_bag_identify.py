@@ -223,7 +223,8 @@ def _joint(
         ),
         name=[name],
         position=np.asarray([] if effort is not None else [position], dtype=np.float64),
-        velocity=np.asarray([] if velocity is None else [velocity], dtype=np.float64),
+        # A NaN velocity is published as none (a rig without a velocity sensor).
+        velocity=np.asarray([] if velocity is None or np.isnan(velocity) else [velocity], dtype=np.float64),
         effort=np.asarray([] if effort is None else [effort], dtype=np.float64),
     )
     return bytes(TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
@@ -302,6 +303,23 @@ def test_identify_cli_json(tmp_path: Path, short_run: RunArrays, capsys: pytest.
     document = yaml.safe_load(text)
     assert document["estimates"]["gamma"]["value"] == pytest.approx(7.28e8 * 1.1, rel=0.01)
     assert document["estimates"]["gamma"]["ci95"] > 0.0
+
+
+def test_identify_a_bag_without_piston_velocity(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """No velocity sensor (rig sensors otherwise): x2 is differentiated from x1, and the run says so."""
+    data = offline_run(changed_config(), "chen", sensors="rig")
+    bag = write_bag(tmp_path / "bag", _bad(data, x2=np.full(data.t.size, np.nan)))
+    result = identify_bag(bag, progress=False)
+    assert any("no piston velocity recorded" in w for w in result.warnings)
+    expected = truth(changed_config())
+    for name, tol in (
+        ("m", 0.03),
+        ("alpha", 0.03),
+        ("gamma", 0.03),
+        ("coulomb_friction", 0.05),
+        ("an", 0.02),
+    ):
+        assert result.estimates[name].value == pytest.approx(expected[name], rel=tol), name
 
 
 def _bad(data: RunArrays, **changes: Any) -> RunArrays:
