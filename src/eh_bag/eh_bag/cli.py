@@ -121,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Estimate the parameters of the paper's model (m, ks, bd, alpha, beta, gamma, the servovalve "
             "Ka, tau and an, bn, cn, the friction levels of eq. (46) and the load M(t)) from the sensor "
-            "topics and the commands of a bag, by least squares on the model's equations, with 95 %% "
+            "topics and the commands of a bag, by least squares on the model's equations, with 95 % "
             "intervals; warns about each parameter the run does not excite (it keeps the base value). "
             "Piston area, supply pressure and the stick band come from the base plant file. "
             "See docs/identification.md."
