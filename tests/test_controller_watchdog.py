@@ -1,5 +1,9 @@
 """The controller node's stale recheck, on a real rclpy node in this process, fed through its callbacks.
 
+Staleness in real time goes by arrival time on the steady clock, so the
+test replaces the node's steady clock (``eh_controller.node.steady_now``)
+by one it sets; the samples carry ROS-time stamps.
+
 A sample that has just turned stale is confirmed at the next check before
 the safe command (``stale_recheck``): the first stale tick publishes
 nothing and holds, fresh data by the next check clears it without a fault,
@@ -10,6 +14,7 @@ simulator killed, restarted) is in tests/test_ros_realtime.py.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -19,7 +24,6 @@ from rclpy.serialization import serialize_message
 
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
-from eh_msgs_py.executors import steady_now
 from eh_msgs_py.samples import ReferenceSample
 
 pytestmark = pytest.mark.ros
@@ -27,16 +31,33 @@ pytestmark = pytest.mark.ros
 STALE = 0.01
 
 
+class FakeSteady:
+    """A steady clock the test sets [s]."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
 @pytest.fixture
-def node(ros_domain: int) -> Iterator[Any]:
+def clock(monkeypatch: pytest.MonkeyPatch) -> FakeSteady:
+    import eh_controller.node
+
+    fake = FakeSteady()
+    monkeypatch.setattr(eh_controller.node, "steady_now", fake)
+    return fake
+
+
+@pytest.fixture
+def node(ros_domain: int, clock: FakeSteady) -> Iterator[Any]:
     import rclpy
     import rclpy.utilities
 
     from eh_controller.node import ControllerNode
 
     args = ["--ros-args", "-p", "mode:=realtime", "-p", f"stale_timeout_s:={STALE}"]
-    # Samples stamped up to 10 s ahead are accepted, so the test sets the time of every check.
-    args += ["-p", "max_stamp_lead_s:=10.0", "-p", "max_stamp_age_s:=100.0"]
     rclpy.init(args=args, domain_id=ros_domain)
     controller = ControllerNode()
     try:
@@ -46,8 +67,11 @@ def node(ros_domain: int) -> Iterator[Any]:
         rclpy.utilities.try_shutdown()
 
 
-def _feed(node: Any, stamp: float) -> None:
-    """One complete sample (piston, pressure, spool, reference) stamped ``stamp``, as raw CDR bytes."""
+def _feed(node: Any, clock: FakeSteady, at: float) -> None:
+    """One complete sample (piston, pressure, spool, reference) arriving at steady time ``at``, stamped
+    with the ROS time (the system clock), as raw CDR bytes."""
+    clock.now = at
+    stamp = time.time()
     node._on_reference(serialize_message(conv.reference_msg(ReferenceSample(stamp, 0.0, 0.0, 0.0, 0.0, 0.0))))
     node._on_piston(serialize_message(conv.piston_msg(conv.PistonSample(stamp, 0.0, 0.0))))
     node._on_pressure(serialize_message(conv.load_pressure_msg(conv.PressureSample(stamp, 1.0e5))))
@@ -57,9 +81,9 @@ def _feed(node: Any, stamp: float) -> None:
 def _status(node: Any, monkeypatch: pytest.MonkeyPatch) -> diag.StatusReport:
     """The controller's status in the /diagnostics message it would publish now."""
     sent: list[Any] = []
-    monkeypatch.setattr(node._pub_diag, "publish", sent.append)
-    node.publish_diagnostics()
-    monkeypatch.undo()
+    with monkeypatch.context() as patch:
+        patch.setattr(node._pub_diag, "publish", sent.append)
+        node.publish_diagnostics()
     (status,) = diag.parse_diagnostics(sent[-1])
     return status
 
@@ -77,23 +101,25 @@ def _counts(node: Any, monkeypatch: pytest.MonkeyPatch) -> tuple[str, int, int, 
 
 
 def test_a_stale_sample_is_confirmed_once_before_the_safe_command(
-    node: Any, monkeypatch: pytest.MonkeyPatch
+    node: Any, clock: FakeSteady, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    t0 = steady_now() + 1.0
-    _feed(node, t0)
+    t0 = clock.now
+    _feed(node, clock, t0)
+    stamp0 = node._piston.stamp
     node.control_step(t0 + 0.0005)
     assert _counts(node, monkeypatch) == ("running", 0, 0, 0, 0)
 
     # Stale at this check: held for one more check, nothing published, no fault.
     node.control_step(t0 + STALE + 0.001)
     assert _counts(node, monkeypatch) == ("running", 0, 0, 1, 0)
-    assert node._last_command.stamp == pytest.approx(t0)
+    assert node._last_command.stamp == stamp0
 
     # The fresh sample was waiting behind that tick: the next check finds it and carries on.
-    _feed(node, t0 + STALE + 0.0005)
+    _feed(node, clock, t0 + STALE + 0.0005)
     node.control_step(t0 + STALE + 0.002)
     assert _counts(node, monkeypatch) == ("running", 0, 0, 1, 1)
-    assert node._last_command.stamp == pytest.approx(t0 + STALE + 0.0005)
+    # The command carries its measurement's (ROS-time) stamp.
+    assert node._last_command.stamp == node._piston.stamp > stamp0
 
     # Still stale at the next check too: the safe command, ERROR, one fault.
     t1 = t0 + STALE + 0.0005
@@ -105,12 +131,12 @@ def test_a_stale_sample_is_confirmed_once_before_the_safe_command(
 
 
 def test_without_the_recheck_the_first_stale_check_is_a_fault(
-    node: Any, monkeypatch: pytest.MonkeyPatch
+    node: Any, clock: FakeSteady, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     result = node.set_parameters([Parameter("stale_recheck", Parameter.Type.BOOL, False)])
     assert result[0].successful
-    t0 = steady_now() + 1.0
-    _feed(node, t0)
+    t0 = clock.now
+    _feed(node, clock, t0)
     node.control_step(t0 + 0.0005)
     node.control_step(t0 + STALE + 0.001)
     assert _counts(node, monkeypatch) == ("fault", 1, 1, 0, 0)

@@ -156,8 +156,7 @@ def test_bad_messages_and_invalid_parameters_are_rejected(
     pressure = ros_probe.publisher(FluidPressure, topics.LOAD_PRESSURE.resolve(), CONTROL_QOS)
     start = time.monotonic()
     for k in range(40):
-        stamp = ros_probe.node.get_clock().now().to_msg()
-        stamp.sec, stamp.nanosec = divmod(time.monotonic_ns(), 1_000_000_000)
+        stamp = ros_probe.node.get_clock().now().to_msg()  # ROS time, as a driver stamps
         cases = [
             JointState(name=["piston"], position=[math.nan], velocity=[0.0]),
             JointState(name=["rod"], position=[0.0], velocity=[0.0]),
@@ -197,7 +196,7 @@ def _drive(
     """Act as a hardware driver at about 200 Hz: the three sensor topics, the spool stamped with an offset."""
     end = time.monotonic() + seconds
     while time.monotonic() < end:
-        now_ns = time.monotonic_ns()
+        now_ns = time.time_ns()  # ROS time (the system clock), as a driver stamps
         msgs = [
             JointState(name=["piston"], position=[0.0], velocity=[0.0]),
             FluidPressure(fluid_pressure=0.0),

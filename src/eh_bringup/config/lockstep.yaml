@@ -51,8 +51,8 @@ controller_node:
     stale_timeout_s: 0.01            # [s] watchdog: 10 control periods (3-5 on a dedicated machine)
     reset_after_s: 0.2               # [s] longer faults reset the law; shorter ones resume with it held
     recovery_ticks: 20               # good ticks before re-engaging after a long fault
-    max_stamp_lead_s: 0.002          # [s]
-    max_stamp_age_s: 1.0             # [s]
+    max_stamp_lead_s: 60.0           # [s] absurd stamps only (staleness: arrival time)
+    max_stamp_age_s: 60.0            # [s] absurd stamps only (staleness: arrival time)
     diagnostics_period_s: 0.1        # [s]
     executor: events
     gc_mode: freeze

@@ -39,8 +39,8 @@ controller_node:
     reset_after_s: 0.2               # [s] longer faults reset the law; shorter ones resume with it held
     recovery_ticks: 20               # good ticks before re-engaging after a long fault
     align_reference: true            # evaluate the reference at the measurement's stamp (Taylor shift)
-    max_stamp_lead_s: 0.002          # [s]
-    max_stamp_age_s: 1.0             # [s]
+    max_stamp_lead_s: 60.0           # [s] absurd stamps only (staleness: arrival time)
+    max_stamp_age_s: 60.0            # [s] absurd stamps only (staleness: arrival time)
     diagnostics_period_s: 0.1        # [s]
     timing: sensor                   # a step on each new sensor sample, the 1 kHz timer as fallback (make bench)
     busy_tail_s: 0.0002              # [s] timing loop: busy wait before each deadline

@@ -156,7 +156,8 @@ def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) 
                     boundary += period_ns
                 stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
             piston, pressure, spool = sim.cycle_read()
-            ref = reference.cycle(boundary * 1e-9, piston)
+            # boundary: the steady-clock deadline; the sample's stamp (ROS time) is stamp_ns().
+            ref = reference.cycle(int(sim.stamp_ns()) * 1e-9, piston)
             commands.clear()
             controller.cycle_input(ref, piston, pressure, spool)
             u = commands[-1].u if commands else None

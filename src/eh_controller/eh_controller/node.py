@@ -28,10 +28,24 @@ what calls it depends on the mode:
   a dedicated deadline loop (message handling until ``busy_tail_s`` before
   the deadline, then a busy wait), see :func:`run_deadline_loop`.
 
+Time: stamps are ROS time (the node's clock: the system clock in real time,
+the simulator's /clock in lockstep). A real-time command carries its
+measurement's stamp; the stamps only align the reference with the sensors
+(:meth:`ReferenceSample.at`). Staleness in real time is judged on the
+steady clock from each input's ARRIVAL time, so a step of the system clock
+(here or at a driver) neither trips the watchdog nor hides a stalled input
+behind stamps that look fresh; the stamp window (``max_stamp_lead_s``,
+``max_stamp_age_s`` around the local ROS time) only rejects absurd stamps
+(zero, the monotonic clock, another epoch), and /diagnostics reports
+``stamp_offset_s`` (the newest joint_states stamp minus the local ROS time
+at its arrival: transport delay plus any clock offset). In lockstep the
+watchdog checks the sample stamps against the step's sim time.
+
 Watchdog: :class:`eh_controller.core.watchdog.Watchdog`, a pure state
 machine (its module docstring has the states and the reasons). Every tick
-the node gives it the four inputs' stamps and the inputs whose last message
-was rejected, and acts on its decision: step the law (after a reset when a
+the node gives it the four inputs' times (arrival on the steady clock in
+real time, stamps in lockstep) and the inputs whose last message was
+rejected, and acts on its decision: step the law (after a reset when a
 long fault has ended), publish the safe command (u = 0, spool centred) with
 the law's integrators held, or, in real time, publish nothing for one check
 while a sample that has just turned stale is confirmed (``stale_recheck``;
@@ -83,6 +97,7 @@ from eh_msgs_py.executors import (
     SHUTDOWN,
     apply_process_tuning,
     make_executor,
+    ros_now,
     set_cpu_affinity,
     spin_until,
     start_node,
@@ -90,7 +105,7 @@ from eh_msgs_py.executors import (
     steady_now,
 )
 from eh_msgs_py.params import ParameterError
-from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.validation import (
     ParamSpecs,
@@ -104,12 +119,19 @@ from eh_msgs_py.validation import (
 
 TIMINGS = ("timer", "loop", "sensor")
 LOG_COLUMNS = ("t", "stamp", "r", "x1", "x2", "x3", "x4", "u", "ok")
-"""Per tick: tick time t and the joint_states stamp [s] (their difference is the data's age), r (at the
-stamp in real time), the measurement, the command and whether the law produced it."""
+"""Per tick: tick time t [s] (steady clock in real time, sim time in lockstep) and the joint_states stamp
+[s] (ROS time), r (at the stamp in real time), the measurement, the command and whether the law produced
+it."""
 """Columns of the per-tick CSV log (``log_path``): time [s], r [m], x1..x4 (SI), u [-], ok (1/0)."""
 
+KEY_STAMP_OFFSET = "stamp_offset_s"
+"""/diagnostics (real time): newest joint_states stamp minus the local ROS time at its arrival [s]."""
 _INPUTS = ("joint_states", "load_pressure", "spool", "reference")
 _REFERENCE_BUFFER = 128
+_MAX_ALIGN_S = 0.1
+"""Real time: the largest stamp difference over which the reference is moved to the measurement's
+stamp; beyond it (a clock step between the reference's and the driver's stamps) it is used as sampled."""
+_MAX_ALIGN_NS = round(_MAX_ALIGN_S * 1e9)
 """Lockstep: how many reference samples (by stamp) are kept for steps still to come."""
 
 
@@ -192,7 +214,9 @@ class ControllerNode(Node):
         # Lockstep: references by stamp [ns], the newest few (they may arrive before their step).
         self._references: dict[int, ReferenceSample] = {}
         self._invalid: dict[str, conv.Rejection] = {}
+        # Steady-clock arrival time [s] of each input's newest accepted message (0: none yet).
         self._arrival = dict.fromkeys(_INPUTS, 0.0)
+        self._stamp_offset = math.nan
         self.inputs_handled = 0
         """Input messages taken so far (the deadline loop polls again at once while this grows)."""
         self._rejections = RejectionCounter()
@@ -210,15 +234,17 @@ class ControllerNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
         # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).
+        # Sensors best effort in real time (a SensorDataQoS driver matches too), reliable in lockstep.
+        sensor_qos = sensor_subscription_qos(self.mode)
         subscriptions = (
-            (JointState, topics.JOINT_STATES, self._on_piston),
-            (FluidPressure, topics.LOAD_PRESSURE, self._on_pressure),
-            (JointState, topics.SPOOL, self._on_spool),
-            (JointState, topics.REFERENCE, self._on_reference),
+            (JointState, topics.JOINT_STATES, self._on_piston, sensor_qos),
+            (FluidPressure, topics.LOAD_PRESSURE, self._on_pressure, sensor_qos),
+            (JointState, topics.SPOOL, self._on_spool, sensor_qos),
+            (JointState, topics.REFERENCE, self._on_reference, CONTROL_QOS),
         )
         # In the container's cycle the inputs come from the loop (cycle_input), not from DDS.
-        for msg_type, topic, callback in () if cycle else subscriptions:
-            self.create_subscription(msg_type, topic.resolve(ns), callback, CONTROL_QOS, raw=True)
+        for msg_type, topic, callback, qos in () if cycle else subscriptions:
+            self.create_subscription(msg_type, topic.resolve(ns), callback, qos, raw=True)
         clock = steady_clock()
         self._diagnostics_period = float(p["diagnostics_period_s"])
         self._next_diagnostics = 0.0
@@ -291,14 +317,22 @@ class ControllerNode(Node):
                 ),
             ),
             "max_stamp_lead_s": (
-                0.002,
+                60.0,
                 descriptor(
-                    "reject samples stamped further ahead of the clock than this [s]", low=0.0, high=10.0
+                    "realtime: reject samples stamped further ahead of the local ROS time than this: "
+                    "absurd stamps only; staleness goes by arrival time [s]",
+                    low=0.0,
+                    high=1e6,
                 ),
             ),
             "max_stamp_age_s": (
-                1.0,
-                descriptor("reject samples stamped further in the past than this [s]", low=1e-3, high=1e6),
+                60.0,
+                descriptor(
+                    "realtime: reject samples stamped further behind the local ROS time than this: "
+                    "absurd stamps only; staleness goes by arrival time [s]",
+                    low=1e-3,
+                    high=1e6,
+                ),
             ),
             "diagnostics_period_s": (
                 0.1,
@@ -417,7 +451,7 @@ class ControllerNode(Node):
         # In lockstep the sim time is whatever the simulator says; only real time has a clock to check.
         if self.mode == "lockstep":
             return None
-        return conv.StampWindow(steady_now(), self._max_age, self._max_lead)
+        return conv.StampWindow(ros_now(self), self._max_age, self._max_lead)
 
     def _accept(self, topic: str, parsed: Any) -> bool:
         self.inputs_handled += 1
@@ -427,16 +461,19 @@ class ControllerNode(Node):
             self.get_logger().warning(f"{topic} rejected: {parsed}", throttle_duration_sec=1.0)
             return False
         self._invalid.pop(topic, None)
-        self._arrival[topic] = time.monotonic()
+        self._arrival[topic] = steady_now()
         if topic != "reference":
             self._sensor_arrivals += 1
         return True
 
     def _on_piston(self, raw: bytes) -> None:
-        parsed = conv.parse_piston(raw, self._limits, self._window())
+        window = self._window()
+        parsed = conv.parse_piston(raw, self._limits, window)
         if self._accept("joint_states", parsed):
             assert isinstance(parsed, conv.PistonSample)
             self._piston = parsed
+            if window is not None:
+                self._stamp_offset = parsed.stamp - window.now
             self._try_step(repeat_of=_stamp_ns(parsed.stamp))
 
     def _on_pressure(self, raw: bytes) -> None:
@@ -508,16 +545,18 @@ class ControllerNode(Node):
         than from a free-running tick, whose phase to the sensor stream is left to chance).
         """
         t_ns = self._complete_stamp()
-        if t_ns is None or t_ns <= self._answered_ns:
+        # Answered already, or older (out of order); a stamp more than _MAX_ALIGN_S back is a step
+        # of the driver's clock, and answered.
+        if t_ns is None or self._answered_ns - _MAX_ALIGN_NS < t_ns <= self._answered_ns:
             return
         self._answered_ns = t_ns
-        self._last_sensor_step = time.monotonic()
+        self._last_sensor_step = steady_now()
         self._sensor_arrivals = 0
         self.control_step(steady_now())
 
     def _sensor_watchdog(self) -> None:
         """timing sensor: the 1 kHz timer steps (watchdog included) only when the sensors fell silent."""
-        if time.monotonic() - self._last_sensor_step <= 1.5 * self.period:
+        if steady_now() - self._last_sensor_step <= 1.5 * self.period:
             return
         now = steady_now()
         self._timer_steps += 1
@@ -538,13 +577,22 @@ class ControllerNode(Node):
         self.control_step(steady_now())
 
     def _stamps(self) -> dict[str, float | None]:
-        """What the watchdog checks: each input's newest stamp [s] (None: none yet)."""
+        """What the watchdog checks (None: no sample yet): in lockstep each input's newest stamp [s]
+        (sim time); in real time its arrival time on the steady clock [s], immune to clock steps."""
         piston, pressure, spool, reference = self._piston, self._pressure, self._spool, self._reference
+        if self.mode == "lockstep":
+            return {
+                "joint_states": None if piston is None else piston.stamp,
+                "load_pressure": None if pressure is None else pressure.stamp,
+                "spool": None if spool is None else spool.stamp,
+                "reference": None if reference is None else reference.stamp,
+            }
+        arrival = self._arrival
         return {
-            "joint_states": None if piston is None else piston.stamp,
-            "load_pressure": None if pressure is None else pressure.stamp,
-            "spool": None if spool is None else spool.stamp,
-            "reference": None if reference is None else reference.stamp,
+            "joint_states": None if piston is None else arrival["joint_states"],
+            "load_pressure": None if pressure is None else arrival["load_pressure"],
+            "spool": None if spool is None else arrival["spool"],
+            "reference": None if reference is None else arrival["reference"],
         }
 
     def _check(self, now: float) -> str:
@@ -566,7 +614,8 @@ class ControllerNode(Node):
             self.get_logger().info(note)
 
     def control_step(self, now: float) -> None:
-        """Compute and publish the command for ``now`` [s] (sim or steady time); never raises on data."""
+        """Compute and publish the command for ``now`` [s] (sim time in lockstep, steady time in real
+        time); never raises on data."""
         with self._lock:
             self._control_step(now)
 
@@ -593,7 +642,9 @@ class ControllerNode(Node):
             # The law's z1 = x1 - r (11) needs r at the instant x1 was measured; in real time the
             # reference ticks on its own, so its newest sample is shifted there. The log always holds
             # the shifted r, so its error is the tracking error whichever the law used.
-            reference = self._reference if self.mode == "lockstep" else self._reference.at(self._piston.stamp)
+            reference = self._reference
+            if self.mode != "lockstep" and abs(self._piston.stamp - reference.stamp) <= _MAX_ALIGN_S:
+                reference = reference.at(self._piston.stamp)
             law_input = (measurement, reference if self._align_reference else self._reference)
         if decision.action is Action.STEP:
             assert law_input is not None
@@ -609,7 +660,11 @@ class ControllerNode(Node):
             self._log_event(decision.event, decision.note)
             if decision.hold:
                 self._law.hold()
-        stamp = now if self.mode == "lockstep" or measurement is None else measurement.stamp
+        if self.mode == "lockstep":
+            stamp = now
+        else:
+            # The command answers its measurement (ROS time); without one it is stamped now.
+            stamp = ros_now(self) if measurement is None else measurement.stamp
         command = Command(stamp, u)
         self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
         if self.command_sink is not None:
@@ -620,7 +675,7 @@ class ControllerNode(Node):
         self.stats.tick(start, done - start)
         newest = max(self._arrival["joint_states"], self._arrival["load_pressure"], self._arrival["spool"])
         if ok and newest > 0.0:
-            self.stats.latency(time.monotonic() - newest)
+            self.stats.latency(steady_now() - newest)
         if self._log_path:
             self._log_row(now, u, ok, measurement, reference)
 
@@ -658,8 +713,8 @@ class ControllerNode(Node):
         if self.mode != "realtime":
             return  # lockstep: the simulator owns time and stops the plant itself
         with self._lock:
-            stamp = self._last_command.stamp if self._last_command is not None else steady_now()
-            command = Command(stamp, SAFE_COMMAND)
+            # Stamped now (ROS time): it answers no measurement, and may come long after the last one.
+            command = Command(ros_now(self), SAFE_COMMAND)
             self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
             self._last_command = command
 
@@ -722,16 +777,17 @@ class ControllerNode(Node):
                 else {}
             ),
             **({diag.KEY_TIMER_STEPS_TOTAL: self._timer_steps} if self.timing == "sensor" else {}),
+            **({KEY_STAMP_OFFSET: self._stamp_offset} if self.mode == "realtime" else {}),
             **self.stats.window(),
             **rejected,
         }
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values
         )
-        if self._last_command is not None:
-            stamp = self._last_command.stamp
+        if self.mode == "realtime":
+            stamp = ros_now(self)  # the report's time
         else:
-            stamp = 0.0 if self.mode == "lockstep" else steady_now()
+            stamp = self._last_command.stamp if self._last_command is not None else 0.0
         self._pub_diag.publish(diag.make_array(stamp, [status]))
 
 

@@ -149,8 +149,18 @@ def steady_clock() -> Clock:
 
 
 def steady_now() -> float:
-    """Steady-clock time [s]; the same base (CLOCK_MONOTONIC) as :func:`steady_clock`."""
+    """Steady-clock time [s]; the same base (CLOCK_MONOTONIC) as :func:`steady_clock`.
+
+    For deadlines, periods and ages only: it is never a message stamp (stamps are ROS time,
+    :func:`ros_now`).
+    """
     return time.monotonic_ns() * 1e-9
+
+
+def ros_now(node: Node) -> float:
+    """The node's ROS time [s] (``node.get_clock().now()``: the system clock, or /clock with
+    ``use_sim_time``): what a stamp carries."""
+    return node.get_clock().now().nanoseconds * 1e-9
 
 
 def make_executor(kind: str) -> Executor:
@@ -256,6 +266,7 @@ __all__ = [
     "install_shutdown_signals",
     "make_executor",
     "parse_cpus",
+    "ros_now",
     "set_cpu_affinity",
     "spin_until",
     "steady_clock",

@@ -6,6 +6,14 @@ gets the newest sample rather than a backlog (the controller only ever uses
 the latest one). /diagnostics follows the ROS default; /clock uses the
 ROS clock QoS (best effort would lose steps in lockstep mode, so it is
 reliable here and the simulator publishes it with the same profile).
+
+Sensor subscriptions in real time (:func:`sensor_subscription_qos`) are
+BEST_EFFORT: a best-effort reader matches both reliable and best-effort
+writers, so a driver that publishes its sensors with SensorDataQoS (best
+effort, as many do) is heard as well as the simulator's reliable
+publishers; a lost sample is simply replaced by the next one (the
+controller uses the newest). Lockstep stays RELIABLE end to end: a lost
+sample would stall or skip a step.
 """
 
 from __future__ import annotations
@@ -25,6 +33,21 @@ CONTROL_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+SENSOR_REALTIME_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=CONTROL_DEPTH,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""Real-time subscriptions to the sensor topics: matches reliable and best-effort (SensorDataQoS) drivers."""
+
+
+def sensor_subscription_qos(mode: str) -> QoSProfile:
+    """QoS of a subscription to the sensor topics (joint_states, load_pressure, spool) in ``mode``:
+    best effort in ``realtime`` (any driver matches), reliable in ``lockstep``."""
+    return SENSOR_REALTIME_QOS if mode == "realtime" else CONTROL_QOS
+
 
 DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

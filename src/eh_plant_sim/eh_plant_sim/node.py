@@ -37,6 +37,14 @@ Before the node is destroyed (end of run or SIGINT) it waits up to
 acknowledge the last samples.
 
 Time is kept in integer nanoseconds so that stamps round-trip exactly.
+Stamps are ROS time: sim time in lockstep (the /clock this node publishes
+before the samples it stamps); in real time the node's clock (the system
+clock), while the period schedule stays on the steady clock: a sample's
+stamp is its steady-clock boundary plus an offset to the ROS time, taken
+at the start and taken again when the two clocks drift more than
+``_RESYNC_NS`` apart (a step of the system clock), so stamps lie within
+0.1 s of ROS time and the schedule never jumps. A command's stamp (its
+measurement's) is mapped back to the period it answers.
 No mathematics here: the plant is :class:`eh_plant_sim.core.SimulationPlant`.
 """
 
@@ -78,6 +86,9 @@ from eh_msgs_py.validation import (
 )
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
 from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
+
+_RESYNC_NS = 100_000_000
+"""Real time: take the stamps' offset to ROS time again beyond this drift [ns] (a system-clock step)."""
 
 
 class PlantSimNode(Node):
@@ -142,6 +153,9 @@ class PlantSimNode(Node):
         self._tick_gap_max_ns = 0
         self._wall_start = time.monotonic()
         self._start_ns = 0
+        # Real time: ROS time minus steady time [ns] for the stamps (0 in lockstep: sim time).
+        self._offset_ns = 0
+        self._resyncs = 0
 
         ns = self._ns
         out_qos = CONTROL_QOS
@@ -177,8 +191,10 @@ class PlantSimNode(Node):
             )
             self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
         else:
-            # Plant time stays 0-based (the load M(t) starts at 0); stamps are steady-clock.
+            # Plant time stays 0-based (the load M(t) starts at 0); the schedule is steady-clock,
+            # the stamps ROS time (stamp_ns).
             self._start_ns = time.monotonic_ns()
+            self._offset_ns = self.get_clock().now().nanoseconds - self._start_ns
             if not cycle:
                 self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
         affinity = set_cpu_affinity(p["cpus"])
@@ -249,10 +265,29 @@ class PlantSimNode(Node):
     # --- publishing ---------------------------------------------------------------------------
 
     def _now_ns(self) -> int:
+        """The current period boundary on the schedule's clock (sim time, or steady in real time)."""
         return self._start_ns + self._steps * self._period_ns
 
+    def stamp_ns(self) -> int:
+        """ROS-time stamp [ns] of the current period boundary (sim time in lockstep)."""
+        return self._now_ns() + self._offset_ns
+
+    def _resync_stamps(self) -> None:
+        """Real time: take the steady-to-ROS offset again when the clocks moved apart (a clock step)."""
+        drift = self.get_clock().now().nanoseconds - time.monotonic_ns() - self._offset_ns
+        if abs(drift) > _RESYNC_NS:
+            self._offset_ns += drift
+            self._resyncs += 1
+
+    def _schedule_ns(self, stamp: float) -> int:
+        """The period boundary (schedule clock) a real-time command's ``stamp`` [s] answers."""
+        k = round((round(stamp * 1e9) - self._offset_ns - self._start_ns) / self._period_ns)
+        return self._start_ns + k * self._period_ns
+
     def _publish_sample(self) -> tuple[JointState, FluidPressure, JointState]:
-        stamp = self._now_ns() * 1e-9
+        if self.mode == "realtime":
+            self._resync_stamps()
+        stamp = self.stamp_ns() * 1e-9
         x1, x2, x3, x4, x5 = self._plant.state.tolist()
         # One reading per step (a re-sent sample repeats it), the same as eh-sim's loop.
         m1, m2, m3, m4 = self._sensors.read(self._steps, x1, x2, x3, x4)
@@ -285,16 +320,16 @@ class PlantSimNode(Node):
         if isinstance(parsed, conv.Rejection):
             self._rejections.add("servovalve_command", parsed)
             self.get_logger().warning(f"command rejected: {parsed}", throttle_duration_sec=1.0)
-            if self.mode == "lockstep" and self._stamp_ns(raw) == self._now_ns():
+            if self.mode == "lockstep" and self._stamp_ns(raw) == self.stamp_ns():
                 # The step must not stall on a bad command: advance with the valve centred.
                 self._advance_lockstep(0.0)
             return
         if self.mode == "realtime":
             self._u = parsed.u
-            self._u_stamp_ns = round(parsed.stamp * 1e9)
+            self._u_stamp_ns = self._schedule_ns(parsed.stamp)
             self._last_command_wall = time.monotonic()
             return
-        if round(parsed.stamp * 1e9) != self._now_ns():
+        if round(parsed.stamp * 1e9) != self.stamp_ns():
             self._stale_commands += 1
             return
         self._advance_lockstep(parsed.u)
@@ -393,7 +428,8 @@ class PlantSimNode(Node):
         return self._plant.substeps
 
     def now_ns(self) -> int:
-        """Stamp [ns] of the current period boundary (sim time, or steady time in real time)."""
+        """The current period boundary [ns] on the schedule's clock (sim time, or steady time in real
+        time: a deadline, not a stamp; the stamp is :meth:`stamp_ns`)."""
         return self._now_ns()
 
     def cycle_read(self) -> tuple[JointState, FluidPressure, JointState]:
@@ -451,6 +487,7 @@ class PlantSimNode(Node):
             diag.KEY_LAST_CENTRED: self._last_centred_s,
             diag.KEY_LAST_COMMAND: self._last_command_wall,
             diag.KEY_TICK_GAP_MAX: self._tick_gap_max_ns * 1e-9,
+            **({"stamp_resyncs_total": self._resyncs} if self.mode == "realtime" else {}),
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),
             **values,
@@ -465,7 +502,7 @@ class PlantSimNode(Node):
             status_values,
             hardware_id=diag.PLANT_HARDWARE_ID,
         )
-        self._pub_diag.publish(diag.make_array(self._now_ns() * 1e-9, [status]))
+        self._pub_diag.publish(diag.make_array(self.stamp_ns() * 1e-9, [status]))
 
 
 def main(args: list[str] | None = None) -> None:

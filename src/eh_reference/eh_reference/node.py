@@ -27,7 +27,8 @@ engages from, and in lockstep mode to ``/clock``.
   the node stops listening to ``joint_states`` (lockstep never re-engages).
   After
   ``startup_timeout_s`` the node gives up with an error (exit status 1).
-- ``realtime``: a 1 kHz steady-clock timer samples ref(now).
+- ``realtime``: a 1 kHz steady-clock timer samples ref(now), ``now`` and the
+  stamp being the node's ROS time (the system clock).
 - ``cycle`` (constructor argument, set by the container ``eh_bringup.container``
   when the simulator and the controller run in the same process): no
   subscription and no timer; the container's loop calls
@@ -60,14 +61,14 @@ from eh_msgs_py.config import config_file
 from eh_msgs_py.executors import (
     SubscriberGate,
     make_executor,
+    ros_now,
     set_cpu_affinity,
     spin_until,
     start_node,
     steady_clock,
-    steady_now,
 )
 from eh_msgs_py.params import load_yaml, replace
-from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
@@ -123,7 +124,11 @@ class ReferenceNode(Node):
             None
             if cycle
             else self.create_subscription(
-                JointState, topics.JOINT_STATES.resolve(ns), self._on_piston, CONTROL_QOS, raw=True
+                JointState,
+                topics.JOINT_STATES.resolve(ns),
+                self._on_piston,
+                sensor_subscription_qos(self.mode),
+                raw=True,
             )
         )
         clock = steady_clock()
@@ -293,7 +298,7 @@ class ReferenceNode(Node):
     def _on_timer(self) -> None:
         if self._latest_position is None:
             return
-        now = steady_now()
+        now = ros_now(self)  # stamps are ROS time (the timer itself runs on the steady clock)
         if self._pending_engage:
             self._engage(now)
         self._publish(now)
@@ -321,7 +326,7 @@ class ReferenceNode(Node):
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.REFERENCE_TASK), level, message, status_values
         )
-        stamp = self._latest_stamp if self.mode == "lockstep" else steady_now()
+        stamp = self._latest_stamp if self.mode == "lockstep" else ros_now(self)
         self._pub_diag.publish(diag.make_array(stamp, [status]))
 
 
