@@ -116,7 +116,9 @@ def test_launch_names_existing_packages_executables_and_params(args: dict[str, s
             # A container (no name of its own: launch's name would rename every node in it) hosts
             # the nodes its --nodes names, each reading its own section.
             for hosted in [name] if name else _hosted(args):
-                assert "ros__parameters" in sections.get(hosted, {}), f"{path} has no section for {hosted}"
+                # /**/<node>: the section applies in any namespace (the launch file pushes one).
+                section = sections.get(f"/**/{hosted}", {})
+                assert "ros__parameters" in section, f"{path} has no section /**/{hosted}"
             # setup.py installs config/*.yaml into share/<pkg>/config: the file must match that glob.
             assert path.parent.name == "config"
             assert path.suffix == ".yaml"

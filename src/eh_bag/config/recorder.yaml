@@ -2,9 +2,9 @@
 # --params-file recorder.yaml`. Read once at start. The recorder records every contract topic
 # (eh_msgs_py.topics) plus /diagnostics, and /clock when record_clock is true, into a rosbag2 bag
 # folder with MCAP storage. It never overwrites a bag: an existing output folder is an error.
-recorder_node:
+# Topics are recorded under the node's namespace: add `-r __ns:=/eh` (eh-bringup and the launch file do).
+/**/recorder_node:
   ros__parameters:
-    namespace: /eh            # namespace of the contract topics
     output: ""                # bag folder; empty: bags/<YYYYmmdd-HHMMSS> under the working directory
     record_clock: false       # also record /clock (lockstep simulation)
     split_duration_s: 0.0     # [s] start a new part NAME_<n>.mcap after this long; 0: never

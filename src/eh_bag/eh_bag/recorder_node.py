@@ -22,7 +22,8 @@ the bag: it is part of every part's channel and of metadata.yaml.
 
 Parameters (all read once at start):
 
-- ``namespace`` (str, default ``/eh``): namespace of the contract topics.
+The contract topics are recorded under the node's namespace (``--ros-args
+-r __ns:=/eh``, launch ``namespace``; eh-bringup pushes ``/eh``).
 - ``output`` (str, default ``bags/<YYYYmmdd-HHMMSS>``): bag folder; must not
   exist (the recorder never overwrites a bag and exits with an error).
 - ``record_clock`` (bool, default false): also record /clock (lockstep mode).
@@ -133,9 +134,6 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder_node")
         self.declare_parameter(
-            "namespace", contract.DEFAULT_NAMESPACE, _desc("namespace of the contract topics")
-        )
-        self.declare_parameter(
             "output", "", _desc("bag folder to create (default bags/<YYYYmmdd-HHMMSS>); never overwritten")
         )
         self.declare_parameter("record_clock", False, _desc("also record /clock (lockstep simulation)"))
@@ -165,7 +163,8 @@ class Recorder(Node):
             ),
         )
         check_parameter_overrides(self)  # before the bag folder exists
-        namespace = str(self.get_parameter("namespace").value)
+        # The contract topics under the node's own namespace (``__ns``, launch ``namespace``).
+        namespace = self.get_namespace()
         output = str(self.get_parameter("output").value) or default_output()
         options = WriterOptions(
             split_duration_s=float(self.get_parameter("split_duration_s").value),

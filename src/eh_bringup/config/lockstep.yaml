@@ -1,10 +1,11 @@
 # Lockstep preset of the EH loop (ROS 2 params file; `eh-bringup run --mode lockstep` and `make demo`
 # load it). SI units. The simulator owns time: it advances one period when the command for it
 # arrived; deterministic, as fast as the machine allows. Needs plant_sim_node (no hardware).
-plant_sim_node:
+# Sections are `/**/<node name>`: they apply to the node in whatever namespace it runs (eh-bringup
+# and the launch file push /eh; the topics are relative to it).
+/**/plant_sim_node:
   ros__parameters:
     mode: lockstep
-    namespace: /eh
     config_file: ""                  # empty: eh_plant_sim/config/plant.yaml
     duration_s: 0.0                  # [s] stop at this sim time (0: until SIGINT; the bringup sets it)
     resend_period_s: 0.05            # [s] re-send the sample while peers are still discovering
@@ -27,10 +28,9 @@ plant_sim_node:
     load_scale: 1.0
     friction_scale: 1.0
     executor: events
-reference_node:
+/**/reference_node:
   ros__parameters:
     mode: lockstep
-    namespace: /eh
     config_file: ""                  # empty: eh_reference/config/reference.yaml
     kind: ""                         # empty: the file's (chen)
     min_subscribers: 0               # reference subscribers before the first sample (+1 controller in
@@ -40,10 +40,9 @@ reference_node:
     flush_timeout_s: 5.0             # [s]
     diagnostics_period_s: 0.1
     executor: events
-controller_node:
+/**/controller_node:
   ros__parameters:
     mode: lockstep
-    namespace: /eh
     controller_kind: bcsm-hinf
     controller_preset: ""            # empty: the kind's default preset
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
@@ -57,7 +56,6 @@ controller_node:
     executor: events
     gc_mode: freeze
     fifo_priority: 0                 # SCHED_FIFO priority when permitted (0: off)
-recorder_node:
+/**/recorder_node:
   ros__parameters:
-    namespace: /eh
     record_clock: true

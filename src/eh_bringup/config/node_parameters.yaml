@@ -27,7 +27,6 @@ controller_node:
 - max_stamp_age_s
 - max_stamp_lead_s
 - mode
-- namespace
 - poll_period_s
 - recovery_ticks
 - reset_after_s
@@ -45,7 +44,6 @@ reference_node:
 - lookahead_steps
 - min_subscribers
 - mode
-- namespace
 - rate_hz
 - reengage_after_s
 - settle_s
@@ -67,7 +65,6 @@ plant_sim_node:
 - min_subscribers.load_pressure
 - min_subscribers.spool
 - mode
-- namespace
 - publish_piston_velocity
 - publish_spool_velocity
 - resend_period_s
@@ -87,7 +84,6 @@ recorder_node:
 - compression
 - fifo_priority
 - flush_period_s
-- namespace
 - output
 - record_clock
 - split_duration_s

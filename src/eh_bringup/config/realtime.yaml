@@ -1,10 +1,11 @@
 # Real-time preset of the EH loop (ROS 2 params file; eh_bringup/launch/eh_loop.launch.xml and
 # `eh-bringup run --mode realtime` load it). SI units. Steady-clock timers, independent nodes, as
 # with hardware: with a hardware driver instead of plant_sim_node, its section is simply unused.
-plant_sim_node:
+# Sections are `/**/<node name>`: they apply to the node in whatever namespace it runs (eh-bringup
+# and the launch file push /eh; the topics are relative to it).
+/**/plant_sim_node:
   ros__parameters:
     mode: realtime
-    namespace: /eh
     config_file: ""                  # empty: eh_plant_sim/config/plant.yaml
     command_timeout_s: 0.1           # [s] valve centred (u = 0) after this long without command
     diagnostics_period_s: 0.1        # [s]
@@ -15,10 +16,9 @@ plant_sim_node:
     load_scale: 1.0
     friction_scale: 1.0
     executor: events
-reference_node:
+/**/reference_node:
   ros__parameters:
     mode: realtime
-    namespace: /eh
     config_file: ""                  # empty: eh_reference/config/reference.yaml
     kind: ""                         # empty: the file's (chen)
     rate_hz: 1000.0                  # [Hz]
@@ -26,10 +26,9 @@ reference_node:
     diagnostics_period_s: 0.1
     executor: events
     cpus: ""                         # e.g. "0": off the controller's CPU
-controller_node:
+/**/controller_node:
   ros__parameters:
     mode: realtime
-    namespace: /eh
     controller_kind: bcsm-hinf
     controller_preset: realtime      # bcsm-hinf tuned for 0-4 periods of command delay ("tuned": lockstep)
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
@@ -49,7 +48,6 @@ controller_node:
     gc_mode: freeze
     fifo_priority: 0                 # SCHED_FIFO priority if permitted (0: off); try 50 on the rig, see README
     cpus: ""                         # e.g. "1": a CPU of its own (the others elsewhere), see README
-recorder_node:
+/**/recorder_node:
   ros__parameters:
-    namespace: /eh
     record_clock: false

@@ -49,7 +49,7 @@ import numpy as np
 import yaml
 
 from eh_bag.metrics import tracking_metrics
-from eh_bringup.node_parameters import check_run_parameters, declared_parameters
+from eh_bringup.node_parameters import check_run_parameters, declared_parameters, node_of_section
 from eh_bringup.processes import STOP_TIMEOUT_S, ProcessGroup, executable, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
@@ -172,6 +172,9 @@ class RunOptions:
     """ROS domain of the run (None: ``ROS_DOMAIN_ID`` of the environment, else a leased one)."""
     layout: str = "composed"
     """One of LAYOUTS."""
+    namespace: str = topics.DEFAULT_NAMESPACE
+    """Namespace of the loop's topics, pushed on every process (``-r __ns:=``); several loops in one
+    ROS domain run side by side in namespaces of their own (/clock and /diagnostics stay global)."""
 
 
 @dataclass
@@ -197,7 +200,8 @@ def _timestamp() -> str:
 
 
 def load_params_file(path: Path) -> dict[str, dict[str, Any]]:
-    """The sections of a ROS params file as {node: parameters}; ParameterError naming the file."""
+    """The sections of a ROS params file as {node: parameters} (``/**/controller_node`` and
+    ``/eh/controller_node`` read as ``controller_node``, ``/**`` kept); ParameterError naming the file."""
     try:
         loaded = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
     except OSError as err:
@@ -211,7 +215,7 @@ def load_params_file(path: Path) -> dict[str, dict[str, Any]]:
         values = section.get("ros__parameters") if isinstance(section, dict) else None
         if not isinstance(values, dict):
             raise ParameterError(f"{path}: section {name!r} has no ros__parameters mapping")
-        sections[str(name)] = dict(values)
+        sections.setdefault(node_of_section(str(name)), {}).update(values)
     return sections
 
 
@@ -370,7 +374,8 @@ def run_stack(options: RunOptions) -> RunResult:
         # The process that owns time: its exit ends a lockstep run.
         timekeeper = next((p.name for p in processes if SIMULATOR in p.nodes), None)
         for proc in processes:
-            group.start(proc.name, ros_argv(proc.executable, [params_path], args=proc.args))
+            argv = ros_argv(proc.executable, [params_path], args=proc.args, namespace=options.namespace)
+            group.start(proc.name, argv)
         if options.mode == "realtime":
             # Wall time counts from the first tick with good data (start-up and imports excluded).
             start_limit = time.monotonic() + STARTUP_TIMEOUT_S
@@ -595,6 +600,11 @@ def build_parser() -> argparse.ArgumentParser:
             "a fixed read-update-write order each period; processes: every node a process of its own",
         )
         p.add_argument(
+            "--namespace",
+            default=topics.DEFAULT_NAMESPACE,
+            help=f"namespace of the loop's topics, pushed on every node (default {topics.DEFAULT_NAMESPACE})",
+        )
+        p.add_argument(
             "--param",
             action="append",
             default=[],
@@ -652,6 +662,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         bag_dir=args.bag,
         progress=not args.quiet,
         layout=args.layout,
+        namespace=args.namespace,
     )
     try:
         check_params(options)  # before anything starts (run_stack checks again, for its other callers)

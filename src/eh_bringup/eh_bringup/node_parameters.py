@@ -53,7 +53,9 @@ def declared_parameters() -> dict[str, frozenset[str]]:
     known = {str(node): set(map(str, names)) for node, names in schema.items()}
     for preset in PRESETS:
         for node, section in (yaml.safe_load(config_file("eh_bringup", preset).read_text()) or {}).items():
-            known.setdefault(str(node), set()).update(flatten(section.get("ros__parameters", {})))
+            known.setdefault(node_of_section(str(node)), set()).update(
+                flatten(section.get("ros__parameters", {}))
+            )
     return {node: frozenset(names) for node, names in known.items()}
 
 

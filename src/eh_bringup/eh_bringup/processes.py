@@ -33,6 +33,7 @@ from typing import IO, Any
 import yaml
 
 from eh_msgs_py.executors import PARENT_PID_ENV
+from eh_msgs_py.topics import DEFAULT_NAMESPACE
 
 STOP_TIMEOUT_S = 10.0
 """Bounded wait after SIGINT before SIGKILL [s]."""
@@ -49,9 +50,15 @@ def executable(name: str) -> str:
     return found
 
 
+def params_section(node: str) -> str:
+    """The params-file section of ``node``: ``/**/<node>``, which applies in any namespace (a plain
+    ``<node>`` section would only reach the node in the root namespace); ``/**`` and full names stay."""
+    return node if node.startswith("/") else f"/**/{node}"
+
+
 def write_params_file(path: Path, node_params: Mapping[str, Mapping[str, Any]]) -> Path:
-    """Write ``{node: {ros__parameters: params}}`` as a ROS params file; return ``path``."""
-    data = {node: {"ros__parameters": dict(params)} for node, params in node_params.items()}
+    """Write ``{/**/node: {ros__parameters: params}}`` as a ROS params file; return ``path``."""
+    data = {params_section(node): {"ros__parameters": dict(params)} for node, params in node_params.items()}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     return path
@@ -62,11 +69,13 @@ def ros_argv(
     params_files: Sequence[Path] = (),
     extra: Sequence[str] = (),
     args: Sequence[str] = (),
+    namespace: str | None = DEFAULT_NAMESPACE,
 ) -> list[str]:
-    """Command line of a node: its console script, its own ``args``, then ``--ros-args --params-file F
-    ...`` (``extra``: more ROS arguments)."""
+    """Command line of a node: its console script, its own ``args``, then ``--ros-args -r
+    __ns:=<namespace> --params-file F ...`` (``extra``: more ROS arguments; ``namespace`` None or
+    empty: none pushed). ``__ns`` applies to every node of the process (the container's too)."""
     argv = [executable(executable_name), *args]
-    ros: list[str] = []
+    ros: list[str] = ["-r", f"__ns:={namespace}"] if namespace else []
     for path in params_files:
         ros += ["--params-file", str(path)]
     ros += list(extra)

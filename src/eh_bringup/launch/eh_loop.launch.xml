@@ -6,6 +6,9 @@
     ros2 launch eh_bringup eh_loop.launch.xml mode:=lockstep       # deterministic, as fast as possible
     ros2 launch eh_bringup eh_loop.launch.xml layout:=processes    # every node a process of its own
 
+  Every node runs in the namespace `namespace` (default eh: the topics are /eh/joint_states ...; the
+  params file's sections are /**/<node> so they apply in any namespace), as eh-bringup pushes
+  `-r __ns:=/eh`.
   Parameters come from eh_bringup/config/<mode>.yaml (one ROS params file, a section per node);
   pass params_file:=... to use another. `eh-bringup run` starts the same processes and nodes
   (tests/test_launch_files.py checks it). Lockstep needs the simulator: it owns time.
@@ -14,6 +17,7 @@
   <arg name="mode" default="realtime" description="time mode: realtime or lockstep"/>
   <arg name="use_sim" default="true" description="start the plant simulator (false: a hardware driver publishes the sensors)"/>
   <arg name="record" default="true" description="record every contract topic to a bag under bags/"/>
+  <arg name="namespace" default="eh" description="namespace of the loop's topics (/eh/joint_states ...); the nodes' names are relative, so another namespace runs a second loop beside this one (/clock and /diagnostics stay global)"/>
   <arg name="params_file" default="$(find-pkg-share eh_bringup)/config/$(var mode).yaml" description="ROS params file of the nodes"/>
   <!-- The project's Fast DDS profile (user data over UDP, no shared-memory ports: issue 11); a profile
        file already named in FASTRTPS_DEFAULT_PROFILES_FILE wins. -->
@@ -28,19 +32,19 @@
   <let name="recorder_inside" value="$(eval '$(var composed) and \'$(var mode)\' == \'lockstep\' and \'$(var record)\' == \'true\'')"/>
   <let name="container_nodes" value="$(eval '\',\'.join(kind for kind, on in ((\'recorder\', $(var recorder_inside)), (\'controller\', True), (\'reference\', True), (\'simulator\', \'$(var use_sim)\' == \'true\')) if on)')"/>
 
-  <node pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)" output="screen" if="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)" output="screen" if="$(var composed)">
     <param from="$(var params_file)"/>
   </node>
-  <node pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" if="$(eval '\'$(var record)\' == \'true\' and not $(var recorder_inside)')">
+  <node namespace="$(var namespace)" pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" if="$(eval '\'$(var record)\' == \'true\' and not $(var recorder_inside)')">
     <param from="$(var params_file)"/>
   </node>
-  <node pkg="eh_controller" exec="controller_node" name="controller_node" output="screen" unless="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_controller" exec="controller_node" name="controller_node" output="screen" unless="$(var composed)">
     <param from="$(var params_file)"/>
   </node>
-  <node pkg="eh_reference" exec="reference_node" name="reference_node" output="screen" unless="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_reference" exec="reference_node" name="reference_node" output="screen" unless="$(var composed)">
     <param from="$(var params_file)"/>
   </node>
-  <node pkg="eh_plant_sim" exec="plant_sim_node" name="plant_sim_node" output="screen" if="$(eval '\'$(var use_sim)\' == \'true\' and not $(var composed)')">
+  <node namespace="$(var namespace)" pkg="eh_plant_sim" exec="plant_sim_node" name="plant_sim_node" output="screen" if="$(eval '\'$(var use_sim)\' == \'true\' and not $(var composed)')">
     <param from="$(var params_file)"/>
   </node>
 </launch>

@@ -229,8 +229,8 @@ class ControllerNode(Node):
         self._log = array("d")
         self._command_msg = JointState()
 
-        ns = p["namespace"]
-        self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.resolve(ns), CONTROL_QOS)
+        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
+        self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.name, CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
         # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).
@@ -244,7 +244,7 @@ class ControllerNode(Node):
         )
         # In the container's cycle the inputs come from the loop (cycle_input), not from DDS.
         for msg_type, topic, callback, qos in () if cycle else subscriptions:
-            self.create_subscription(msg_type, topic.resolve(ns), callback, qos, raw=True)
+            self.create_subscription(msg_type, topic.name, callback, qos, raw=True)
         clock = steady_clock()
         self._diagnostics_period = float(p["diagnostics_period_s"])
         self._next_diagnostics = 0.0

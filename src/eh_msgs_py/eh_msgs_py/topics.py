@@ -2,8 +2,12 @@
 
 This module is the single definition of every topic of the stack: nodes,
 the recorder, the bag tools and a hardware driver take names and types from
-here. Names are relative to a namespace (default ``/eh``) except ``/clock``
-and ``/diagnostics``, which are global by ROS convention.
+here. Names are relative (the nodes create them so; the namespace is the
+node's, set by ``--ros-args -r __ns:=/eh``, launch ``namespace`` or
+``PushRosNamespace``; eh-bringup and the launch file push ``/eh``) except
+``/clock`` and ``/diagnostics``, which are global by ROS convention.
+:meth:`Topic.resolve` gives the full name under a namespace, for tools
+outside the nodes (probes, bags).
 
 Message encodings (standard common_interfaces types only):
 
@@ -31,6 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 DEFAULT_NAMESPACE = "/eh"
+"""The namespace eh-bringup and the launch file push (the topics' home: /eh/joint_states ...)."""
 TIME_MODES = ("lockstep", "realtime")
 """The loop's time modes: the simulator owns sim time and steps on each command, or steady-clock timers."""
 CONTROL_RATE_HZ = 1000.0

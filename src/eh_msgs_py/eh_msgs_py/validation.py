@@ -147,11 +147,11 @@ ParamSpecs = dict[str, tuple[Any, ParameterDescriptor]]
 
 
 def node_specs() -> ParamSpecs:
-    """What every loop node declares alike: ``mode``, ``namespace``, ``executor``, ``cpus``."""
+    """What every loop node declares alike: ``mode``, ``executor``, ``cpus`` (the namespace is the
+    node's own, from ``__ns`` or the launch file)."""
     modes = topics.TIME_MODES
     return {
         "mode": (modes[0], descriptor("time mode", choices=modes, read_only=True)),
-        "namespace": (topics.DEFAULT_NAMESPACE, descriptor("namespace of the loop topics", read_only=True)),
         "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
         "cpus": (
             "",

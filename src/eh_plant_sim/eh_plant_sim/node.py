@@ -99,7 +99,6 @@ class PlantSimNode(Node):
         self._cycle = cycle
         p = self._declare()
         self.mode: str = p["mode"]
-        self._ns: str = p["namespace"]
         config = load_simulation_config(p["config_file"] or None)
         config = replace(
             config,
@@ -157,16 +156,16 @@ class PlantSimNode(Node):
         self._offset_ns = 0
         self._resyncs = 0
 
-        ns = self._ns
+        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
         out_qos = CONTROL_QOS
-        self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.resolve(ns), out_qos)
-        self._pub_pressure = self.create_publisher(FluidPressure, topics.LOAD_PRESSURE.resolve(ns), out_qos)
-        self._pub_spool = self.create_publisher(JointState, topics.SPOOL.resolve(ns), out_qos)
+        self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.name, out_qos)
+        self._pub_pressure = self.create_publisher(FluidPressure, topics.LOAD_PRESSURE.name, out_qos)
+        self._pub_spool = self.create_publisher(JointState, topics.SPOOL.name, out_qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         if not cycle:
             # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
             self.create_subscription(
-                JointState, topics.SERVOVALVE_COMMAND.resolve(ns), self._on_command, CONTROL_QOS, raw=True
+                JointState, topics.SERVOVALVE_COMMAND.name, self._on_command, CONTROL_QOS, raw=True
             )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)

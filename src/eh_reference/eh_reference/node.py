@@ -116,8 +116,8 @@ class ReferenceNode(Node):
         self.failed = False
         self._flush_timeout = float(p["flush_timeout_s"])
 
-        ns = p["namespace"]
-        self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
+        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
+        self._pub = self.create_publisher(JointState, topics.REFERENCE.name, CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
         self._sub_piston = (
@@ -125,7 +125,7 @@ class ReferenceNode(Node):
             if cycle
             else self.create_subscription(
                 JointState,
-                topics.JOINT_STATES.resolve(ns),
+                topics.JOINT_STATES.name,
                 self._on_piston,
                 sensor_subscription_qos(self.mode),
                 raw=True,

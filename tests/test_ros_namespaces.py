@@ -1,0 +1,71 @@
+"""Relative topic names under the standard ``__ns`` (issue 14, item 5): two loops, one ROS domain.
+
+Two ``eh-bringup run --mode realtime --namespace /loop_X`` runs at the same
+time in one domain: each records its own topics under its namespace, and
+every command of a loop answers a sample of its own simulator (the two
+simulators' stamp grids differ in phase, so a controller that heard the
+other loop's sensors would stamp commands with the other grid).
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eh_bag.bagread import load_run
+from eh_bringup.processes import executable
+from eh_msgs_py import topics
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+NAMESPACES = ("/loop_a", "/loop_b")
+
+
+def test_two_loops_in_two_namespaces_run_side_by_side(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    procs = {}
+    for ns in NAMESPACES:
+        name = ns.strip("/")
+        argv = [executable("eh-bringup"), "run", "--mode", "realtime", "--duration", "3", "--quiet"]
+        argv += ["--namespace", ns, "--run-dir", str(tmp_path / name), "--bag", str(tmp_path / f"{name}_bag")]
+        argv += ["--param", "controller_node.fifo_priority=0"]
+        procs[ns] = subprocess.Popen(
+            argv, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+    outputs = {}
+    for ns, proc in procs.items():
+        try:
+            outputs[ns], _ = proc.communicate(timeout=180)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        assert proc.returncode == 0, (ns, outputs[ns])
+
+    stamps: dict[str, dict[str, np.ndarray]] = {}
+    for ns in NAMESPACES:
+        name = ns.strip("/")
+        run = load_run(tmp_path / f"{name}_bag", progress=False)
+        assert run.namespace == ns
+        control = [t for t in run.topic_counts if t not in (topics.DIAGNOSTICS.name, topics.CLOCK.name)]
+        assert control, run.topic_counts
+        assert all(t.startswith(ns + "/") for t in control), control
+        stamps[ns] = {
+            topic: run.series[topic].stamp
+            for topic in (topics.JOINT_STATES.name, topics.SERVOVALVE_COMMAND.name)
+        }
+    a, b = NAMESPACES
+    for own, other in ((a, b), (b, a)):
+        commands = stamps[own][topics.SERVOVALVE_COMMAND.name]
+        mine = np.isin(np.round(commands * 1e6), np.round(stamps[own][topics.JOINT_STATES.name] * 1e6))
+        theirs = np.isin(np.round(commands * 1e6), np.round(stamps[other][topics.JOINT_STATES.name] * 1e6))
+        print(
+            f"{own}: {commands.size} commands, {mine.mean():.1%} answer its samples, {theirs.sum()} other's"
+        )
+        assert commands.size > 1000
+        # All but the safe commands (start, stop) answer one of the loop's own samples ...
+        assert mine.mean() > 0.95, mine.mean()
+        # ... and none the other loop's.
+        assert not theirs.any()
