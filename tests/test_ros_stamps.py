@@ -162,3 +162,66 @@ def test_realtime_bag_stamps_are_ros_time(tmp_path: Path, ros_domain: int) -> No
     gaps = [r.stamp - r.log_ns * 1e-9 for r in run.diagnostics]
     print(f"/diagnostics: stamp - receive time {min(gaps):+.4f} .. {max(gaps):+.4f} s")
     assert all(abs(g) < 1.0 for g in gaps), (min(gaps), max(gaps))
+
+
+def test_lockstep_followers_run_on_sim_time(tmp_path: Path, ros_domain: int) -> None:
+    # eh-bringup sets use_sim_time on every follower in lockstep (never on the simulator, which owns time).
+    params = build_params(RunOptions(mode="lockstep"), tmp_path, tmp_path / "bag")
+    assert [n for n, p in params.items() if p.get("use_sim_time")] == [
+        "reference_node",
+        "controller_node",
+        "recorder_node",
+    ]
+    assert not params["plant_sim_node"].get("use_sim_time", False)
+    duration = 2.0
+    result = run_stack(
+        RunOptions(
+            mode="lockstep",
+            duration=duration,
+            record=True,
+            run_dir=tmp_path / "run",
+            progress=False,
+            domain_id=ros_domain,
+        )
+    )
+    assert result.completed, f"run did not complete; logs in {tmp_path}"
+    assert result.bag_dir is not None
+    run = load_run(result.bag_dir, progress=False)
+    # The controller and the reference stamp their reports with their clock: the simulator's /clock
+    # through rclpy's TimeSource, so sim time (0 .. duration), not the system time they arrived at.
+    for name in (diag.CONTROLLER_STATUS, diag.REFERENCE_STATUS):
+        stamps = [r.stamp for r in run.diagnostics if r.report.name == name]
+        assert len(stamps) >= 3, name
+        print(f"{name}: {len(stamps)} reports stamped {min(stamps):.3f} .. {max(stamps):.3f} s (sim time)")
+        assert all(0.0 <= s <= duration + 0.01 for s in stamps), (name, stamps)
+        assert max(stamps) > 0.5 * duration, (name, stamps)
+
+
+def test_the_simulator_publishes_clock_before_the_samples(ros_domain: int) -> None:
+    import rclpy
+    import rclpy.utilities
+
+    from eh_plant_sim.node import PlantSimNode
+
+    rclpy.init(args=["--ros-args", "-p", "mode:=lockstep"], domain_id=ros_domain)
+    node = PlantSimNode()
+    try:
+        order: list[str] = []
+        for name in ("_pub_clock", "_pub_piston", "_pub_pressure", "_pub_spool"):
+            setattr(node, name, _Recording(name, order))
+        node._publish_sample()
+        assert order == ["_pub_clock", "_pub_piston", "_pub_pressure", "_pub_spool"]
+    finally:
+        node.destroy_node()
+        rclpy.utilities.try_shutdown()
+
+
+class _Recording:
+    """Stands in for a publisher: notes the order of the publish calls."""
+
+    def __init__(self, name: str, order: list[str]) -> None:
+        self.name = name
+        self.order = order
+
+    def publish(self, msg: Any) -> None:
+        self.order.append(self.name)

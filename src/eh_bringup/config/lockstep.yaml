@@ -30,6 +30,7 @@
     executor: events
 /**/reference_node:
   ros__parameters:
+    use_sim_time: true               # follow the simulator's /clock (rclpy TimeSource)
     mode: lockstep
     config_file: ""                  # empty: eh_reference/config/reference.yaml
     kind: ""                         # empty: the file's (chen)
@@ -42,6 +43,7 @@
     executor: events
 /**/controller_node:
   ros__parameters:
+    use_sim_time: true               # follow the simulator's /clock (rclpy TimeSource)
     mode: lockstep
     controller_kind: bcsm-hinf
     controller_preset: ""            # empty: the kind's default preset
@@ -58,4 +60,5 @@
     fifo_priority: 0                 # SCHED_FIFO priority when permitted (0: off)
 /**/recorder_node:
   ros__parameters:
+    use_sim_time: true               # follow the simulator's /clock (rclpy TimeSource)
     record_clock: true

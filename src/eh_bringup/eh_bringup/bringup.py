@@ -239,6 +239,10 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
     params = load_params_file(options.params_file or preset_file(options.mode))
     for node in (SIMULATOR, REFERENCE, CONTROLLER):
         params.setdefault(node.name, {})["mode"] = options.mode
+    # Lockstep: every follower runs on the simulator's /clock (rclpy's TimeSource); the simulator
+    # owns time and never follows it.
+    for node in (REFERENCE, CONTROLLER, RECORDER):
+        params.setdefault(node.name, {})["use_sim_time"] = options.mode == "lockstep"
     params[CONTROLLER.name]["log_path"] = str(run_dir / "controller.csv")
     if options.mode == "lockstep":
         params[SIMULATOR.name]["duration_s"] = float(options.duration)

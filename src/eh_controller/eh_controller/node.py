@@ -784,11 +784,8 @@ class ControllerNode(Node):
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values
         )
-        if self.mode == "realtime":
-            stamp = ros_now(self)  # the report's time
-        else:
-            stamp = self._last_command.stamp if self._last_command is not None else 0.0
-        self._pub_diag.publish(diag.make_array(stamp, [status]))
+        # The report's time: system time, or in lockstep the sim time of /clock (use_sim_time).
+        self._pub_diag.publish(diag.make_array(ros_now(self), [status]))
 
 
 def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float, poll: float = 0.0) -> None:

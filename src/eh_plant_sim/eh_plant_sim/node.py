@@ -8,8 +8,9 @@ Subscribes to ``servovalve_command``; publishes ``joint_states``,
 --sensors``); ``publish_piston_velocity: false`` leaves the piston velocity
 empty, a rig without a velocity sensor. Two time modes (parameter ``mode``):
 
-- ``lockstep``: the simulator owns time. It publishes the sensors and
-  /clock stamped t_k and advances one control period only when the command
+- ``lockstep``: the simulator owns time. It publishes /clock t_k, then the
+  sensors stamped t_k (so a follower's TimeSource, ``use_sim_time``, is at
+  t_k before the samples), and advances one control period only when the command
   stamped t_k has arrived, so the loop is deterministic and runs as fast as
   the three processes allow. The first sample goes out only when every
   publisher (sensors, /clock) has ``min_subscribers.<topic>`` matched
@@ -287,18 +288,19 @@ class PlantSimNode(Node):
         if self.mode == "realtime":
             self._resync_stamps()
         stamp = self.stamp_ns() * 1e-9
+        out = self._messages
+        if self.mode == "lockstep":
+            # /clock first: a follower's TimeSource (use_sim_time) is at t_k before the samples stamped t_k.
+            self._pub_clock.publish(conv.clock_msg(stamp, out[3]))
         x1, x2, x3, x4, x5 = self._plant.state.tolist()
         # One reading per step (a re-sent sample repeats it), the same as eh-sim's loop.
         m1, m2, m3, m4 = self._sensors.read(self._steps, x1, x2, x3, x4)
-        out = self._messages
         piston_velocity = m2 if self._publish_piston_velocity else None
         self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, piston_velocity), out[0]))
         pressure = conv.PressureSample(stamp, m3)
         self._pub_pressure.publish(conv.load_pressure_msg(pressure, self._pressure_variance, out[1]))
         spool_velocity = x5 if self._publish_spool_velocity else None
         self._pub_spool.publish(conv.spool_msg(conv.SpoolSample(stamp, m4, spool_velocity), out[2]))
-        if self.mode == "lockstep":
-            self._pub_clock.publish(conv.clock_msg(stamp, out[3]))
         return out[0], out[1], out[2]
 
     def _step(self, u: float, u_new: float | None = None, switch_substeps: int = 0) -> None:

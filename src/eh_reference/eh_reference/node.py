@@ -326,8 +326,8 @@ class ReferenceNode(Node):
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.REFERENCE_TASK), level, message, status_values
         )
-        stamp = self._latest_stamp if self.mode == "lockstep" else ros_now(self)
-        self._pub_diag.publish(diag.make_array(stamp, [status]))
+        # The report's time: system time, or in lockstep the sim time of /clock (use_sim_time).
+        self._pub_diag.publish(diag.make_array(ros_now(self), [status]))
 
 
 def main(args: list[str] | None = None) -> None:
