@@ -3,14 +3,29 @@
 Every benchmark prints its figures (medians, percentiles, ratios measured
 side by side in one run) and asserts nothing: timings on a shared 2-core
 machine vary from run to run, so they are reported, not tested.
+
+``--markdown FILE`` also writes each benchmark's printed output into FILE,
+between the markers ``<!-- bench:NAME start -->`` and ``<!-- bench:NAME end -->``
+(with the command, the UTC date, the host name and its CPU count), so the
+tables of docs/performance.md come from a run, not from hand edits. Text
+outside the markers is left as it is; a benchmark without markers yet gets a
+new section at the end of the file.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import datetime
 import importlib
+import io
+import os
+import platform
 import sys
 import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TextIO
 
 BENCHMARKS: dict[str, str] = {
     "plant": "one 1 ms plant step: cost per variant (issue 2)",
@@ -28,6 +43,65 @@ BENCHMARKS: dict[str, str] = {
 }
 
 
+def start_marker(name: str) -> str:
+    """The line that opens the generated section of benchmark ``name``."""
+    return f"<!-- bench:{name} start -->"
+
+
+def end_marker(name: str) -> str:
+    """The line that closes the generated section of benchmark ``name``."""
+    return f"<!-- bench:{name} end -->"
+
+
+def section_body(name: str, output: str, *, command: str, date: str, host: str, cpus: int) -> str:
+    """The generated text of one benchmark: command, date, machine and its output in a code block."""
+    fence = "````" if "```" in output else "```"
+    return (
+        f"`{command}` ({date}, host `{host}`, {cpus} CPUs; written by `--markdown`, do not edit)\n\n"
+        f"{fence}text\n{output.rstrip()}\n{fence}\n"
+    )
+
+
+def rewrite_sections(text: str, sections: Mapping[str, str]) -> str:
+    """Replace, in markdown ``text``, each named section's body between its markers.
+
+    Everything outside the markers is kept byte for byte. A name without
+    markers in ``text`` is appended at the end as ``### bench NAME`` with its
+    markers. Raises ValueError when a start marker has no end marker after it
+    or a marker appears twice.
+    """
+    for name, body in sections.items():
+        start, end = start_marker(name), end_marker(name)
+        if text.count(start) > 1 or text.count(end) > 1:
+            raise ValueError(f"markers of bench {name!r} appear more than once")
+        block = f"{start}\n{body.rstrip()}\n{end}"
+        if start not in text and end not in text:
+            sep = "" if not text or text.endswith("\n\n") else ("\n" if text.endswith("\n") else "\n\n")
+            text = f"{text}{sep}### bench {name}\n\n{block}\n"
+            continue
+        i, j = text.find(start), text.find(end)
+        if i < 0 or j < i:
+            raise ValueError(f"bench {name!r}: start marker without an end marker after it (or the reverse)")
+        text = text[:i] + block + text[j + len(end) :]
+    return text
+
+
+class _Tee(io.TextIOBase):
+    """Write to the terminal and keep a copy (the benchmark's output for --markdown)."""
+
+    def __init__(self, out: TextIO) -> None:
+        self._out = out
+        self.copy = io.StringIO()
+
+    def write(self, data: str) -> int:
+        self._out.write(data)
+        self.copy.write(data)
+        return len(data)
+
+    def flush(self) -> None:
+        self._out.flush()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the named benchmarks (all by default) one after the other."""
     parser = argparse.ArgumentParser(
@@ -37,23 +111,47 @@ def main(argv: list[str] | None = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("names", nargs="*", metavar="NAME", help="benchmarks to run (default: all)")
+    parser.add_argument(
+        "--markdown",
+        type=Path,
+        metavar="FILE",
+        help="also write each benchmark's output between its markers in this markdown file",
+    )
     args = parser.parse_args(argv)
     unknown = [name for name in args.names if name not in BENCHMARKS]
     if unknown:
         parser.error(f"unknown benchmark {unknown[0]!r}; choose from {', '.join(BENCHMARKS)}")
+    if args.markdown is not None and not args.markdown.is_file():
+        parser.error(f"--markdown: no such file {str(args.markdown)!r}")
     failed: list[str] = []
     for name in args.names or list(BENCHMARKS):
         print(f"\n=== bench {name}: {BENCHMARKS[name]} ===", flush=True)
         start = time.perf_counter()
+        tee = _Tee(sys.stdout)
         try:
             module = importlib.import_module(f"eh_bringup.bench.{name}")
             # Each benchmark parses its own options; run it with its defaults.
             sys.argv = [f"eh_bringup.bench.{name}"]
-            module.main()
+            with contextlib.redirect_stdout(tee):
+                module.main()
         except Exception as err:  # one failing benchmark must not hide the others
             failed.append(name)
             print(f"bench {name} failed: {type(err).__name__}: {err}", flush=True)
-        print(f"(bench {name}: {time.perf_counter() - start:.1f} s wall)", flush=True)
+        wall = time.perf_counter() - start
+        print(f"(bench {name}: {wall:.1f} s wall)", flush=True)
+        if args.markdown is not None and name not in failed:
+            # Written after each benchmark, so a later failure or Ctrl-C keeps the earlier sections.
+            date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+            body = section_body(
+                name,
+                f"{tee.copy.getvalue().rstrip()}\n({wall:.1f} s wall)",
+                command=f"python -m eh_bringup.bench {name}",
+                date=date,
+                host=platform.node(),
+                cpus=os.cpu_count() or 0,
+            )
+            text = args.markdown.read_text(encoding="utf-8")
+            args.markdown.write_text(rewrite_sections(text, {name: body}), encoding="utf-8")
     if failed:
         print(f"\nbenchmarks that failed: {', '.join(failed)}")
         return 1
