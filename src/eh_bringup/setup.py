@@ -16,6 +16,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.*')),
+        (f'share/{PACKAGE}/systemd', glob('systemd/*.service')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
