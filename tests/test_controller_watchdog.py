@@ -24,6 +24,7 @@ from rclpy.serialization import serialize_message
 
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
+from eh_msgs_py.executors import bring_up
 from eh_msgs_py.samples import ReferenceSample
 
 pytestmark = pytest.mark.ros
@@ -60,6 +61,7 @@ def node(ros_domain: int, clock: FakeSteady) -> Iterator[Any]:
     args = ["--ros-args", "-p", "mode:=realtime", "-p", f"stale_timeout_s:={STALE}"]
     rclpy.init(args=args, domain_id=ros_domain)
     controller = ControllerNode()
+    assert bring_up(controller)  # configure + activate (a lifecycle node)
     try:
         yield controller
     finally:
@@ -140,3 +142,24 @@ def test_without_the_recheck_the_first_stale_check_is_a_fault(
     node.control_step(t0 + 0.0005)
     node.control_step(t0 + STALE + 0.001)
     assert _counts(node, monkeypatch) == ("fault", 1, 1, 0, 0)
+
+
+def test_an_error_in_the_step_goes_to_the_safe_command(
+    node: Any, clock: FakeSteady, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    t0 = clock.now
+    _feed(node, clock, t0)
+    node.control_step(t0 + 0.0005)
+    assert node._state == "running"
+
+    def broken(*_: Any) -> Any:
+        raise RuntimeError("broken law")
+
+    sent: list[Any] = []
+    monkeypatch.setattr(node._law, "step", broken)
+    monkeypatch.setattr(node._pub_cmd, "publish", sent.append)
+    _feed(node, clock, t0 + 0.001)
+    node.control_step(t0 + 0.0015)  # raises inside: logged, the safe command instead
+    assert len(sent) == 1
+    assert list(sent[0].effort) == [0.0]
+    assert node._last_command.u == 0.0

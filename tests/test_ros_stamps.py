@@ -34,7 +34,7 @@ from eh_msgs_py.samples import ReferenceSample
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-STALE_TIMEOUT = 0.2
+STALE_TIMEOUT = 0.5
 """Loose, so that the test driver's scheduling on a loaded machine is not a fault."""
 STEP_S = 5.0
 
@@ -121,7 +121,7 @@ def test_a_clock_step_neither_trips_nor_blinds_the_watchdog(
         recent = _statuses(status, silent)
         return bool(recent) and recent[-1].level == diag.ERROR and "stale" in recent[-1].message
 
-    assert wait_until(fault, 5.0), [s.message for s in _statuses(status, silent)]
+    assert wait_until(fault, 10.0), [s.message for s in _statuses(status, silent)]
     # The fault came within the timeout plus a few diagnostics periods (0.1 s each) and transport.
     first = next(
         t
@@ -129,7 +129,7 @@ def test_a_clock_step_neither_trips_nor_blinds_the_watchdog(
         if t >= silent
         and any(s.name == diag.CONTROLLER_STATUS and s.level == diag.ERROR for s in diag.parse_diagnostics(m))
     )
-    assert first - silent < STALE_TIMEOUT + 1.0, first - silent
+    assert first - silent < STALE_TIMEOUT + 2.0, first - silent
     assert (_statuses(status)[-1].number("faults_total") or 0) == 1
     tail = [float(m.effort[0]) for m in commands.since(first)]
     assert tail

@@ -4,6 +4,7 @@
 # which constructs each node and lists what it declared (tests/test_ros_params_unknown.py checks it).
 controller_node:
 - align_reference
+- autostart
 - busy_tail_s
 - control_rate_hz
 - controller_kind

@@ -59,7 +59,13 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from eh_bag.storage import BagError
-from eh_msgs_py.executors import SHUTDOWN, check_parameter_overrides, install_shutdown_signals, make_executor
+from eh_msgs_py.executors import (
+    SHUTDOWN,
+    bring_up,
+    check_parameter_overrides,
+    install_shutdown_signals,
+    make_executor,
+)
 from eh_msgs_py.params import ParameterError
 
 PROG = "container"
@@ -215,6 +221,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
         return 2
+    # Lifecycle nodes (the controller) are brought to active before the cycle starts.
+    for kind, node in nodes.items():
+        if hasattr(node, "trigger_configure") and not bring_up(node):
+            print(f"{PROG}: {kind}: configure/activate failed", file=sys.stderr)
+            for started in nodes.values():
+                started.destroy_node()
+            rclpy.utilities.try_shutdown()
+            return 1
     return _spin(nodes, cycle, args.executor)
 
 

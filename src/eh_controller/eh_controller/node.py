@@ -57,6 +57,20 @@ integrators; a longer one waits ``recovery_ticks`` good ticks, then resets
 and re-engages the law. The node logs the transitions the watchdog reports
 and puts its counters on /diagnostics; the parameter callback reconfigures it.
 
+Lifecycle (a managed node, rclpy.lifecycle, services ``~/change_state``
+and ``~/get_state``): constructed, it has declared its parameters and
+opened nothing (unconfigured). configure: the parameters are read and
+checked, the law built and warmed up, topics and timers opened (inactive:
+inputs are read, no command goes out). activate: the law starts from a
+reset state and the watchdog from ``init`` (the safe command until all four
+inputs are good, then the law engages); commands flow. deactivate: the
+safe command once, then no command. cleanup releases everything
+(unconfigured again); shutdown does too, from any state, with the safe
+command first when active. An exception in a control step is logged and
+answered with the safe command. The console script configures and
+activates at once unless ``autostart`` is false; the container
+(eh_bringup.container) does before its cycle starts.
+
 Parameters are declared with descriptions and ranges and validated when
 set: an invalid value (or a controller kind/preset/override the core
 refuses) is rejected with the reason and the running law stays untouched.
@@ -67,6 +81,7 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
 import threading
 import time
 from array import array
@@ -81,7 +96,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult  # type: ignore[import-untyped]
 from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 
@@ -96,6 +111,7 @@ from eh_msgs_py.executors import (
     GC_MODES,
     SHUTDOWN,
     apply_process_tuning,
+    bring_up,
     make_executor,
     ros_now,
     set_cpu_affinity,
@@ -173,8 +189,11 @@ def build_law(
     return controller, float(config.u_max)
 
 
-class ControllerNode(Node):
-    """The controller process; see the module docstring."""
+class ControllerNode(LifecycleNode):
+    """The controller process; see the module docstring (and "Lifecycle" there)."""
+
+    _law: Controller
+    _watchdog: Watchdog
 
     def __init__(self, *, cycle: bool = False) -> None:
         super().__init__("controller_node")
@@ -184,9 +203,102 @@ class ControllerNode(Node):
         # A parameter change (executor thread) never swaps the law in the middle of a step (loop thread).
         self._lock = threading.Lock()
         p = self._declare()
+        self._names = list(p)
         self.mode: str = p["mode"]
         self.timing: str = p["timing"]
         self.period = 1.0 / float(p["control_rate_hz"])
+        self.autostart: bool = p["autostart"]
+        self._active = False
+        self._configured = False
+        self._entities: list[Any] = []
+        self._pub_cmd: Any = None
+        self._log = array("d")
+        self._last_command: Command | None = None
+        self.inputs_handled = 0
+        """Input messages taken so far (the deadline loop polls again at once while this grows)."""
+
+    # --- lifecycle ----------------------------------------------------------------------------
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Parameters read (and checked), the law built and warmed up, topics and timers opened."""
+        try:
+            values = {name: self.get_parameter(name).value for name in self._names}
+            self._check_values(values)
+            limits = {n: v.value for n, v in self._parameters.items() if n.startswith("limits.")}
+            self._limits = dataclass_from_parameters(
+                conv.SensorLimits, "limits.", conv.SensorLimits(), limits
+            )
+            self._open(values)
+        except (ParameterError, ValueError) as err:
+            self.get_logger().error(f"configure failed: {err}")
+            return TransitionCallbackReturn.FAILURE
+        self._configured = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Commands flow: the law starts from a reset state, the watchdog from ``init`` (the safe command
+        until the four inputs are good, then the law engages)."""
+        with self._lock:
+            self._law.reset()
+            self._watchdog = Watchdog(self._watchdog.config)
+            self._answered_ns = -1
+            result = super().on_activate(state)
+            self._active = True
+        self.get_logger().info("active: commands flow")
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The safe command once, then no command (inputs are still read)."""
+        with self._lock:
+            self._active = False
+            self._publish_safe()
+            result = super().on_deactivate(state)
+        self.get_logger().info("inactive: safe command sent, commands stopped")
+        return result
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Topics, timers and the law released (back to unconfigured)."""
+        self._close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """From any state: the safe command if active, then everything released."""
+        if self._active:
+            with self._lock:
+                self._active = False
+                self._publish_safe()
+        self._close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A failed transition: the safe command if it can still go out, back to unconfigured."""
+        with self._lock:
+            if self._pub_cmd is not None and self._active:
+                self._publish_safe()
+            self._active = False
+        self._close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _close(self) -> None:
+        if not self._configured:
+            return
+        self._configured = False
+        self.remove_on_set_parameters_callback(self._on_set_parameters)
+        for entity in self._entities:
+            if entity is self._pub_cmd:
+                self.destroy_lifecycle_publisher(entity)
+            elif hasattr(entity, "cancel"):
+                self.destroy_timer(entity)
+            elif hasattr(entity, "publish"):
+                self.destroy_publisher(entity)
+            else:
+                self.destroy_subscription(entity)
+        self._entities = []
+        self._pub_cmd = None
+
+    def _open(self, p: dict[str, Any]) -> None:
+        """What configure opens (the constructor's parameters ``p`` re-read)."""
+        cycle = self._cycle
         self._kind: str = p["controller_kind"]
         self._preset: str = p["controller_preset"]
         self._design_from: str = p["design_from"]
@@ -217,21 +329,23 @@ class ControllerNode(Node):
         # Steady-clock arrival time [s] of each input's newest accepted message (0: none yet).
         self._arrival = dict.fromkeys(_INPUTS, 0.0)
         self._stamp_offset = math.nan
-        self.inputs_handled = 0
-        """Input messages taken so far (the deadline loop polls again at once while this grows)."""
         self._rejections = RejectionCounter()
         self.stats = diag.LoopStats(self.period, deadlines=self.mode == "realtime")
 
         self._last_command_ns = -1
-        self._last_command: Command | None = None
+        self._last_command = None
         # Flat doubles, LOG_COLUMNS per tick: not GC-tracked, so a long run's log does not make the
         # collector's full passes (which scan every tuple of a list of rows) ever longer.
         self._log = array("d")
         self._command_msg = JointState()
 
-        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
-        self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.name, CONTROL_QOS)
+        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``). The command
+        # publisher is a lifecycle one: it publishes only while active.
+        self._pub_cmd = self.create_lifecycle_publisher(
+            JointState, topics.SERVOVALVE_COMMAND.name, CONTROL_QOS
+        )
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        entities: list[Any] = [self._pub_cmd, self._pub_diag]
         # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
         # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).
         # Sensors best effort in real time (a SensorDataQoS driver matches too), reliable in lockstep.
@@ -244,16 +358,18 @@ class ControllerNode(Node):
         )
         # In the container's cycle the inputs come from the loop (cycle_input), not from DDS.
         for msg_type, topic, callback, qos in () if cycle else subscriptions:
-            self.create_subscription(msg_type, topic.name, callback, qos, raw=True)
+            entities.append(self.create_subscription(msg_type, topic.name, callback, qos, raw=True))
         clock = steady_clock()
         self._diagnostics_period = float(p["diagnostics_period_s"])
         self._next_diagnostics = 0.0
         # Publishing /diagnostics costs about 0.4 ms of Python; a timer would fire at a random phase
         # and delay the tick behind it, so the deadline loop does it right after a tick instead.
         if not (self.mode == "realtime" and self.timing == "loop"):
-            self.create_timer(self._diagnostics_period, self.publish_diagnostics, clock=clock)
+            entities.append(
+                self.create_timer(self._diagnostics_period, self.publish_diagnostics, clock=clock)
+            )
         if self.mode == "realtime" and self.timing == "timer" and not cycle:
-            self.create_timer(self.period, self.realtime_tick, clock=clock)
+            entities.append(self.create_timer(self.period, self.realtime_tick, clock=clock))
         # timing sensor: a step as soon as a new sensor sample is complete; the timer only fills in
         # (watchdog, safe command) when none came for 1.5 periods.
         self._answered_ns = -1
@@ -261,7 +377,8 @@ class ControllerNode(Node):
         self._timer_steps = 0
         self._sensor_arrivals = 0
         if self.mode == "realtime" and self.timing == "sensor" and not cycle:
-            self.create_timer(self.period, self._sensor_watchdog, clock=clock)
+            entities.append(self.create_timer(self.period, self._sensor_watchdog, clock=clock))
+        self._entities = entities
         self.add_on_set_parameters_callback(self._on_set_parameters)
         notes = apply_process_tuning(p["gc_mode"], p["fifo_priority"])
         if affinity := set_cpu_affinity(p["cpus"]):
@@ -384,6 +501,14 @@ class ControllerNode(Node):
                 ),
             ),
             "gc_mode": ("freeze", descriptor("Python GC during the run", choices=GC_MODES, read_only=True)),
+            "autostart": (
+                True,
+                descriptor(
+                    "the console script configures and activates the node at once (false: it waits, "
+                    "unconfigured, for the lifecycle services, e.g. ros2 lifecycle set)",
+                    read_only=True,
+                ),
+            ),
             "fifo_priority": (
                 0,
                 descriptor(
@@ -393,6 +518,12 @@ class ControllerNode(Node):
         }
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())
+        self._check_values(values)
+        return values
+
+    @staticmethod
+    def _check_values(values: dict[str, Any]) -> None:
+        """ParameterError for values the node refuses (at construction and at configure)."""
         check_node_values(values)
         for name, choices in (("timing", TIMINGS), ("executor", EXECUTORS), ("gc_mode", GC_MODES)):
             if values[name] not in choices:
@@ -401,7 +532,6 @@ class ControllerNode(Node):
             raise ParameterError("busy_tail_s: must be below 0.9 control periods")
         if values["stale_timeout_s"] >= values["max_stamp_age_s"]:
             raise ParameterError("stale_timeout_s: must be below max_stamp_age_s")
-        return values
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate a run-time change as a whole; apply it only if every part is accepted."""
@@ -615,9 +745,34 @@ class ControllerNode(Node):
 
     def control_step(self, now: float) -> None:
         """Compute and publish the command for ``now`` [s] (sim time in lockstep, steady time in real
-        time); never raises on data."""
+        time); never raises on data. Only while active; an error in the step publishes the safe
+        command instead (and is logged)."""
         with self._lock:
-            self._control_step(now)
+            if not self._active:
+                return
+            try:
+                self._control_step(now)
+            except Exception as err:
+                self.get_logger().error(
+                    f"control step failed ({err!r}): safe command", throttle_duration_sec=1.0
+                )
+                self._law.hold()
+                self._publish_safe()
+
+    def _publish_safe(self) -> None:
+        """The safe command (u = 0, spool centred), once; the caller holds the lock. Stamped with the
+        ROS time in real time, with the last command's stamp (sim time) in lockstep."""
+        if self._pub_cmd is None:
+            return
+        if self.mode == "realtime":
+            stamp = ros_now(self)
+        else:
+            stamp = self._last_command.stamp if self._last_command is not None else 0.0
+        command = Command(stamp, SAFE_COMMAND)
+        self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
+        if self.command_sink is not None:
+            self.command_sink(command)
+        self._last_command = command
 
     def _control_step(self, now: float) -> None:
         start = time.perf_counter()
@@ -710,19 +865,17 @@ class ControllerNode(Node):
     def send_safe_command(self) -> None:
         """Publish the safe command once (u = 0, spool centred): the last word of a stopping controller,
         so the valve is not left open at the last command until the driver's own timeout."""
-        if self.mode != "realtime":
-            return  # lockstep: the simulator owns time and stops the plant itself
+        if self.mode != "realtime" or not self._active:
+            return  # lockstep: the simulator owns time and stops the plant itself; inactive: sent already
         with self._lock:
             # Stamped now (ROS time): it answers no measurement, and may come long after the last one.
-            command = Command(ros_now(self), SAFE_COMMAND)
-            self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
-            self._last_command = command
+            self._publish_safe()
 
     def destroy_node(self) -> None:
         """Send the safe command (real time), wait (at most 1 s) until the reliable subscribers (the
         recorder) acknowledged the last commands, then destroy."""
         self.send_safe_command()
-        if not self._pub_cmd.wait_for_all_acked(Duration(seconds=1)):
+        if self._pub_cmd is not None and not self._pub_cmd.wait_for_all_acked(Duration(seconds=1)):
             self.get_logger().warning(f"{self._pub_cmd.topic_name}: last commands not acknowledged in time")
         super().destroy_node()
 
@@ -846,6 +999,10 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
 def main(args: list[str] | None = None) -> None:
     """Console script ``controller_node`` (``ros2 run eh_controller controller_node``)."""
     node = start_node(ControllerNode, "controller_node", args)
+    if node.autostart and not bring_up(node):
+        node.destroy_node()
+        rclpy.utilities.try_shutdown()
+        sys.exit(1)
     executor = make_executor(str(node.get_parameter("executor").value))
     try:
         if node.mode == "realtime" and node.timing == "loop":

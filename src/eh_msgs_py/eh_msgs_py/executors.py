@@ -26,7 +26,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import rclpy
 import rclpy.utilities
@@ -157,6 +157,18 @@ def steady_now() -> float:
     return time.monotonic_ns() * 1e-9
 
 
+def bring_up(node: Any) -> bool:
+    """Configure and activate a lifecycle node (``trigger_configure``, ``trigger_activate``), as the
+    console scripts do unless ``autostart`` is false; False (logged) when a transition failed."""
+    from rclpy.lifecycle import TransitionCallbackReturn  # noqa: PLC0415
+
+    for name in ("configure", "activate"):
+        if getattr(node, f"trigger_{name}")() != TransitionCallbackReturn.SUCCESS:
+            node.get_logger().error(f"{name} failed")
+            return False
+    return True
+
+
 def ros_now(node: Node) -> float:
     """The node's ROS time [s] (``node.get_clock().now()``: the system clock, or /clock with
     ``use_sim_time``): what a stamp carries."""
@@ -262,6 +274,7 @@ __all__ = [
     "GC_MODES",
     "SHUTDOWN",
     "apply_process_tuning",
+    "bring_up",
     "check_parameter_overrides",
     "install_shutdown_signals",
     "make_executor",

@@ -1,0 +1,119 @@
+"""The controller as a managed (lifecycle) node, driven over its real lifecycle services (issue 14.3).
+
+A real-time loop (reference and simulator as usual) with the controller
+started ``autostart: false``: the test walks it through every transition
+with lifecycle_msgs ChangeState / GetState and checks the commands on the
+wire: none while unconfigured or inactive, commands (the law engaged) while
+active, the safe command once on deactivate and nothing after it, again
+after a second activation, back to unconfigured on cleanup, finalized on
+shutdown.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
+from lifecycle_msgs.msg import State, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from sensor_msgs.msg import JointState
+
+from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, build_params
+from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
+from eh_msgs_py import topics
+from eh_msgs_py.qos import CONTROL_QOS
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+NODE = topics.DEFAULT_NAMESPACE + "/controller_node"
+
+
+class Lifecycle:
+    """Clients of one node's lifecycle services on the probe."""
+
+    def __init__(self, probe: RosProbe, node: str) -> None:
+        self._probe = probe
+        with probe._lock:
+            self._change = probe.node.create_client(ChangeState, f"{node}/change_state")
+            self._get = probe.node.create_client(GetState, f"{node}/get_state")
+        assert self._change.wait_for_service(timeout_sec=60.0), "no change_state service"
+        assert self._get.wait_for_service(timeout_sec=10.0), "no get_state service"
+
+    def _call(self, client: Any, request: Any) -> Any:
+        future = client.call_async(request)
+        assert wait_until(future.done, 30.0), "service call timed out"
+        return future.result()
+
+    def state(self) -> int:
+        return int(self._call(self._get, GetState.Request()).current_state.id)
+
+    def change(self, transition: int) -> bool:
+        request = ChangeState.Request()
+        request.transition.id = transition
+        return bool(self._call(self._change, request).success)
+
+
+def _efforts(received: Any, since: float) -> list[float]:
+    return [float(m.effort[0]) for m in received.since(since)]
+
+
+def test_every_transition_over_the_lifecycle_services(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    params = build_params(
+        RunOptions(
+            mode="realtime",
+            record=False,
+            node_params={CONTROLLER.name: {"autostart": False, "fifo_priority": 0, "stale_timeout_s": 0.05}},
+        ),
+        tmp_path,
+        None,
+    )
+    path = write_params_file(tmp_path / "params.yaml", params)
+    for node in (CONTROLLER, REFERENCE, SIMULATOR):
+        ros_processes.start(node.name, ros_argv(node.executable, [path]))
+    lifecycle = Lifecycle(ros_probe, NODE)
+
+    assert lifecycle.state() == State.PRIMARY_STATE_UNCONFIGURED
+    time.sleep(0.5)
+    assert not commands.since(0.0), "an unconfigured controller must not command"
+
+    assert lifecycle.change(Transition.TRANSITION_CONFIGURE)
+    assert lifecycle.state() == State.PRIMARY_STATE_INACTIVE
+    time.sleep(0.5)
+    assert not commands.since(0.0), "an inactive controller must not command"
+
+    for round_ in (1, 2):
+        activated = time.monotonic()
+        assert lifecycle.change(Transition.TRANSITION_ACTIVATE)
+        assert lifecycle.state() == State.PRIMARY_STATE_ACTIVE
+        # Active: commands flow, and the law engages (a non-zero command) once the inputs are good.
+        assert wait_until(lambda t=activated: any(u != 0.0 for u in _efforts(commands, t)), 30.0), round_
+        engaged = len(_efforts(commands, activated))
+
+        assert lifecycle.change(Transition.TRANSITION_DEACTIVATE)
+        deactivated = time.monotonic()
+        assert lifecycle.state() == State.PRIMARY_STATE_INACTIVE
+        time.sleep(0.5)
+        after = commands.since(deactivated + 0.2)
+        assert not after, f"round {round_}: {len(after)} commands after deactivate"
+        # The last word is the safe command, sent once.
+        tail = _efforts(commands, activated)
+        print(f"round {round_}: {engaged} commands while active (law engaged), last {tail[-1]}")
+        assert tail[-1] == 0.0
+        assert tail.count(0.0) >= 1
+
+    assert lifecycle.change(Transition.TRANSITION_CLEANUP)
+    assert lifecycle.state() == State.PRIMARY_STATE_UNCONFIGURED
+    # Configure again from unconfigured works (the law is rebuilt), then shut down from inactive.
+    assert lifecycle.change(Transition.TRANSITION_CONFIGURE)
+    assert lifecycle.state() == State.PRIMARY_STATE_INACTIVE
+    assert lifecycle.change(Transition.TRANSITION_INACTIVE_SHUTDOWN)
+    assert lifecycle.state() == State.PRIMARY_STATE_FINALIZED
+    quiet = time.monotonic()
+    time.sleep(0.3)
+    assert not commands.since(quiet)
