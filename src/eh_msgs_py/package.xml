@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>eh_msgs_py</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Contract of the EH tracking stack: topics, message types, units, QoS, rates, conversions and validation.</description>
   <maintainer email="dev@eh-harvester.example">EH tracking stack developers</maintainer>
   <license>Apache-2.0</license>
