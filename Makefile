@@ -15,11 +15,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo test lint typecheck pytest bench colcon clean help
+.PHONY: all venv demo figure test lint typecheck pytest bench colcon clean help
 
 help:
 	@echo "make demo   - closed loop on the simulator, recorded, with its report"
 	@echo "make test   - ruff, mypy and the test suite"
+	@echo "make figure - regenerate docs/img/tracking.png (the demo's lockstep run and its report)"
 	@echo "make bench  - benchmarks (print figures, assert nothing)"
 	@echo "make colcon - colcon build of the workspace into build/ install/"
 	@echo "make clean  - remove build products (keeps .venv)"
@@ -36,6 +37,18 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py)
 
 demo: $(STAMP)
 	$(VENV)/bin/eh-bringup demo
+
+# The README's picture: the demo's run (lockstep, 10 s; eh-bringup writes its eh-bag report into
+# the run folder) and the report's tracking plot reduced to a 64-colour PNG (committed).
+FIGURE_DIR := out/figure
+figure: $(STAMP)
+	rm -rf $(FIGURE_DIR)
+	$(VENV)/bin/eh-bringup run --mode lockstep --duration 10 --quiet \
+	    --bag $(FIGURE_DIR)/bag --run-dir $(FIGURE_DIR)/run
+	mkdir -p docs/img
+	$(PY) -c "from PIL import Image; Image.open('$(FIGURE_DIR)/run/report/tracking.png').convert('RGB')\
+	    .quantize(64).save('docs/img/tracking.png', optimize=True)"
+	@ls -l docs/img/tracking.png
 
 test: lint typecheck pytest
 
