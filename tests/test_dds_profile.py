@@ -1,10 +1,10 @@
 """The project's Fast DDS profile (issue 11): installed, applied to every process, and it keeps SHM off.
 
 With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps adds a shared-memory transport whose port
-health check can block a publisher for 1 s after a peer's SIGKILL (src/eh_msgs_py/README.md, "Process
-faults"). The profile sends user data over UDPv4 only; the real-process test checks that a node
-started the way ``ros2 run`` starts it maps no ``fastrtps_port`` segment, and that one with a profile
-of the user's own (which wins) does.
+health check can block a publisher for 1 s after a peer's SIGKILL (docs/faults.md). The profile sends
+user data over UDPv4 only; the real-process test checks that a node started the way ``ros2 run``
+starts it maps no ``fastrtps_port`` segment, and that one with a profile of the user's own (which
+wins) does.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def test_node_started_like_ros2_run_opens_no_shm_port(ros_env: dict[str, str], t
     user = tmp_path / "user_profile.xml"
     user.write_text(USER_PROFILE, encoding="utf-8")
     # The control runs in a domain of its own: a profiled process still opens the SHM ports that an
-    # unprofiled peer announces (the README's "Process faults" explains why every process needs it).
+    # unprofiled peer announces (docs/faults.md: why every process of the domain needs the profile).
     with (
         lease_domain() as other,
         ProcessGroup(bare, tmp_path / "bare") as plain,

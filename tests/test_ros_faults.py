@@ -7,8 +7,8 @@ timeout + 0.1 s: the controller's safe command after ``stale_timeout_s``
 other work on this shared machine do not read as faults), the simulator's
 centring of the valve after ``command_timeout_s`` (the preset's 0.1 s, the
 steady time it reports on /diagnostics). A bound a loaded machine meets and
-the 1 s stall of a Fast DDS shared-memory health check (src/eh_msgs_py/README.md,
-"Process faults") does not. Every node runs with the project's DDS profile
+the 1 s stall of a Fast DDS shared-memory health check (docs/faults.md)
+does not. Every node runs with the project's DDS profile
 (``ros_env``); none maps a shared-memory port. The timing figures over 30
 kills per role are the benchmark's business: ``python -m eh_bringup.bench faults``.
 """

@@ -7,8 +7,7 @@
   in /dev/shm. A process that opens such a port (a writer's publish(), after a peer died or restarted)
   runs the port's health check in its own thread: up to 1 s (healthy_check_timeout_ms) while a
   listener of the port looks frozen, which a SIGKILLed or stopped peer's listener does. That was the
-  1 s stall of the controller after the simulator's SIGKILL (src/eh_msgs_py/README.md, "Process
-  faults").
+  1 s stall of the controller after the simulator's SIGKILL (docs/faults.md).
 
   A default unicast locator list of UDPv4 alone makes the participants announce, and so receive,
   user data on UDPv4 only: no SHM port is opened, the health check never runs. The locator has no

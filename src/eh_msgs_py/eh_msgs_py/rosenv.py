@@ -11,8 +11,8 @@ lease ends when the holder closes the file or dies.
 
 Every such process also gets the project's Fast DDS profile
 (``config/fastdds.xml``: user data over UDPv4, no shared-memory ports, whose
-health check stalled a survivor for 1 s after a peer's SIGKILL; see the
-package README, "Process faults"), unless the environment already names a
+health check stalled a survivor for 1 s after a peer's SIGKILL; see
+docs/faults.md), unless the environment already names a
 profile file of its own.
 """
 

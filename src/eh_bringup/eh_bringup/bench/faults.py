@@ -299,7 +299,8 @@ def run_worker(role: str, kills: int, config: str, stack_on_stall: bool, run_dir
                     if not record.recovered:
                         print(f"  {role}/{config}: kill {k + 1}: no recovery in {RECOVER_TIMEOUT_S:g} s")
                         break
-                time.sleep(OBSERVE_S)
+                # The last restarted recorder records a few seconds, enough to show every topic in its bag.
+                time.sleep(3.0 if role == "recorder" else OBSERVE_S)
         finally:
             probe.close()
         recorded: dict[str, int] = {}
@@ -532,7 +533,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m eh_bringup.bench.faults", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--kills", type=int, default=30, help="kills per role and configuration")
+    parser.add_argument(
+        "--kills", type=int, default=30, help="kills per role and configuration (0: CPU only)"
+    )
     parser.add_argument("--roles", default=",".join(ROLES), help="comma-separated roles to kill")
     profile = parser.add_mutually_exclusive_group()
     profile.add_argument("--profile", dest="configs", action="store_const", const=["profile"])
@@ -565,7 +568,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.kills} kills per role and configuration ({', '.join(configs)}); run folder {out}", flush=True
     )
     results = []
-    for role in roles:
+    for role in roles if args.kills > 0 else []:
         for config in configs:
             started = time.monotonic()
             env = {k: v for k, v in os.environ.items() if k not in DDS_PROFILE_VARIABLES}
@@ -580,7 +583,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 continue
             results.append(json.loads(path.read_text(encoding="utf-8")))
             print(f"  {role}/{config}: {time.monotonic() - started:.0f} s", flush=True)
-    report(results)
+    if results:
+        report(results)
     if args.cpu_rounds > 0:
         print(f"CPU cost, three 1 kHz topics between two processes, {args.cpu_rounds} alternating rounds:")
         cpu_cost(args.cpu_rounds, args.cpu_seconds)
