@@ -50,6 +50,13 @@ class Received:
         return [m for m, t in zip(messages, times, strict=True) if t >= t0]
 
 
+def _qualified(node_name: str) -> str:
+    """A node's full name: a bare name is in the namespace eh-bringup and ros_argv push (/eh)."""
+    from eh_msgs_py.topics import DEFAULT_NAMESPACE
+
+    return node_name if node_name.startswith("/") else f"{DEFAULT_NAMESPACE}/{node_name}"
+
+
 class RosProbe:
     """A test-side rclpy node on its own context and domain, spinning in a thread."""
 
@@ -97,10 +104,11 @@ class RosProbe:
         from rcl_interfaces.srv import SetParameters  # type: ignore[import-untyped]
         from rclpy.parameter import Parameter
 
+        node_name = _qualified(node_name)
         with self._lock:
-            client = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
+            client = self.node.create_client(SetParameters, f"{node_name}/set_parameters")
         if not client.wait_for_service(timeout_sec=timeout):
-            raise TimeoutError(f"/{node_name}/set_parameters not available")
+            raise TimeoutError(f"{node_name}/set_parameters not available")
         request = SetParameters.Request()
         request.parameters = [
             Parameter(name, value=value).to_parameter_msg() for name, value in values.items()
@@ -110,7 +118,7 @@ class RosProbe:
         while not future.done() and time.monotonic() < end:
             time.sleep(0.01)
         if not future.done():
-            raise TimeoutError(f"/{node_name}/set_parameters did not answer")
+            raise TimeoutError(f"{node_name}/set_parameters did not answer")
         return list(future.result().results)
 
     def get_parameters(self, node_name: str, names: list[str], timeout: float = 10.0) -> list[Any]:
@@ -118,16 +126,17 @@ class RosProbe:
         from rcl_interfaces.srv import GetParameters
         from rclpy.parameter import parameter_value_to_python
 
+        node_name = _qualified(node_name)
         with self._lock:
-            client = self.node.create_client(GetParameters, f"/{node_name}/get_parameters")
+            client = self.node.create_client(GetParameters, f"{node_name}/get_parameters")
         if not client.wait_for_service(timeout_sec=timeout):
-            raise TimeoutError(f"/{node_name}/get_parameters not available")
+            raise TimeoutError(f"{node_name}/get_parameters not available")
         future = client.call_async(GetParameters.Request(names=names))
         end = time.monotonic() + timeout
         while not future.done() and time.monotonic() < end:
             time.sleep(0.01)
         if not future.done():
-            raise TimeoutError(f"/{node_name}/get_parameters did not answer")
+            raise TimeoutError(f"{node_name}/get_parameters did not answer")
         return [parameter_value_to_python(value) for value in future.result().values]
 
     def close(self) -> None:

@@ -17,8 +17,8 @@ from typing import Any
 
 import pytest
 from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
-from lifecycle_msgs.msg import State, Transition
-from lifecycle_msgs.srv import ChangeState, GetState
+from lifecycle_msgs.msg import State, Transition  # type: ignore[import-untyped]
+from lifecycle_msgs.srv import ChangeState, GetState  # type: ignore[import-untyped]
 from sensor_msgs.msg import JointState
 
 from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, build_params
@@ -117,3 +117,60 @@ def test_every_transition_over_the_lifecycle_services(
     quiet = time.monotonic()
     time.sleep(0.3)
     assert not commands.since(quiet)
+
+
+def test_the_simulator_publishes_only_while_active_over_the_services(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    samples = ros_probe.subscribe(JointState, topics.JOINT_STATES.resolve(), CONTROL_QOS)
+    params = build_params(
+        RunOptions(mode="realtime", record=False, node_params={SIMULATOR.name: {"autostart": False}}),
+        tmp_path,
+        None,
+    )
+    path = write_params_file(tmp_path / "params.yaml", params)
+    ros_processes.start(SIMULATOR.name, ros_argv(SIMULATOR.executable, [path]))
+    lifecycle = Lifecycle(ros_probe, topics.DEFAULT_NAMESPACE + "/plant_sim_node")
+    assert lifecycle.state() == State.PRIMARY_STATE_UNCONFIGURED
+    assert lifecycle.change(Transition.TRANSITION_CONFIGURE)
+    time.sleep(0.5)
+    assert not samples.since(0.0), "an inactive simulator must not publish"
+    for round_ in (1, 2):
+        activated = time.monotonic()
+        assert lifecycle.change(Transition.TRANSITION_ACTIVATE)
+        assert lifecycle.state() == State.PRIMARY_STATE_ACTIVE
+        assert wait_until(lambda t=activated: len(samples.since(t)) > 100, 20.0), round_
+        assert lifecycle.change(Transition.TRANSITION_DEACTIVATE)
+        stopped = time.monotonic()
+        time.sleep(0.5)
+        assert not samples.since(stopped + 0.2), round_
+    assert lifecycle.change(Transition.TRANSITION_CLEANUP)
+    assert lifecycle.state() == State.PRIMARY_STATE_UNCONFIGURED
+    assert lifecycle.change(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+    assert lifecycle.state() == State.PRIMARY_STATE_FINALIZED
+
+
+def test_a_deactivated_simulator_centres_the_valve(ros_domain: int) -> None:
+    import rclpy
+    import rclpy.utilities
+    from rclpy.serialization import serialize_message
+
+    from eh_msgs_py import conversions as conv
+    from eh_msgs_py.executors import bring_up
+    from eh_msgs_py.samples import Command
+    from eh_plant_sim.node import PlantSimNode
+
+    rclpy.init(args=["--ros-args", "-p", "mode:=realtime"], domain_id=ros_domain)
+    node = PlantSimNode()
+    try:
+        assert bring_up(node)
+        node._on_command(serialize_message(conv.command_msg(Command(node.stamp_ns() * 1e-9, 0.004))))
+        assert node._u == 0.004
+        node.trigger_deactivate()
+        assert node._u == 0.0
+        # Inactive: commands are ignored, the valve stays centred.
+        node._on_command(serialize_message(conv.command_msg(Command(node.stamp_ns() * 1e-9, 0.004))))
+        assert node._u == 0.0
+    finally:
+        node.destroy_node()
+        rclpy.utilities.try_shutdown()

@@ -50,6 +50,7 @@ reference_node:
 - settle_s
 - startup_timeout_s
 plant_sim_node:
+- autostart
 - command_timeout_s
 - config_file
 - cpus

@@ -37,6 +37,13 @@ Before the node is destroyed (end of run or SIGINT) it waits up to
 ``flush_timeout_s`` for the reliable subscribers (the recorder) to
 acknowledge the last samples.
 
+Lifecycle (a managed node, ``~/change_state``): built at construction
+(parameters read, the plant compiled); activate: samples flow and commands
+are applied (in real time the schedule continues from the activation);
+deactivate: the valve centred (u = 0), no samples, commands ignored. The
+console script activates at once unless ``autostart`` is false; the
+container before its cycle.
+
 Time is kept in integer nanoseconds so that stamps round-trip exactly.
 Stamps are ROS time: sim time in lockstep (the /clock this node publishes
 before the samples it stamps); in real time the node's clock (the system
@@ -58,7 +65,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
@@ -68,6 +75,7 @@ from eh_msgs_py import topics
 from eh_msgs_py.cdr import CdrError, decode_joint_state
 from eh_msgs_py.executors import (
     SubscriberGate,
+    bring_up,
     make_executor,
     set_cpu_affinity,
     spin_until,
@@ -92,14 +100,16 @@ _RESYNC_NS = 100_000_000
 """Real time: take the stamps' offset to ROS time again beyond this drift [ns] (a system-clock step)."""
 
 
-class PlantSimNode(Node):
-    """The simulated rig: see the module docstring for the two time modes."""
+class PlantSimNode(LifecycleNode):
+    """The simulated rig: see the module docstring for the two time modes and the lifecycle."""
 
     def __init__(self, *, cycle: bool = False) -> None:
         super().__init__("plant_sim_node")
         self._cycle = cycle
+        self._active = False
         p = self._declare()
         self.mode: str = p["mode"]
+        self.autostart: bool = p["autostart"]
         config = load_simulation_config(p["config_file"] or None)
         config = replace(
             config,
@@ -204,9 +214,52 @@ class PlantSimNode(Node):
             + affinity
         )
 
+    # --- lifecycle ----------------------------------------------------------------------------
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The plant, its sensors and topics are built at construction (parameters read then)."""
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Samples flow and commands are applied; in real time the schedule continues from now."""
+        if self.mode == "realtime" and self._steps:
+            self._start_ns = time.monotonic_ns() - self._steps * self._period_ns
+            self._offset_ns = self.get_clock().now().nanoseconds - time.monotonic_ns()
+        self._active = True
+        self.get_logger().info("active: publishing")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The valve centred (u = 0), no more samples, commands ignored."""
+        self._stop("inactive")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Unconfigured again (the valve stays centred)."""
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """From any state: the valve centred, nothing published."""
+        self._stop("finalized")
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop(self, label: str) -> None:
+        was_active, self._active = self._active, False
+        self._u, self._u_stamp_ns = 0.0, -1
+        if was_active:
+            self.get_logger().info(f"{label}: valve centred, publishing stopped")
+
     def _declare(self) -> dict[str, Any]:
         specs: ParamSpecs = {
             **node_specs(),
+            "autostart": (
+                True,
+                descriptor(
+                    "the console script configures and activates the node at once (false: it waits, "
+                    "unconfigured, for the lifecycle services)",
+                    read_only=True,
+                ),
+            ),
             "config_file": (
                 "",
                 descriptor("plant YAML (empty: eh_plant_sim/config/plant.yaml)", read_only=True),
@@ -317,6 +370,8 @@ class PlantSimNode(Node):
     # --- lockstep -----------------------------------------------------------------------------
 
     def _on_command(self, raw: bytes) -> None:
+        if not self._active:
+            return  # inactive: the valve stays centred
         parsed = conv.parse_command(raw, self._limits)
         if isinstance(parsed, conv.Rejection):
             self._rejections.add("servovalve_command", parsed)
@@ -355,6 +410,8 @@ class PlantSimNode(Node):
 
     def _start_when_matched(self) -> None:
         """Lockstep: publish the first sample once every publisher has its subscribers (+ settle)."""
+        if not self._active:
+            return
         state = self._gate.poll(self.get_logger())
         if state == SubscriberGate.WAIT:
             return
@@ -370,7 +427,7 @@ class PlantSimNode(Node):
             self._publish_sample()
 
     def _resend_if_stuck(self) -> None:
-        if self.done or not self._started:
+        if self.done or not self._started or not self._active:
             return
         if self._steps == self._progress_at_check:
             self._resends += 1
@@ -380,6 +437,8 @@ class PlantSimNode(Node):
     # --- real time ----------------------------------------------------------------------------
 
     def _realtime_tick(self) -> None:
+        if not self._active:
+            return
         now_ns = time.monotonic_ns()
         if self._last_tick_ns:
             self._tick_gap_max_ns = max(self._tick_gap_max_ns, now_ns - self._last_tick_ns)
@@ -509,6 +568,9 @@ class PlantSimNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Console script ``plant_sim_node`` (``ros2 run eh_plant_sim plant_sim_node``)."""
     node = start_node(PlantSimNode, "plant_sim_node", args)
+    if node.autostart and not bring_up(node):
+        node.destroy_node()
+        sys.exit(1)
     executor = make_executor(str(node.get_parameter("executor").value))
     spin_until(node, executor, lambda: node.done)
     if node.failed:
