@@ -22,7 +22,7 @@ def setup_py_version(pkg: Path) -> str:
         r"""^\s*version\s*=\s*['"]([^'"]+)['"]""", (pkg / "setup.py").read_text(), re.MULTILINE
     )
     assert len(found) == 1, f"{pkg.name}/setup.py: expected one version=..., found {found}"
-    return found[0]
+    return str(found[0])
 
 
 def newest_changelog_version(text: str) -> str:
