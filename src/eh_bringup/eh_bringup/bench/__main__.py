@@ -6,7 +6,7 @@ machine vary from run to run, so they are reported, not tested.
 
 ``--markdown FILE`` also writes each benchmark's printed output into FILE,
 between the markers ``<!-- bench:NAME start -->`` and ``<!-- bench:NAME end -->``
-(with the command, the UTC date, the host name and its CPU count), so the
+(with the command, the UTC date, the host name (``uname -n``) and ``nproc``), so the
 tables of docs/performance.md come from a run, not from hand edits. Text
 outside the markers is left as it is; a benchmark without markers yet gets a
 new section at the end of the file.
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
                 command=f"python -m eh_bringup.bench {name}",
                 date=date,
                 host=platform.node(),
-                cpus=os.cpu_count() or 0,
+                cpus=len(os.sched_getaffinity(0)),  # as nproc counts them
             )
             text = args.markdown.read_text(encoding="utf-8")
             args.markdown.write_text(rewrite_sections(text, {name: body}), encoding="utf-8")
