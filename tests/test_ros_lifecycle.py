@@ -119,18 +119,22 @@ def test_every_transition_over_the_lifecycle_services(
     assert not commands.since(quiet)
 
 
-def test_the_simulator_publishes_only_while_active_over_the_services(
-    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+@pytest.mark.parametrize("managed", [SIMULATOR, REFERENCE], ids=lambda n: n.name)
+def test_simulator_and_reference_publish_only_while_active_over_the_services(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path, managed: Any
 ) -> None:
-    samples = ros_probe.subscribe(JointState, topics.JOINT_STATES.resolve(), CONTROL_QOS)
+    topic = topics.JOINT_STATES if managed is SIMULATOR else topics.REFERENCE
+    samples = ros_probe.subscribe(JointState, topic.resolve(), CONTROL_QOS)
     params = build_params(
-        RunOptions(mode="realtime", record=False, node_params={SIMULATOR.name: {"autostart": False}}),
+        RunOptions(mode="realtime", record=False, node_params={managed.name: {"autostart": False}}),
         tmp_path,
         None,
     )
     path = write_params_file(tmp_path / "params.yaml", params)
-    ros_processes.start(SIMULATOR.name, ros_argv(SIMULATOR.executable, [path]))
-    lifecycle = Lifecycle(ros_probe, topics.DEFAULT_NAMESPACE + "/plant_sim_node")
+    # The reference needs the simulator's piston samples to engage from.
+    for node in (SIMULATOR, REFERENCE) if managed is REFERENCE else (SIMULATOR,):
+        ros_processes.start(node.name, ros_argv(node.executable, [path]))
+    lifecycle = Lifecycle(ros_probe, f"{topics.DEFAULT_NAMESPACE}/{managed.name}")
     assert lifecycle.state() == State.PRIMARY_STATE_UNCONFIGURED
     assert lifecycle.change(Transition.TRANSITION_CONFIGURE)
     time.sleep(0.5)

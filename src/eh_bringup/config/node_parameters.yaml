@@ -35,6 +35,7 @@ controller_node:
 - stale_timeout_s
 - timing
 reference_node:
+- autostart
 - blend_time_s
 - config_file
 - cpus

@@ -38,6 +38,12 @@ engages from, and in lockstep mode to ``/clock``.
 Before the node is destroyed (SIGINT) it waits up to ``flush_timeout_s``
 for the reliable subscribers (the recorder) to acknowledge the last samples.
 
+Lifecycle (a managed node, ``~/change_state``): built at construction;
+active: publishing (a real-time reference reactivated engages again from
+the current position); inactive: nothing published. The console script
+activates at once unless ``autostart`` is false; the container before its
+cycle.
+
 No mathematics here: the generator is :mod:`eh_reference.core`.
 """
 
@@ -50,7 +56,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -60,6 +66,7 @@ from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
 from eh_msgs_py.executors import (
     SubscriberGate,
+    bring_up,
     make_executor,
     ros_now,
     set_cpu_affinity,
@@ -80,14 +87,16 @@ from eh_msgs_py.validation import (
 from eh_reference.core import KINDS, ReferenceConfig, ReferenceGenerator, make_reference
 
 
-class ReferenceNode(Node):
+class ReferenceNode(LifecycleNode):
     """Reference publisher; see the module docstring."""
 
     def __init__(self, *, cycle: bool = False) -> None:
         super().__init__("reference_node")
         self._cycle = cycle
+        self._active = False
         p = self._declare()
         self.mode: str = p["mode"]
+        self.autostart: bool = p["autostart"]
         path = p["config_file"] or config_file("eh_reference", "reference.yaml")
         config = load_yaml(ReferenceConfig, path)
         if p["kind"]:
@@ -156,6 +165,14 @@ class ReferenceNode(Node):
             "config_file": (
                 "",
                 descriptor("reference YAML (empty: eh_reference/config/reference.yaml)", read_only=True),
+            ),
+            "autostart": (
+                True,
+                descriptor(
+                    "the console script configures and activates the node at once (false: it waits, "
+                    "unconfigured, for the lifecycle services)",
+                    read_only=True,
+                ),
             ),
             "kind": (
                 "",
@@ -231,6 +248,8 @@ class ReferenceNode(Node):
 
     def _start_when_matched(self) -> None:
         """Lockstep: allow publishing once ``reference`` has its subscribers (+ settle)."""
+        if not self._active:
+            return
         state = self._gate.poll(self.get_logger())
         if state == SubscriberGate.WAIT:
             return
@@ -288,15 +307,42 @@ class ReferenceNode(Node):
                 if stamp_ns not in self._sent_ns:
                     self._sent_ns.append(stamp_ns)
 
+    # --- lifecycle ----------------------------------------------------------------------------
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The generator's configuration and topics are built at construction (parameters read then)."""
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publishing; in real time a reactivated reference engages again from the current position."""
+        if self.mode == "realtime" and self._generator is not None:
+            self._pending_engage = True
+        self._active = True
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """No more reference samples."""
+        self._active = False
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Unconfigured again."""
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """From any state: nothing published any more."""
+        self._active = False
+        return TransitionCallbackReturn.SUCCESS
+
     def _on_clock(self, msg: Clock) -> None:
         t_ns = int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
-        if self._generator is None or not self._started:
+        if self._generator is None or not self._started or not self._active:
             self._pending_clock = t_ns
             return
         self._answer_clock(t_ns)
 
     def _on_timer(self) -> None:
-        if self._latest_position is None:
+        if self._latest_position is None or not self._active:
             return
         now = ros_now(self)  # stamps are ROS time (the timer itself runs on the steady clock)
         if self._pending_engage:
@@ -333,6 +379,9 @@ class ReferenceNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Console script ``reference_node`` (``ros2 run eh_reference reference_node``)."""
     node = start_node(ReferenceNode, "reference_node", args)
+    if node.autostart and not bring_up(node):
+        node.destroy_node()
+        sys.exit(1)
     spin_until(node, make_executor(str(node.get_parameter("executor").value)), lambda: node.failed)
     if node.failed:
         sys.exit(1)
