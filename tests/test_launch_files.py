@@ -20,7 +20,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from eh_bringup.bringup import LAYOUTS, node_set, preset_file, process_set
+from eh_bringup.bringup import DRIVER_PARAMS, LAYOUTS, node_set, preset_file, process_set
+from eh_msgs_py.config import config_file
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "src"
@@ -97,7 +98,8 @@ CASES = [
     for sim in ("true", "false")
     for record in ("true", "false")
     for layout in LAYOUTS
-    if not (mode == "lockstep" and sim == "false")
+    # layout driver (the simulator as a stand-in driver) is eh-bringup's only; on a rig: use_sim:=false
+    if not (mode == "lockstep" and sim == "false") and layout != "driver"
 ]
 
 
@@ -110,7 +112,8 @@ def test_launch_names_existing_packages_executables_and_params(args: dict[str, s
         assert exe in _console_scripts(package), f"{package} declares no executable {exe}"
         assert (BIN / exe).is_file(), f"{exe} is not installed in {BIN}"
         assert files, f"{name} gets no parameter file"
-        for path in files:
+        # The first file (the preset) has every node's section; driver.yaml the controller's only.
+        for path in files[:1]:
             assert path.is_file(), f"{name}: no parameter file {path}"
             sections = yaml.safe_load(path.read_text(encoding="utf-8"))
             # A container (no name of its own: launch's name would rename every node in it) hosts
@@ -121,8 +124,14 @@ def test_launch_names_existing_packages_executables_and_params(args: dict[str, s
             assert path.parent.name == "config"
             assert path.suffix == ".yaml"
     mode = args["mode"]
-    for _, _, _, _, files in nodes:
-        assert files == [preset_file(mode)], "the launch file and the bringup must load the same preset"
+    plant_elsewhere = mode == "realtime" and (args["use_sim"] != "true" or args["layout"] != "composed")
+    driver = config_file("eh_bringup", DRIVER_PARAMS)
+    for _, _, _, name, files in nodes:
+        # The same files as the bringup (build_params): the preset, and driver.yaml over it when the
+        # plant is in another process (a preset listed twice is loaded twice, harmlessly).
+        assert files[0] == preset_file(mode), "the launch file and the bringup must load the same preset"
+        if name in ("", "controller_node"):
+            assert files[1] == (driver if plant_elsewhere else files[0]), files
 
 
 def _hosted(args: dict[str, str]) -> list[str]:

@@ -52,6 +52,7 @@ reference_node:
 - startup_timeout_s
 plant_sim_node:
 - command_timeout_s
+- command_timing
 - config_file
 - cpus
 - diagnostics_period_s

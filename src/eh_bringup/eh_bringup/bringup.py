@@ -87,10 +87,16 @@ reference and controller; the others: controller; /clock: reference) and of ``re
 """The simulator's ``min_subscribers.<topic>`` parameters (its publishers the recorder records)."""
 
 
-LAYOUTS = ("composed", "processes")
+LAYOUTS = ("composed", "driver", "processes")
 """composed (the default): the loop's nodes in one container process (with the simulator, in the
-ordered cycle); the recorder in it for lockstep, beside it in real time (see eh_bringup.container);
-processes: every node a process of its own."""
+ordered cycle); the recorder in it for lockstep, beside it in real time (see eh_bringup.container).
+driver (real time): reference and controller in the container, the simulator in a process of its own
+as the stand-in for a hardware driver (read-update-write: each command acts from the next period
+boundary). processes: every node a process of its own."""
+DRIVER_PARAMS = "driver.yaml"
+"""Loaded over the preset in real time when the plant is in another process (a hardware driver, the
+stand-in simulator, separate processes): the bcsm-hinf 'driver' law, which predicts over the period the
+command waits (docs/controller.md). The launch file loads it in the same cases."""
 CONTAINER = "container"
 """Process name (log file, exit code) and console script of the container."""
 CONTAINER_KINDS = {
@@ -128,11 +134,15 @@ def process_set(
     if layout not in LAYOUTS:
         raise ParameterError(f"layout: {layout!r} is not one of {', '.join(LAYOUTS)}")
     nodes = node_set(simulator=simulator, record=record)
+    if layout == "driver" and mode != "realtime":
+        raise ParameterError("layout driver: the simulator as a hardware driver runs in real time only")
     if layout == "processes":
         return tuple(ProcessLaunch(n.name, n.package, n.executable, (n,)) for n in nodes)
     # Real time: the recorder beside the container (in it, it would hold the interpreter lock the cycle
     # needs on time); lockstep: in it (it then receives inside the participant and misses no step).
-    beside = tuple(n for n in nodes if n is RECORDER and mode == "realtime")
+    beside = tuple(
+        n for n in nodes if (n is RECORDER and mode == "realtime") or (n is SIMULATOR and layout == "driver")
+    )
     hosted = tuple(n for n in nodes if n not in beside)
     kinds = ",".join(CONTAINER_KINDS[n.name] for n in hosted)
     container = ProcessLaunch(CONTAINER, "eh_bringup", CONTAINER, hosted, ("--nodes", kinds))
@@ -238,6 +248,18 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
     params[CONTROLLER.name]["log_path"] = str(run_dir / "controller.csv")
     if options.mode == "lockstep":
         params[SIMULATOR.name]["duration_s"] = float(options.duration)
+    if (
+        options.mode == "realtime"
+        and not cycle_composed(options)
+        and options.preset is None
+        and options.controller in (None, params[CONTROLLER.name].get("controller_kind", "bcsm-hinf"))
+        and params[CONTROLLER.name].get("controller_kind", "bcsm-hinf") == "bcsm-hinf"
+    ):
+        # The plant is in another process: its commands act a period late at best.
+        for name, values in load_params_file(config_file("eh_bringup", DRIVER_PARAMS)).items():
+            params.setdefault(name, {}).update(values)
+    if options.layout == "driver":
+        params[SIMULATOR.name]["command_timing"] = "next_period"
     if options.controller:
         controller = params[CONTROLLER.name]
         if options.preset is None and options.controller != controller.get("controller_kind", "bcsm-hinf"):

@@ -5,6 +5,8 @@
     ros2 launch eh_bringup eh_loop.launch.xml use_sim:=false       # a hardware driver runs instead
     ros2 launch eh_bringup eh_loop.launch.xml mode:=lockstep       # deterministic, as fast as possible
     ros2 launch eh_bringup eh_loop.launch.xml layout:=processes    # every node a process of its own
+  (eh-bringup layout driver, the simulator as a stand-in driver in its own process, has no launch
+  counterpart: on the rig the driver is launched by its own package, with use_sim:=false here.)
 
   Parameters come from eh_bringup/config/<mode>.yaml (one ROS params file, a section per node);
   pass params_file:=... to use another. `eh-bringup run` starts the same processes and nodes
@@ -26,16 +28,22 @@
        faster than real time), beside it in real time (eh_bringup.container, eh-bringup: the same split). -->
   <let name="composed" value="$(eval '\'$(var layout)\' == \'composed\'')"/>
   <let name="recorder_inside" value="$(eval '$(var composed) and \'$(var mode)\' == \'lockstep\' and \'$(var record)\' == \'true\'')"/>
+  <!-- Real time with the plant in another process (use_sim:=false: a hardware driver; or layout:=processes):
+       config/driver.yaml over the preset (the delay-compensating law); else the preset once more. -->
+  <let name="plant_elsewhere" value="$(eval '\'$(var mode)\' == \'realtime\' and (\'$(var use_sim)\' != \'true\' or not $(var composed))')"/>
+  <let name="driver_params" value="$(eval '\'$(find-pkg-share eh_bringup)/config/driver.yaml\' if $(var plant_elsewhere) else \'$(var params_file)\'')"/>
   <let name="container_nodes" value="$(eval '\',\'.join(kind for kind, on in ((\'recorder\', $(var recorder_inside)), (\'controller\', True), (\'reference\', True), (\'simulator\', \'$(var use_sim)\' == \'true\')) if on)')"/>
 
   <node pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)" output="screen" if="$(var composed)">
     <param from="$(var params_file)"/>
+    <param from="$(var driver_params)"/>
   </node>
   <node pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" if="$(eval '\'$(var record)\' == \'true\' and not $(var recorder_inside)')">
     <param from="$(var params_file)"/>
   </node>
   <node pkg="eh_controller" exec="controller_node" name="controller_node" output="screen" unless="$(var composed)">
     <param from="$(var params_file)"/>
+    <param from="$(var driver_params)"/>
   </node>
   <node pkg="eh_reference" exec="reference_node" name="reference_node" output="screen" unless="$(var composed)">
     <param from="$(var params_file)"/>

@@ -41,6 +41,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections import deque
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -74,6 +75,8 @@ from eh_msgs_py.validation import (
 )
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
 from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
+
+COMMAND_TIMINGS = ("arrival", "next_period")
 
 
 class PlantSimNode(Node):
@@ -136,6 +139,11 @@ class PlantSimNode(Node):
         self._last_centred_s = -1.0
         self._last_tick_ns = 0
         self._tick_gap_max_ns = 0
+        # Real time, separate process: commands by steady arrival time [ns], applied when their period
+        # is integrated (after it has passed, so every arrival in it is known).
+        self._arrivals: deque[tuple[int, float, int]] = deque()
+        self._next_period = p["command_timing"] == "next_period"
+        self._superseded = 0
         self._wall_start = time.monotonic()
         self._start_ns = 0
 
@@ -205,6 +213,15 @@ class PlantSimNode(Node):
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
             "publish_spool_velocity": (True, descriptor("publish x5 in spool velocity[]")),
+            "command_timing": (
+                "arrival",
+                descriptor(
+                    "realtime: a command acts from the sub-step it arrived in (arrival), or from the next "
+                    "period boundary, as a read-update-write driver applies it (next_period)",
+                    choices=COMMAND_TIMINGS,
+                    read_only=True,
+                ),
+            ),
             "publish_piston_velocity": (
                 True,
                 descriptor("publish x2 in joint_states velocity[] (false: empty, a rig without the sensor)"),
@@ -286,8 +303,7 @@ class PlantSimNode(Node):
                 self._advance_lockstep(0.0)
             return
         if self.mode == "realtime":
-            self._u = parsed.u
-            self._u_stamp_ns = round(parsed.stamp * 1e9)
+            self._arrivals.append((time.monotonic_ns(), parsed.u, round(parsed.stamp * 1e9)))
             self._last_command_wall = time.monotonic()
             return
         if round(parsed.stamp * 1e9) != self._now_ns():
@@ -354,13 +370,39 @@ class PlantSimNode(Node):
         # Catch up at most 100 periods per tick; beyond that the sim time slips (counted).
         behind = due - self._steps
         for _ in range(min(behind, 100)):
+            held, switch = self._take_commands()
             if self._u_stamp_ns >= 0:
                 late = (self._now_ns() - self._u_stamp_ns) // self._period_ns
                 self._command_delays[max(0, min(late, len(diag.COMMAND_DELAY_KEYS) - 1))] += 1
-            self._step(self._u)
+            self._step(held, self._u, switch)
         if behind > 100:
             self._start_ns += (behind - 100) * self._period_ns
         self._publish_sample()
+
+    def _take_commands(self) -> tuple[float, int]:
+        """The commands that act in the period about to be integrated: (u held at its start, sub-step
+        from which ``self._u`` acts). ``arrival``: the newest command that arrived in the period acts
+        from the sub-step after its arrival (a rig's valve does not see it earlier; an older one of the
+        same period is superseded, counted); ``next_period``: commands act from the first boundary
+        after their arrival, one period late at best, as a read-update-write driver applies them."""
+        start = self._now_ns()
+        end = start + self._period_ns
+        cutoff = start if self._next_period else end
+        held, switch, seen = self._u, 0, 0
+        while self._arrivals and self._arrivals[0][0] < cutoff:
+            arrival, u, stamp = self._arrivals.popleft()
+            if arrival < start:
+                held = u  # arrived in a period already integrated (or before this one: next_period)
+                switch = 0
+            else:
+                seen += 1
+                substep = max(self._period_ns // self._plant.substeps, 1)
+                switch = -(-(arrival - start) // substep)
+            self._u, self._u_stamp_ns = u, stamp
+        self._superseded += max(seen - 1, 0)
+        if switch == 0:
+            held = self._u
+        return held, switch
 
     def destroy_node(self) -> None:
         """Wait (bounded) until the reliable subscribers acknowledged the last samples, then destroy."""
@@ -440,8 +482,9 @@ class PlantSimNode(Node):
             **(
                 {"late_periods_total": self._late_periods, "centred_total": self._centred}
                 if self._cycle
-                else {}
+                else {"command_timing": "next_period" if self._next_period else "arrival"}
             ),
+            **({"superseded_commands_total": self._superseded} if self.mode == "realtime" else {}),
             **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
             diag.KEY_COMMAND_TIMEOUTS_TOTAL: self._command_timeouts,
             diag.KEY_LAST_CENTRED: self._last_centred_s,
