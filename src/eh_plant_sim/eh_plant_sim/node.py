@@ -2,7 +2,11 @@
 
 Subscribes to ``servovalve_command``; publishes ``joint_states``,
 ``load_pressure``, ``spool`` (and ``/clock`` in lockstep mode) and
-``/diagnostics``. Two time modes (parameter ``mode``):
+``/diagnostics``. The published values pass the sensor model of
+:mod:`eh_plant_sim.sensors` (``sensors_preset`` ideal / rig / poor, each
+``sensors.*`` parameter overriding it; one reading per step, as ``eh-sim
+--sensors``); ``publish_piston_velocity: false`` leaves the piston velocity
+empty, a rig without a velocity sensor. Two time modes (parameter ``mode``):
 
 - ``lockstep``: the simulator owns time. It publishes the sensors and
   /clock stamped t_k and advances one control period only when the command
@@ -488,6 +492,7 @@ class PlantSimNode(Node):
             **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
             diag.KEY_COMMAND_TIMEOUTS_TOTAL: self._command_timeouts,
             diag.KEY_LAST_CENTRED: self._last_centred_s,
+            diag.KEY_LAST_COMMAND: self._last_command_wall,
             diag.KEY_TICK_GAP_MAX: self._tick_gap_max_ns * 1e-9,
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),
