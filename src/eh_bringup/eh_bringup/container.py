@@ -44,6 +44,7 @@ cycle for the interpreter lock, so eh-bringup runs it beside the container.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import threading
 import time
@@ -68,7 +69,16 @@ NODE_KINDS = ("recorder", "reference", "controller", "simulator")
 controller are ready before the simulator publishes its first sample)."""
 CYCLE_NODES = frozenset(("reference", "controller", "simulator"))
 """With all of these in the process, the ordered cycle drives them."""
+CYCLE_PRIORITY = 50
+"""SCHED_FIFO priority of the real-time cycle thread (ros2_control's default for its update loop). The
+thread sleeps most of each period (about 0.3 ms of work in 1 ms), so it cannot starve the machine, and
+Linux's RT throttling keeps 5 % for the rest in any case."""
 SWITCH_INTERVAL_S = 5e-4
+POLL_EVERY_PERIODS = 4
+"""With the cycle, the executor is polled (``spin_once(0)``, one event) by the cycle thread every this
+many periods instead of spun by the main thread: a spinning EventsExecutor held the interpreter lock
+for over 1 ms at times (measured: 381-511 late periods in 9-11 s with the executor in the main thread,
+the cycle thread under SCHED_FIFO, where a bare SCHED_FIFO sleep loop had none)."""
 """Interpreter-lock switch interval in real time: a waking cycle thread waits at most this long for the
 lock (Python's default 5 ms would be five control periods)."""
 
@@ -115,6 +125,16 @@ def parse_nodes(text: str) -> list[str]:
     return [k for k in NODE_KINDS if k in kinds]
 
 
+def realtime_priority(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO ``priority``; what happened, for the log (a refusal only
+    warns: the loop runs on under normal scheduling, as ros2_control's does)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as err:
+        return f"SCHED_FIFO {priority} not permitted ({err.strerror or err}), normal scheduling"
+    return f"SCHED_FIFO priority {priority}"
+
+
 def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
     """Sleep to ``deadline_ns`` on the steady clock (absolute, so no drift); the wake-up time."""
     now = time.monotonic_ns()
@@ -124,7 +144,13 @@ def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
     return now
 
 
-def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) -> CycleStats:
+def run_cycle(
+    sim: Any,
+    reference: Any,
+    controller: Any,
+    stop: threading.Event,
+    poll: Callable[[], None] = lambda: None,
+) -> CycleStats:
     """Drive the three nodes, one period after another, until ``stop`` or the simulator is done.
 
     Per period k: read (the simulator publishes and returns the sample at
@@ -133,7 +159,9 @@ def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) 
     u_k from the sub-step it was ready in, the held command before it). In
     real time the thread first sleeps to t_k; periods it woke too late for
     are integrated with the held command (late, counted) before the sample
-    is taken at the newest boundary.
+    is taken at the newest boundary. Every :data:`POLL_EVERY_PERIODS` periods,
+    right after the write, ``poll`` does the executor's other work (timers,
+    services) on this same thread, in the slack before the next boundary.
     """
     stats = CycleStats()
     commands: list[Any] = []
@@ -145,7 +173,8 @@ def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) 
         while not (sim.started and reference.started):
             if stop.is_set() or sim.done:
                 return stats
-            time.sleep(0.005)
+            poll()
+            time.sleep(0.001)
         while not stop.is_set() and not sim.done:
             boundary = int(sim.now_ns())
             if realtime:
@@ -165,6 +194,8 @@ def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) 
             switch = -(-(time.monotonic_ns() - boundary) // substep_ns) if realtime else 0
             sim.cycle_write(u, switch)
             stats.periods += 1
+            if stats.periods % POLL_EVERY_PERIODS == 0:
+                poll()
     except BaseException as err:
         stats.error = err
     finally:
@@ -188,6 +219,14 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"comma-separated subset of {', '.join(NODE_KINDS)} (default: reference,controller,simulator)",
     )
     parser.add_argument("--executor", choices=("events", "single"), default="events", help="rclpy executor")
+    parser.add_argument(
+        "--cycle-priority",
+        type=int,
+        default=CYCLE_PRIORITY,
+        metavar="N",
+        help=f"real time: SCHED_FIFO priority of the cycle thread when permitted (default {CYCLE_PRIORITY}, "
+        "as ros2_control's update loop; 0: normal scheduling)",
+    )
     return parser
 
 
@@ -214,10 +253,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
         return 2
-    return _spin(nodes, cycle, args.executor)
+    return _spin(nodes, cycle, args.executor, args.cycle_priority)
 
 
-def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
+def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int = 0) -> int:
     """Spin until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
     executor = make_executor(executor_kind)
     recorder: Any = nodes.get("recorder")
@@ -239,14 +278,22 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
 
         def body() -> None:
             nonlocal stats
-            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop)
+            if sim.mode == "realtime" and priority > 0:
+                print(f"{PROG}: cycle thread: {realtime_priority(priority)}", file=sys.stderr, flush=True)
+            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll)
+
+        def poll() -> None:
+            executor.spin_once(timeout_sec=0.0)
 
         thread = threading.Thread(target=body, name="eh_cycle", daemon=True)
         thread.start()
     code = 0
     try:
         while rclpy.utilities.ok() and not SHUTDOWN.is_set():
-            executor.spin_once(timeout_sec=0.05)
+            if thread is None:
+                executor.spin_once(timeout_sec=0.05)
+            else:
+                thread.join(timeout=0.05)  # the cycle thread polls the executor itself
             if thread is not None and not thread.is_alive():
                 break
             if sim is not None and (sim.done or getattr(sim, "failed", False)):

@@ -21,6 +21,7 @@ BENCHMARKS: dict[str, str] = {
     "robustness": "200 perturbed plants per controller: median/worst RMS (issue 3)",
     "sensors": "rig sensors, no velocity sensor: goals, estimators, Monte Carlo (issue 15)",
     "identify": "identify the plant from a 20 s bag: time, accuracy, identified vs paper design (issue 16)",
+    "loop": "eh-bringup's real-time run per layout, idle and with a CPU hog; lockstep speed (issues 12, 13)",
     "realtime": "1 kHz real-time loop: ticks on time, jitter, latency, CPU (issue 4)",
     "lockstep": "three-process lockstep loop: sim seconds per wall second (issue 4)",
     "recorder": "recorder under 1 kHz load on every topic: drops, throughput, CPU (issue 5)",

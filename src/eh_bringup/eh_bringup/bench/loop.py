@@ -1,0 +1,228 @@
+"""What a user gets from ``eh-bringup run``: tracking, faults and CPU per layout (printed only).
+
+    python -m eh_bringup.bench.loop [--duration 60] [--rounds 3] [--variants default,default-hog,...]
+    python -m eh_bringup.bench.loop --lockstep [--duration 10]
+
+Real time, side by side in one run, each variant for ``--duration`` wall
+seconds per round, the rounds alternating the variants:
+
+- ``default``: ``eh-bringup run --mode realtime`` exactly as a new user runs
+  it (recorded; reference, controller and simulator composed in the
+  container's ordered cycle, the recorder beside it);
+- ``processes``: the same with ``--layout processes`` (every node a process
+  of its own, today's layout before the container; the plant elsewhere, so
+  the ``driver`` law);
+- ``driver``: ``--layout driver`` (reference and controller in the
+  container, the simulator in its own process as the stand-in hardware
+  driver: read-update-write, each command acting from the next period);
+- ``...-tuned`` / ``...-realtime`` / ``...-driver``: the variant with that
+  bcsm-hinf preset instead of the layout's default;
+- ``...-hog``: the variant while the bench keeps one core busy (a CPU hog
+  process it starts before and stops after the run).
+
+Per run, over t >= 2 s after the first tick: tracking RMS and max error
+(the controller's per-tick log, the ``eh-sim`` definition), watchdog faults
+per minute (``faults_total``), safe-command ticks, periods the container's
+cycle caught up late, and the CPU of all processes of the run (cores).
+Per variant: median and worst over the rounds.
+
+``--lockstep``: the lockstep loop's throughput, composed and separate
+processes, the simulator's own count since its first step (steady state)
+and the run's wall time with start-up.
+
+Goals (issues 12, 13; 60 s runs): default RMS <= 0.1 mm, max <= 1 mm, no
+watchdog fault, <= 0.6 core with the recorder; default-hog RMS <= 0.3 mm,
+<= 5 faults/min; driver RMS <= 0.25 mm, max <= 2 mm, <= 1 fault/min;
+driver-hog RMS <= 0.5 mm, <= 5 faults/min; lockstep >= 3x real time.
+Nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from eh_bringup.bringup import CONTROLLER, RunOptions, RunResult, log_metrics, run_stack
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py.rosenv import lease_domain
+
+LAYOUT_OF = {"default": "composed", "processes": "processes", "driver": "driver"}
+PRESETS = ("tuned", "realtime", "driver")
+DEFAULT_VARIANTS = "default,default-hog,processes,driver,driver-hog"
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One column of the table: a layout, optionally another preset, optionally a CPU hog."""
+
+    name: str
+    layout: str
+    preset: str | None
+    hog: bool
+
+
+def parse_variant(name: str) -> Variant:
+    """``default``, ``driver-hog``, ``default-tuned-hog``, ...; ValueError naming a bad one."""
+    parts = name.split("-")
+    base, rest = parts[0], parts[1:]
+    if base not in LAYOUT_OF:
+        raise ValueError(f"variant {name!r}: starts with one of {', '.join(LAYOUT_OF)}")
+    hog = bool(rest) and rest[-1] == "hog"
+    rest = rest[:-1] if hog else rest
+    preset = rest[0] if rest else None
+    if len(rest) > 1 or (preset is not None and preset not in PRESETS):
+        raise ValueError(f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then '-hog'")
+    return Variant(name, LAYOUT_OF[base], preset, hog)
+
+
+def _hog() -> subprocess.Popen[bytes]:
+    """One busy core: a Python process spinning until the bench stops it."""
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
+
+
+def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, float]:
+    """One real-time run of ``variant``; its figures."""
+    with tempfile.TemporaryDirectory(prefix=f"bench-loop-{variant.name}-") as tmp:
+        run_dir = Path(tmp)
+        hog = _hog() if variant.hog else None
+        try:
+            result = run_stack(
+                RunOptions(
+                    mode="realtime",
+                    duration=duration,
+                    record=True,
+                    run_dir=run_dir,
+                    bag_dir=run_dir / "bag",
+                    progress=False,
+                    domain_id=domain,
+                    layout=variant.layout,
+                    preset=variant.preset,
+                    node_params={CONTROLLER.name: {"fifo_priority": 0}},
+                )
+            )
+        finally:
+            if hog is not None:
+                hog.kill()
+                hog.wait()
+        return figures(result, duration)
+
+
+def figures(result: RunResult, duration: float) -> dict[str, float]:
+    """Tracking, faults, late periods and CPU of one finished run."""
+    controller = result.statuses.get(diag.CONTROLLER_STATUS)
+    plant = result.statuses.get(diag.PLANT_STATUS)
+    u_max = (controller.number("u_max") if controller else None) or math.inf
+    try:
+        metrics = log_metrics(result.controller_log, u_max)
+    except (OSError, ValueError):
+        metrics = {"rms_error_m": math.nan, "max_error_m": math.nan}
+    faults = (controller.number("faults_total") if controller else None) or 0.0
+    cpu = sum(c for c in result.cpu_seconds.values() if math.isfinite(c))
+    return {
+        "rms_mm": 1e3 * metrics["rms_error_m"],
+        "max_mm": 1e3 * metrics["max_error_m"],
+        "faults_per_min": faults * 60.0 / duration,
+        "safe_ticks": (controller.number(diag.KEY_SAFE_TICKS_TOTAL) if controller else None) or 0.0,
+        "late_periods": (plant.number("late_periods_total") if plant else None) or 0.0,
+        "cores": cpu / result.wall_time if result.wall_time > 0 else math.nan,
+        "completed": float(result.completed),
+    }
+
+
+COLUMNS = ("rms_mm", "max_mm", "faults_per_min", "safe_ticks", "late_periods", "cores")
+WORST = {
+    "rms_mm": max,
+    "max_mm": max,
+    "faults_per_min": max,
+    "safe_ticks": max,
+    "late_periods": max,
+    "cores": max,
+}
+
+
+def _table(results: dict[str, list[dict[str, float]]]) -> str:
+    lines = [
+        "| variant | runs | " + " | ".join(f"{c} median / worst" for c in COLUMNS) + " |",
+        "|---|---|" + "---|" * len(COLUMNS),
+    ]
+    for name, runs in results.items():
+        cells = []
+        for column in COLUMNS:
+            values = [r[column] for r in runs if math.isfinite(r[column])]
+            if not values:
+                cells.append("-")
+                continue
+            cells.append(f"{statistics.median(values):.3g} / {WORST[column](values):.3g}")
+        lines.append(f"| {name} | {len(runs)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def lockstep(duration: float, domain: int) -> None:
+    """Lockstep throughput, composed against separate processes (recorded, as ``make demo``)."""
+    print(f"lockstep, {duration:g} s of sim time, recorded:")
+    for layout in ("composed", "processes"):
+        with tempfile.TemporaryDirectory(prefix=f"bench-lockstep-{layout}-") as tmp:
+            result = run_stack(
+                RunOptions(
+                    mode="lockstep",
+                    duration=duration,
+                    record=True,
+                    run_dir=Path(tmp),
+                    bag_dir=Path(tmp) / "bag",
+                    progress=False,
+                    domain_id=domain,
+                    layout=layout,
+                )
+            )
+            plant = result.statuses.get(diag.PLANT_STATUS)
+            steady = plant.number("sim_seconds_per_wall_second") if plant else None
+            cpu = sum(c for c in result.cpu_seconds.values() if math.isfinite(c))
+            print(
+                f"  {layout:10s} steady state {steady or math.nan:.2f}x real time, "
+                f"{duration / result.wall_time:.2f}x with start-up ({result.wall_time:.1f} s wall), "
+                f"{cpu / result.wall_time:.2f} cores, completed={result.completed}",
+                flush=True,
+            )
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line; prints the table."""
+    parser = argparse.ArgumentParser(
+        prog="python -m eh_bringup.bench.loop", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--duration", type=float, default=60.0, help="[s] wall time per real-time run")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of all variants (alternating)")
+    parser.add_argument(
+        "--variants", default=DEFAULT_VARIANTS, help=f"comma-separated (default {DEFAULT_VARIANTS})"
+    )
+    parser.add_argument("--lockstep", action="store_true", help="also the lockstep throughput (10 s runs)")
+    parser.add_argument("--lockstep-only", action="store_true", help="only the lockstep throughput")
+    args = parser.parse_args(argv)
+    try:
+        variants = [parse_variant(v.strip()) for v in args.variants.split(",") if v.strip()]
+    except ValueError as err:
+        parser.error(str(err))
+    with lease_domain() as lease:
+        if args.lockstep or args.lockstep_only:
+            lockstep(10.0, lease.domain_id)
+        if args.lockstep_only:
+            return
+        results: dict[str, list[dict[str, float]]] = {v.name: [] for v in variants}
+        for round_index in range(args.rounds):
+            for variant in variants:
+                figures_ = run_variant(variant, args.duration, lease.domain_id)
+                results[variant.name].append(figures_)
+                shown = ", ".join(f"{k} {figures_[k]:.3g}" for k in COLUMNS)
+                print(f"round {round_index + 1} {variant.name}: {shown}", flush=True)
+    print(f"\nreal time, {args.duration:g} s per run, {args.rounds} rounds (t >= 2 s):")
+    print(_table(results))
+
+
+if __name__ == "__main__":
+    main()
