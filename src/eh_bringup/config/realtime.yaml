@@ -31,7 +31,10 @@ controller_node:
     mode: realtime
     namespace: /eh
     controller_kind: bcsm-hinf
-    controller_preset: realtime      # bcsm-hinf tuned for 0-4 periods of command delay ("tuned": lockstep)
+    # The container's cycle applies each command within the period it answers (lockstep's timing), so the
+    # lockstep law: bench.loop, 20 s x 2 rounds, RMS median 0.157 mm (tuned), 1.28 (realtime), 0.41 (driver).
+    # With the plant in another process eh-bringup and the launch file load config/driver.yaml over this.
+    controller_preset: tuned
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
     control_rate_hz: 1000.0          # [Hz]
     stale_timeout_s: 0.01            # [s] watchdog: 10 control periods (3-5 on a dedicated machine)
@@ -47,7 +50,8 @@ controller_node:
     poll_period_s: 0.0001            # [s] timing loop: sleep + non-blocking polls between deadlines (0: block)
     executor: events
     gc_mode: freeze
-    fifo_priority: 0                 # SCHED_FIFO priority if permitted (0: off); try 50 on the rig, see README
+    fifo_priority: 50                # SCHED_FIFO priority of the executor thread if permitted (0: off); a
+                                     # refusal only warns. It waits for messages, so it cannot starve the host
     cpus: ""                         # e.g. "1": a CPU of its own (the others elsewhere), see README
 recorder_node:
   ros__parameters:

@@ -89,6 +89,10 @@ class CycleStats:
 
     periods: int = 0
     late_periods: int = 0
+    late_bursts: int = 0
+    """Wake-ups that found one or more periods missed."""
+    longest_burst: int = 0
+    """Most periods missed at one wake-up."""
     worst_wake_late_s: float = 0.0
     error: BaseException | None = None
 
@@ -179,10 +183,15 @@ def run_cycle(
             boundary = int(sim.now_ns())
             if realtime:
                 now = _sleep_until(boundary, stop)
+                missed = 0
                 while now - boundary >= period_ns and not sim.done:
                     sim.cycle_write(None, 0, late=True)
-                    stats.late_periods += 1
+                    missed += 1
                     boundary += period_ns
+                if missed:
+                    stats.late_periods += missed
+                    stats.late_bursts += 1
+                    stats.longest_burst = max(stats.longest_burst, missed)
                 stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
             piston, pressure, spool = sim.cycle_read()
             ref = reference.cycle(boundary * 1e-9, piston)
@@ -323,7 +332,8 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int
         rclpy.utilities.try_shutdown()
     if cycle:
         print(
-            f"{PROG}: {stats.periods} periods, {stats.late_periods} late, worst wake-up "
+            f"{PROG}: {stats.periods} periods, {stats.late_periods} late in {stats.late_bursts} wake-ups "
+            f"(at most {stats.longest_burst} at once), worst wake-up "
             f"{stats.worst_wake_late_s * 1e3:.2f} ms late",
             file=sys.stderr,
         )

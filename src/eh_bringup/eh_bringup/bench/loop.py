@@ -48,7 +48,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from eh_bringup.bringup import CONTROLLER, RunOptions, RunResult, log_metrics, run_stack
+from eh_bringup.bringup import RunOptions, RunResult, log_metrics, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py.rosenv import lease_domain
 
@@ -103,7 +103,6 @@ def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, flo
                     domain_id=domain,
                     layout=variant.layout,
                     preset=variant.preset,
-                    node_params={CONTROLLER.name: {"fifo_priority": 0}},
                 )
             )
         finally:
