@@ -194,7 +194,8 @@ def run_cycle(
                     stats.longest_burst = max(stats.longest_burst, missed)
                 stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
             piston, pressure, spool = sim.cycle_read()
-            ref = reference.cycle(boundary * 1e-9, piston)
+            # boundary: the steady-clock deadline; the sample's stamp (ROS time) is stamp_ns().
+            ref = reference.cycle(int(sim.stamp_ns()) * 1e-9, piston)
             commands.clear()
             controller.cycle_input(ref, piston, pressure, spool)
             u = commands[-1].u if commands else None
