@@ -46,9 +46,21 @@ STALE_TIMEOUT = 0.05
 CONTROLLER_PARAMS = {"stale_timeout_s": STALE_TIMEOUT, "reset_after_s": 0.1, "fifo_priority": 0}
 
 
-@pytest.mark.parametrize(("timing", "controller"), [("sensor", "bcsm-hinf"), ("loop", "pid")])
+# A piston that does not track leaves the Chen reference's own RMS, 17 mm (+-43 mm): each bound fails it.
+# composed: the container's ordered cycle, lockstep's timing (0.1-0.2 mm RMS measured, bench.loop);
+# driver: the simulator as a stand-in driver in its own process, every command a period late, the
+# 'driver' law (0.3 mm measured on a loaded host); processes: every node its own process, the PID
+# baseline with the deadline loop (it tolerates the delay jitter of three processes).
+LAYOUTS = [
+    ("composed", None, None, 0.002),
+    ("driver", None, None, 0.005),
+    ("processes", "pid", "loop", 0.015),
+]
+
+
+@pytest.mark.parametrize(("layout", "controller", "timing", "bound"), LAYOUTS, ids=[c[0] for c in LAYOUTS])
 def test_realtime_run_tracks_and_reports_loop_statistics(
-    tmp_path: Path, ros_domain: int, timing: str, controller: str
+    tmp_path: Path, ros_domain: int, layout: str, controller: str | None, timing: str | None, bound: float
 ) -> None:
     result = run_stack(
         RunOptions(
@@ -59,7 +71,8 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
             progress=False,
             domain_id=ros_domain,
             controller=controller,
-            node_params={CONTROLLER.name: {"fifo_priority": 0, "timing": timing}},
+            layout=layout,
+            node_params={CONTROLLER.name: {"timing": timing}} if timing else {},
         )
     )
     assert result.completed, f"run did not complete; logs in {tmp_path}"
@@ -77,16 +90,22 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
     engaged = ok[int(np.argmax(ok > 0)) :]
     assert engaged.size > 1000
     assert np.mean(engaged <= 0) < 0.5, f"{np.mean(engaged <= 0):.1%} of the ticks on the safe command"
-    assert f"timing={timing}" in (tmp_path / "controller_node.log").read_text(encoding="utf-8")
+    log = "controller_node.log" if layout == "processes" else "container.log"
+    expected_law = f"law={controller or 'bcsm-hinf'}/" + (
+        "driver" if layout == "driver" else "tuned" if not controller else ""
+    )
+    assert expected_law in (tmp_path / log).read_text(encoding="utf-8")
     # The simulator counts, per period, how stale the command it applied was.
     plant = result.statuses[diag.PLANT_STATUS]
     delays = [plant.number(key) for key in diag.COMMAND_DELAY_KEYS]
     assert all(d is not None for d in delays), delays
     assert sum(d or 0.0 for d in delays) > 2500
+    if layout == "driver":
+        # A read-update-write driver applies no command in the period it was sent for.
+        assert (delays[0] or 0.0) < 0.05 * sum(d or 0.0 for d in delays), delays
     metrics = log_metrics(result.controller_log, last.number("u_max") or math.inf)
-    print(f"real-time tracking ({timing}, {controller}): {metrics}, command delays 0/1/2/3+: {delays}")
-    # Loose: the Chen reference spans +-43 mm (RMS 17 mm); lockstep tracks to 0.5 mm with this law.
-    assert metrics["rms_error_m"] < 0.030
+    print(f"real-time tracking ({layout}): {metrics}, command delays 0/1/2/3+: {delays}")
+    assert metrics["rms_error_m"] < bound
 
 
 def _start_loop(group: ProcessGroup, tmp_path: Path) -> Path:

@@ -58,6 +58,7 @@ plant_sim_node:
 - diagnostics_period_s
 - duration_s
 - executor
+- fifo_priority
 - flush_timeout_s
 - friction_enabled
 - friction_scale

@@ -6,6 +6,8 @@ plant_sim_node:
     mode: realtime
     namespace: /eh
     config_file: ""                  # empty: eh_plant_sim/config/plant.yaml
+    fifo_priority: 50                # SCHED_FIFO of its executor thread if permitted: the stand-in for a
+                                     # hardware driver in its own process runs as a driver's cycle would
     command_timeout_s: 0.1           # [s] valve centred (u = 0) after this long without command
     diagnostics_period_s: 0.1        # [s]
     publish_spool_velocity: true

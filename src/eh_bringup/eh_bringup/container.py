@@ -12,6 +12,11 @@ topics. Between nodes of one process a message still goes through DDS, but
 inside one participant (no SHM or UDP), and a 1 kHz subscription costs a few
 percent of a core instead of 19 % between processes (issue 12's experiment).
 
+With reference and controller in the process (a driver elsewhere), the
+controller samples the reference node directly at each piston sample's
+stamp (``ReferenceNode.cycle``), instead of a 1 kHz reference topic and
+timer between them; the reference is still published, for the recorder.
+
 With reference, controller and simulator in the process each control period
 runs in a fixed order on one thread, as ros2_control's read, update, write
 (:func:`run_cycle`): the simulator publishes the sample at the period
@@ -97,7 +102,10 @@ class CycleStats:
     error: BaseException | None = None
 
 
-def _factory(kind: str, cycle: bool) -> Callable[[], Node]:
+def _factory(kind: str, cycle: bool, built: dict[str, Node], kinds: Sequence[str]) -> Callable[[], Node]:
+    """How to build ``kind``: driven by the cycle (``cycle``), or, for a reference and a controller
+    without the simulator, the reference sampled by the controller at each sensor sample directly."""
+    paired = "reference" in built and not cycle
     # The node packages are imported only when asked for, so a container of two loads no third.
     if kind == "recorder":
         from eh_bag.recorder_node import Recorder  # noqa: PLC0415
@@ -106,11 +114,13 @@ def _factory(kind: str, cycle: bool) -> Callable[[], Node]:
     if kind == "reference":
         from eh_reference.node import ReferenceNode  # noqa: PLC0415
 
-        return lambda: ReferenceNode(cycle=cycle)
+        # With the controller here, the cycle or the controller samples it: no subscription or timer.
+        return lambda: ReferenceNode(cycle=cycle or "controller" in kinds)
     if kind == "controller":
         from eh_controller.node import ControllerNode  # noqa: PLC0415
 
-        return lambda: ControllerNode(cycle=cycle)
+        source = getattr(built["reference"], "cycle", None) if paired else None
+        return lambda: ControllerNode(cycle=cycle, reference_source=source)
     if kind == "simulator":
         from eh_plant_sim.node import PlantSimNode  # noqa: PLC0415
 
@@ -255,7 +265,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     nodes: dict[str, Node] = {}
     try:
         for kind in kinds:
-            nodes[kind] = _factory(kind, cycle)()
+            nodes[kind] = _factory(kind, cycle, nodes, kinds)()
             check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
     except (ParameterError, ParameterException, BagError, ValueError) as err:
         print(f"{PROG}: {err}", file=sys.stderr)

@@ -176,9 +176,14 @@ def build_law(
 class ControllerNode(Node):
     """The controller process; see the module docstring."""
 
-    def __init__(self, *, cycle: bool = False) -> None:
+    def __init__(
+        self, *, cycle: bool = False, reference_source: Callable[[float, Any], Any] | None = None
+    ) -> None:
         super().__init__("controller_node")
         self._cycle = cycle
+        # In a container with the reference node (and the plant elsewhere): the reference sampled at
+        # each piston sample's stamp, directly, instead of a 1 kHz topic (and its timer) between them.
+        self._reference_source = reference_source
         self.command_sink: Callable[[Command], None] | None = None
         """Called with every published command (the container's cycle hands it to the simulator)."""
         # A parameter change (executor thread) never swaps the law in the middle of a step (loop thread).
@@ -242,8 +247,10 @@ class ControllerNode(Node):
             (JointState, topics.SPOOL, self._on_spool, sensor_qos),
             (JointState, topics.REFERENCE, self._on_reference, CONTROL_QOS),
         )
-        # In the container's cycle the inputs come from the loop (cycle_input), not from DDS.
-        for msg_type, topic, callback, qos in () if cycle else subscriptions:
+        # In the container's cycle the inputs come from the loop (cycle_input), not from DDS; with a
+        # reference_source the reference does not come from DDS either.
+        wanted = () if cycle else subscriptions[:3] if reference_source is not None else subscriptions
+        for msg_type, topic, callback, qos in wanted:
             self.create_subscription(msg_type, topic.resolve(ns), callback, qos, raw=True)
         clock = steady_clock()
         self._diagnostics_period = float(p["diagnostics_period_s"])
@@ -474,6 +481,10 @@ class ControllerNode(Node):
             self._piston = parsed
             if window is not None:
                 self._stamp_offset = parsed.stamp - window.now
+            if self._reference_source is not None:
+                reference = self._reference_source(parsed.stamp, raw)
+                if reference is not None:
+                    self._on_reference(reference)
             self._try_step(repeat_of=_stamp_ns(parsed.stamp))
 
     def _on_pressure(self, raw: bytes) -> None:

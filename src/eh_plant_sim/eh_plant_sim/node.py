@@ -68,6 +68,7 @@ from eh_msgs_py import topics
 from eh_msgs_py.cdr import CdrError, decode_joint_state
 from eh_msgs_py.executors import (
     SubscriberGate,
+    apply_process_tuning,
     make_executor,
     set_cpu_affinity,
     spin_until,
@@ -205,6 +206,9 @@ class PlantSimNode(Node):
             if not cycle:
                 self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
         affinity = set_cpu_affinity(p["cpus"])
+        if not cycle and self.mode == "realtime":
+            # (In the container the cycle thread has its own priority: eh_bringup.container.)
+            affinity = " ".join([affinity, *apply_process_tuning("default", int(p["fifo_priority"]))])
         self.get_logger().info(
             f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
             f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled} "
@@ -232,6 +236,17 @@ class PlantSimNode(Node):
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
             "publish_spool_velocity": (True, descriptor("publish x5 in spool velocity[]")),
+            "fifo_priority": (
+                0,
+                descriptor(
+                    "SCHED_FIFO priority of the executor thread if permitted (0: off): the stand-in for a "
+                    "hardware driver, whose cycle runs under a real-time priority",
+                    low=0,
+                    high=99,
+                    integer=True,
+                    read_only=True,
+                ),
+            ),
             "command_timing": (
                 "arrival",
                 descriptor(

@@ -123,7 +123,12 @@ def figures(result: RunResult, duration: float) -> dict[str, float]:
         metrics = {"rms_error_m": math.nan, "max_error_m": math.nan}
     faults = (controller.number("faults_total") if controller else None) or 0.0
     cpu = sum(c for c in result.cpu_seconds.values() if math.isfinite(c))
+    delays = [(plant.number(k) if plant else None) or 0.0 for k in diag.COMMAND_DELAY_KEYS]
+    applied = sum(delays) or math.nan
     return {
+        "delay_0_pct": 100.0 * delays[0] / applied,
+        "delay_1_pct": 100.0 * delays[1] / applied,
+        "delay_2plus_pct": 100.0 * sum(delays[2:]) / applied,
         "rms_mm": 1e3 * metrics["rms_error_m"],
         "max_mm": 1e3 * metrics["max_error_m"],
         "faults_per_min": faults * 60.0 / duration,
@@ -134,15 +139,19 @@ def figures(result: RunResult, duration: float) -> dict[str, float]:
     }
 
 
-COLUMNS = ("rms_mm", "max_mm", "faults_per_min", "safe_ticks", "late_periods", "cores")
-WORST = {
-    "rms_mm": max,
-    "max_mm": max,
-    "faults_per_min": max,
-    "safe_ticks": max,
-    "late_periods": max,
-    "cores": max,
-}
+COLUMNS = (
+    "rms_mm",
+    "max_mm",
+    "faults_per_min",
+    "safe_ticks",
+    "late_periods",
+    "delay_0_pct",
+    "delay_1_pct",
+    "delay_2plus_pct",
+    "cores",
+)
+"""Per run; delay_n_pct: the share of periods whose applied command answered the sample n periods before
+(the simulator's count), so 0 is the cycle's (lockstep's) timing and 1 a read-update-write driver's."""
 
 
 def _table(results: dict[str, list[dict[str, float]]]) -> str:
@@ -157,7 +166,8 @@ def _table(results: dict[str, list[dict[str, float]]]) -> str:
             if not values:
                 cells.append("-")
                 continue
-            cells.append(f"{statistics.median(values):.3g} / {WORST[column](values):.3g}")
+            worst = min(values) if column == "delay_0_pct" else max(values)
+            cells.append(f"{statistics.median(values):.3g} / {worst:.3g}")
         lines.append(f"| {name} | {len(runs)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
