@@ -1,10 +1,11 @@
 # Real-time preset of the EH loop (ROS 2 params file; eh_bringup/launch/eh_loop.launch.xml and
 # `eh-bringup run --mode realtime` load it). SI units. Steady-clock timers, independent nodes, as
 # with hardware: with a hardware driver instead of plant_sim_node, its section is simply unused.
-plant_sim_node:
+# Sections are `/**/<node name>`: they apply to the node in whatever namespace it runs (eh-bringup
+# and the launch file push /eh; the topics are relative to it).
+/**/plant_sim_node:
   ros__parameters:
     mode: realtime
-    namespace: /eh
     config_file: ""                  # empty: eh_plant_sim/config/plant.yaml
     fifo_priority: 50                # SCHED_FIFO of its executor thread if permitted: the stand-in for a
                                      # hardware driver in its own process runs as a driver's cycle would
@@ -17,10 +18,9 @@ plant_sim_node:
     load_scale: 1.0
     friction_scale: 1.0
     executor: events
-reference_node:
+/**/reference_node:
   ros__parameters:
     mode: realtime
-    namespace: /eh
     config_file: ""                  # empty: eh_reference/config/reference.yaml
     kind: ""                         # empty: the file's (chen)
     rate_hz: 1000.0                  # [Hz]
@@ -28,10 +28,9 @@ reference_node:
     diagnostics_period_s: 0.1
     executor: events
     cpus: ""                         # e.g. "0": off the controller's CPU
-controller_node:
+/**/controller_node:
   ros__parameters:
     mode: realtime
-    namespace: /eh
     controller_kind: bcsm-hinf
     # The container's cycle applies each command within the period it answers (lockstep's timing), so the
     # lockstep law: bench.loop, 20 s x 2 rounds, RMS median 0.157 mm (tuned), 1.28 (realtime), 0.41 (driver).
@@ -55,7 +54,6 @@ controller_node:
     fifo_priority: 50                # SCHED_FIFO priority of the executor thread if permitted (0: off); a
                                      # refusal only warns. It waits for messages, so it cannot starve the host
     cpus: ""                         # e.g. "1": a CPU of its own (the others elsewhere), see README
-recorder_node:
+/**/recorder_node:
   ros__parameters:
-    namespace: /eh
     record_clock: false

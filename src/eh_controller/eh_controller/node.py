@@ -234,8 +234,8 @@ class ControllerNode(Node):
         self._log = array("d")
         self._command_msg = JointState()
 
-        ns = p["namespace"]
-        self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.resolve(ns), CONTROL_QOS)
+        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
+        self._pub_cmd = self.create_publisher(JointState, topics.SERVOVALVE_COMMAND.name, CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
         # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).
@@ -251,7 +251,7 @@ class ControllerNode(Node):
         # reference_source the reference does not come from DDS either.
         wanted = () if cycle else subscriptions[:3] if reference_source is not None else subscriptions
         for msg_type, topic, callback, qos in wanted:
-            self.create_subscription(msg_type, topic.resolve(ns), callback, qos, raw=True)
+            self.create_subscription(msg_type, topic.name, callback, qos, raw=True)
         clock = steady_clock()
         self._diagnostics_period = float(p["diagnostics_period_s"])
         self._next_diagnostics = 0.0
@@ -795,11 +795,8 @@ class ControllerNode(Node):
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values
         )
-        if self.mode == "realtime":
-            stamp = ros_now(self)  # the report's time
-        else:
-            stamp = self._last_command.stamp if self._last_command is not None else 0.0
-        self._pub_diag.publish(diag.make_array(stamp, [status]))
+        # The report's time: system time, or in lockstep the sim time of /clock (use_sim_time).
+        self._pub_diag.publish(diag.make_array(ros_now(self), [status]))
 
 
 def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float, poll: float = 0.0) -> None:

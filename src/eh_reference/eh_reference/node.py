@@ -116,8 +116,8 @@ class ReferenceNode(Node):
         self.failed = False
         self._flush_timeout = float(p["flush_timeout_s"])
 
-        ns = p["namespace"]
-        self._pub = self.create_publisher(JointState, topics.REFERENCE.resolve(ns), CONTROL_QOS)
+        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
+        self._pub = self.create_publisher(JointState, topics.REFERENCE.name, CONTROL_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
         self._sub_piston = (
@@ -125,7 +125,7 @@ class ReferenceNode(Node):
             if cycle
             else self.create_subscription(
                 JointState,
-                topics.JOINT_STATES.resolve(ns),
+                topics.JOINT_STATES.name,
                 self._on_piston,
                 sensor_subscription_qos(self.mode),
                 raw=True,
@@ -326,8 +326,8 @@ class ReferenceNode(Node):
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.REFERENCE_TASK), level, message, status_values
         )
-        stamp = self._latest_stamp if self.mode == "lockstep" else ros_now(self)
-        self._pub_diag.publish(diag.make_array(stamp, [status]))
+        # The report's time: system time, or in lockstep the sim time of /clock (use_sim_time).
+        self._pub_diag.publish(diag.make_array(ros_now(self), [status]))
 
 
 def main(args: list[str] | None = None) -> None:
