@@ -57,8 +57,11 @@ import time
 from collections import deque
 from typing import Any
 
+import rclpy
+import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
@@ -68,6 +71,7 @@ from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.cdr import CdrError, decode_joint_state
 from eh_msgs_py.executors import (
+    SHUTDOWN,
     SubscriberGate,
     apply_process_tuning,
     make_executor,
@@ -139,6 +143,7 @@ class PlantSimNode(Node):
         self._messages = (JointState(), FluidPressure(), JointState(), Clock())
 
         self._u = 0.0
+        self._next_period = self.mode == "realtime" and p["command_timing"] == "next_period"
         self._last_command_wall = -1.0
         self._late_periods = 0
         self._centred = 0
@@ -157,8 +162,9 @@ class PlantSimNode(Node):
         # Real time, separate process: commands by steady arrival time [ns], applied when their period
         # is integrated (after it has passed, so every arrival in it is known).
         self._arrivals: deque[tuple[int, float, int]] = deque()
-        self._next_period = p["command_timing"] == "next_period"
         self._superseded = 0
+        self.commands_received = 0
+        """Real time: valid commands taken so far (run_driver_cycle drains them at each boundary)."""
         self._wall_start = time.monotonic()
         self._start_ns = 0
         # Real time: ROS time minus steady time [ns] for the stamps (0 in lockstep: sim time).
@@ -203,7 +209,8 @@ class PlantSimNode(Node):
             # the stamps ROS time (stamp_ns).
             self._start_ns = time.monotonic_ns()
             self._offset_ns = self.get_clock().now().nanoseconds - self._start_ns
-            if not cycle:
+            # next_period (a read-update-write driver): main() runs run_driver_cycle, no timer.
+            if not cycle and not self._next_period:
                 self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
         affinity = set_cpu_affinity(p["cpus"])
         if not cycle and self.mode == "realtime":
@@ -357,6 +364,7 @@ class PlantSimNode(Node):
                 self._advance_lockstep(0.0)
             return
         if self.mode == "realtime":
+            self.commands_received += 1
             self._arrivals.append((time.monotonic_ns(), parsed.u, self._schedule_ns(parsed.stamp)))
             self._last_command_wall = time.monotonic()
             return
@@ -408,6 +416,20 @@ class PlantSimNode(Node):
         self._progress_at_check = self._steps
 
     # --- real time ----------------------------------------------------------------------------
+
+    @property
+    def driver_cycle(self) -> bool:
+        """Real time in its own process with ``command_timing: next_period`` (see run_driver_cycle)."""
+        return self._next_period and not self._cycle
+
+    def latch_commands(self, boundary_ns: int) -> None:
+        """The commands taken at the boundary ``boundary_ns`` (steady) arrived before it: a driver's write
+        at t_k sends every command it has by then."""
+        self._arrivals = deque((min(a, boundary_ns - 1), u, s) for a, u, s in self._arrivals)
+
+    def realtime_tick(self) -> None:
+        """One real-time tick: integrate the elapsed periods and publish the newest sample."""
+        self._realtime_tick()
 
     def _realtime_tick(self) -> None:
         now_ns = time.monotonic_ns()
@@ -563,11 +585,52 @@ class PlantSimNode(Node):
         self._pub_diag.publish(diag.make_array(self.stamp_ns() * 1e-9, [status]))
 
 
+DRAIN_MAX_EVENTS = 16
+"""run_driver_cycle: at most this many executor events handled at one boundary."""
+
+
+def run_driver_cycle(node: PlantSimNode, executor: Executor) -> None:
+    """Real time, ``command_timing: next_period``: the simulator as a read-update-write driver.
+
+    One thread, on absolute steady-clock boundaries: sleep to t_k; take every
+    command received meanwhile (they act from t_k on: the write); integrate
+    the elapsed period(s) and publish the sample at t_k (the read); then the
+    executor's other work. Without this loop an rclpy timer's late ticks and
+    the executor's event order let commands that had arrived wait a further
+    period (measured: most commands two or more periods late with the timer).
+    """
+    executor.add_node(node)
+    period = node.period_ns
+    try:
+        while rclpy.utilities.ok() and not SHUTDOWN.is_set() and not node.done:
+            boundary = node.now_ns() + period
+            now = time.monotonic_ns()
+            if now < boundary:
+                time.sleep((boundary - now) * 1e-9)
+            for _ in range(DRAIN_MAX_EVENTS):
+                received = node.commands_received
+                executor.spin_once(timeout_sec=0.0)
+                if node.commands_received == received:
+                    break
+            node.latch_commands(boundary)
+            node.realtime_tick()
+            executor.spin_once(timeout_sec=0.0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.utilities.try_shutdown()
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script ``plant_sim_node`` (``ros2 run eh_plant_sim plant_sim_node``)."""
     node = start_node(PlantSimNode, "plant_sim_node", args)
     executor = make_executor(str(node.get_parameter("executor").value))
-    spin_until(node, executor, lambda: node.done)
+    if node.driver_cycle:
+        run_driver_cycle(node, executor)
+    else:
+        spin_until(node, executor, lambda: node.done)
     if node.failed:
         sys.exit(1)
 
