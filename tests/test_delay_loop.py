@@ -103,15 +103,23 @@ def test_realtime_preset_trades_delay_free_accuracy_for_delay_tolerance() -> Non
     assert rms["realtime"][1] < 0.5 * rms["tuned"][1], rms
 
 
-def test_realtime_bringup_uses_the_realtime_preset_unless_another_kind_is_named(tmp_path: Path) -> None:
+def test_realtime_bringup_picks_the_law_for_where_the_plant_is_unless_another_is_named(
+    tmp_path: Path,
+) -> None:
     controller = "controller_node"
-    default = build_params(RunOptions(mode="realtime"), tmp_path, None)[controller]
-    assert (default["controller_kind"], default["controller_preset"]) == ("bcsm-hinf", "realtime")
-    lockstep = build_params(RunOptions(mode="lockstep"), tmp_path, None)[controller]
-    assert lockstep["controller_preset"] == ""
-    pid = build_params(RunOptions(mode="realtime", controller="pid"), tmp_path, None)[controller]
-    assert (pid["controller_kind"], pid["controller_preset"]) == ("pid", "")
-    named = build_params(RunOptions(mode="realtime", controller="bcsm-hinf", preset="paper"), tmp_path, None)
-    assert named[controller]["controller_preset"] == "paper"
-    same_kind = build_params(RunOptions(mode="realtime", controller="bcsm-hinf"), tmp_path, None)
-    assert same_kind[controller]["controller_preset"] == "realtime"
+
+    def preset(**options: object) -> tuple[str, str]:
+        values = build_params(RunOptions(**options), tmp_path, None)[controller]  # type: ignore[arg-type]
+        return values["controller_kind"], values["controller_preset"]
+
+    # The simulator in the container's cycle: the lockstep law; the plant in another process: 'driver'.
+    assert preset(mode="realtime") == ("bcsm-hinf", "tuned")
+    assert preset(mode="realtime", layout="driver") == ("bcsm-hinf", "driver")
+    assert preset(mode="realtime", layout="processes") == ("bcsm-hinf", "driver")
+    assert preset(mode="realtime", simulator=False) == ("bcsm-hinf", "driver")
+    assert preset(mode="lockstep")[1] == ""
+    assert preset(mode="realtime", controller="pid") == ("pid", "")
+    assert preset(mode="realtime", layout="driver", controller="pid") == ("pid", "")
+    assert preset(mode="realtime", controller="bcsm-hinf", preset="paper") == ("bcsm-hinf", "paper")
+    assert preset(mode="realtime", layout="driver", preset="realtime") == ("bcsm-hinf", "realtime")
+    assert preset(mode="realtime", controller="bcsm-hinf") == ("bcsm-hinf", "tuned")
