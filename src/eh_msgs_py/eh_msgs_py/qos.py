@@ -49,6 +49,18 @@ def sensor_subscription_qos(mode: str) -> QoSProfile:
     return SENSOR_REALTIME_QOS if mode == "realtime" else CONTROL_QOS
 
 
+def command_subscription_qos(mode: str) -> QoSProfile:
+    """QoS of a subscription to ``servovalve_command`` (the simulator's, a driver's) in ``mode``.
+
+    Real time: best effort. A reliable reader delivers in order, so one datagram lost between
+    processes holds back every newer command until the writer's repair (measured: the simulator as a
+    driver in its own process went without commands for 100 ms, ``command_timeouts_total``, several
+    times in 10 s on a loaded host); a valve wants the newest command, never a late old one. The
+    controller's reliable writer matches it. Lockstep: reliable (every step must arrive).
+    """
+    return SENSOR_REALTIME_QOS if mode == "realtime" else CONTROL_QOS
+
+
 DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,

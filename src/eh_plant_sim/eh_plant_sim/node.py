@@ -81,7 +81,7 @@ from eh_msgs_py.executors import (
     steady_clock,
 )
 from eh_msgs_py.params import replace
-from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, command_subscription_qos
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
@@ -180,7 +180,11 @@ class PlantSimNode(Node):
         if not cycle:
             # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
             self.create_subscription(
-                JointState, topics.SERVOVALVE_COMMAND.name, self._on_command, CONTROL_QOS, raw=True
+                JointState,
+                topics.SERVOVALVE_COMMAND.name,
+                self._on_command,
+                command_subscription_qos(self.mode),
+                raw=True,
             )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
