@@ -53,11 +53,13 @@ reference_node:
 plant_sim_node:
 - autostart
 - command_timeout_s
+- command_timing
 - config_file
 - cpus
 - diagnostics_period_s
 - duration_s
 - executor
+- fifo_priority
 - flush_timeout_s
 - friction_enabled
 - friction_scale

@@ -12,6 +12,11 @@ topics. Between nodes of one process a message still goes through DDS, but
 inside one participant (no SHM or UDP), and a 1 kHz subscription costs a few
 percent of a core instead of 19 % between processes (issue 12's experiment).
 
+With reference and controller in the process (a driver elsewhere), the
+controller samples the reference node directly at each piston sample's
+stamp (``ReferenceNode.cycle``), instead of a 1 kHz reference topic and
+timer between them; the reference is still published, for the recorder.
+
 With reference, controller and simulator in the process each control period
 runs in a fixed order on one thread, as ros2_control's read, update, write
 (:func:`run_cycle`): the simulator publishes the sample at the period
@@ -44,6 +49,7 @@ cycle for the interpreter lock, so eh-bringup runs it beside the container.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import threading
 import time
@@ -74,7 +80,16 @@ NODE_KINDS = ("recorder", "reference", "controller", "simulator")
 controller are ready before the simulator publishes its first sample)."""
 CYCLE_NODES = frozenset(("reference", "controller", "simulator"))
 """With all of these in the process, the ordered cycle drives them."""
+CYCLE_PRIORITY = 50
+"""SCHED_FIFO priority of the real-time cycle thread (ros2_control's default for its update loop). The
+thread sleeps most of each period (about 0.3 ms of work in 1 ms), so it cannot starve the machine, and
+Linux's RT throttling keeps 5 % for the rest in any case."""
 SWITCH_INTERVAL_S = 5e-4
+POLL_EVERY_PERIODS = 4
+"""With the cycle, the executor is polled (``spin_once(0)``, one event) by the cycle thread every this
+many periods instead of spun by the main thread: a spinning EventsExecutor held the interpreter lock
+for over 1 ms at times (measured: 381-511 late periods in 9-11 s with the executor in the main thread,
+the cycle thread under SCHED_FIFO, where a bare SCHED_FIFO sleep loop had none)."""
 """Interpreter-lock switch interval in real time: a waking cycle thread waits at most this long for the
 lock (Python's default 5 ms would be five control periods)."""
 
@@ -85,11 +100,18 @@ class CycleStats:
 
     periods: int = 0
     late_periods: int = 0
+    late_bursts: int = 0
+    """Wake-ups that found one or more periods missed."""
+    longest_burst: int = 0
+    """Most periods missed at one wake-up."""
     worst_wake_late_s: float = 0.0
     error: BaseException | None = None
 
 
-def _factory(kind: str, cycle: bool) -> Callable[[], Node]:
+def _factory(kind: str, cycle: bool, built: dict[str, Node], kinds: Sequence[str]) -> Callable[[], Node]:
+    """How to build ``kind``: driven by the cycle (``cycle``), or, for a reference and a controller
+    without the simulator, the reference sampled by the controller at each sensor sample directly."""
+    paired = "reference" in built and not cycle
     # The node packages are imported only when asked for, so a container of two loads no third.
     if kind == "recorder":
         from eh_bag.recorder_node import Recorder  # noqa: PLC0415
@@ -98,11 +120,13 @@ def _factory(kind: str, cycle: bool) -> Callable[[], Node]:
     if kind == "reference":
         from eh_reference.node import ReferenceNode  # noqa: PLC0415
 
-        return lambda: ReferenceNode(cycle=cycle)
+        # With the controller here, the cycle or the controller samples it: no subscription or timer.
+        return lambda: ReferenceNode(cycle=cycle or "controller" in kinds)
     if kind == "controller":
         from eh_controller.node import ControllerNode  # noqa: PLC0415
 
-        return lambda: ControllerNode(cycle=cycle)
+        source = getattr(built["reference"], "cycle", None) if paired else None
+        return lambda: ControllerNode(cycle=cycle, reference_source=source)
     if kind == "simulator":
         from eh_plant_sim.node import PlantSimNode  # noqa: PLC0415
 
@@ -121,6 +145,16 @@ def parse_nodes(text: str) -> list[str]:
     return [k for k in NODE_KINDS if k in kinds]
 
 
+def realtime_priority(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO ``priority``; what happened, for the log (a refusal only
+    warns: the loop runs on under normal scheduling, as ros2_control's does)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as err:
+        return f"SCHED_FIFO {priority} not permitted ({err.strerror or err}), normal scheduling"
+    return f"SCHED_FIFO priority {priority}"
+
+
 def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
     """Sleep to ``deadline_ns`` on the steady clock (absolute, so no drift); the wake-up time."""
     now = time.monotonic_ns()
@@ -130,7 +164,13 @@ def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
     return now
 
 
-def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) -> CycleStats:
+def run_cycle(
+    sim: Any,
+    reference: Any,
+    controller: Any,
+    stop: threading.Event,
+    poll: Callable[[], None] = lambda: None,
+) -> CycleStats:
     """Drive the three nodes, one period after another, until ``stop`` or the simulator is done.
 
     Per period k: read (the simulator publishes and returns the sample at
@@ -139,7 +179,9 @@ def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) 
     u_k from the sub-step it was ready in, the held command before it). In
     real time the thread first sleeps to t_k; periods it woke too late for
     are integrated with the held command (late, counted) before the sample
-    is taken at the newest boundary.
+    is taken at the newest boundary. Every :data:`POLL_EVERY_PERIODS` periods,
+    right after the write, ``poll`` does the executor's other work (timers,
+    services) on this same thread, in the slack before the next boundary.
     """
     stats = CycleStats()
     commands: list[Any] = []
@@ -151,15 +193,21 @@ def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) 
         while not (sim.started and reference.started):
             if stop.is_set() or sim.done:
                 return stats
-            time.sleep(0.005)
+            poll()
+            time.sleep(0.001)
         while not stop.is_set() and not sim.done:
             boundary = int(sim.now_ns())
             if realtime:
                 now = _sleep_until(boundary, stop)
+                missed = 0
                 while now - boundary >= period_ns and not sim.done:
                     sim.cycle_write(None, 0, late=True)
-                    stats.late_periods += 1
+                    missed += 1
                     boundary += period_ns
+                if missed:
+                    stats.late_periods += missed
+                    stats.late_bursts += 1
+                    stats.longest_burst = max(stats.longest_burst, missed)
                 stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
             piston, pressure, spool = sim.cycle_read()
             # boundary: the steady-clock deadline; the sample's stamp (ROS time) is stamp_ns().
@@ -172,6 +220,8 @@ def run_cycle(sim: Any, reference: Any, controller: Any, stop: threading.Event) 
             switch = -(-(time.monotonic_ns() - boundary) // substep_ns) if realtime else 0
             sim.cycle_write(u, switch)
             stats.periods += 1
+            if stats.periods % POLL_EVERY_PERIODS == 0:
+                poll()
     except BaseException as err:
         stats.error = err
     finally:
@@ -195,6 +245,14 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"comma-separated subset of {', '.join(NODE_KINDS)} (default: reference,controller,simulator)",
     )
     parser.add_argument("--executor", choices=("events", "single"), default="events", help="rclpy executor")
+    parser.add_argument(
+        "--cycle-priority",
+        type=int,
+        default=CYCLE_PRIORITY,
+        metavar="N",
+        help=f"real time: SCHED_FIFO priority of the cycle thread when permitted (default {CYCLE_PRIORITY}, "
+        "as ros2_control's update loop; 0: normal scheduling)",
+    )
     return parser
 
 
@@ -213,7 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     nodes: dict[str, Node] = {}
     try:
         for kind in kinds:
-            nodes[kind] = _factory(kind, cycle)()
+            nodes[kind] = _factory(kind, cycle, nodes, kinds)()
             check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
     except (ParameterError, ParameterException, BagError, ValueError) as err:
         print(f"{PROG}: {err}", file=sys.stderr)
@@ -229,10 +287,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 started.destroy_node()
             rclpy.utilities.try_shutdown()
             return 1
-    return _spin(nodes, cycle, args.executor)
+    return _spin(nodes, cycle, args.executor, args.cycle_priority)
 
 
-def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
+def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int = 0) -> int:
     """Spin until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
     executor = make_executor(executor_kind)
     recorder: Any = nodes.get("recorder")
@@ -254,14 +312,22 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
 
         def body() -> None:
             nonlocal stats
-            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop)
+            if sim.mode == "realtime" and priority > 0:
+                print(f"{PROG}: cycle thread: {realtime_priority(priority)}", file=sys.stderr, flush=True)
+            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll)
+
+        def poll() -> None:
+            executor.spin_once(timeout_sec=0.0)
 
         thread = threading.Thread(target=body, name="eh_cycle", daemon=True)
         thread.start()
     code = 0
     try:
         while rclpy.utilities.ok() and not SHUTDOWN.is_set():
-            executor.spin_once(timeout_sec=0.05)
+            if thread is None:
+                executor.spin_once(timeout_sec=0.05)
+            else:
+                thread.join(timeout=0.05)  # the cycle thread polls the executor itself
             if thread is not None and not thread.is_alive():
                 break
             if sim is not None and (sim.done or getattr(sim, "failed", False)):
@@ -291,7 +357,8 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str) -> int:
         rclpy.utilities.try_shutdown()
     if cycle:
         print(
-            f"{PROG}: {stats.periods} periods, {stats.late_periods} late, worst wake-up "
+            f"{PROG}: {stats.periods} periods, {stats.late_periods} late in {stats.late_bursts} wake-ups "
+            f"(at most {stats.longest_burst} at once), worst wake-up "
             f"{stats.worst_wake_late_s * 1e3:.2f} ms late",
             file=sys.stderr,
         )

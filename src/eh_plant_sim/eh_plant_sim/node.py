@@ -61,10 +61,14 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections import deque
 from typing import Any
 
+import rclpy
+import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
@@ -74,7 +78,9 @@ from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.cdr import CdrError, decode_joint_state
 from eh_msgs_py.executors import (
+    SHUTDOWN,
     SubscriberGate,
+    apply_process_tuning,
     bring_up,
     make_executor,
     set_cpu_affinity,
@@ -83,7 +89,7 @@ from eh_msgs_py.executors import (
     steady_clock,
 )
 from eh_msgs_py.params import replace
-from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, command_subscription_qos
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
@@ -96,6 +102,7 @@ from eh_msgs_py.validation import (
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
 from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
 
+COMMAND_TIMINGS = ("arrival", "next_period")
 _RESYNC_NS = 100_000_000
 """Real time: take the stamps' offset to ROS time again beyond this drift [ns] (a system-clock step)."""
 
@@ -146,6 +153,7 @@ class PlantSimNode(LifecycleNode):
         self._messages = (JointState(), FluidPressure(), JointState(), Clock())
 
         self._u = 0.0
+        self._next_period = self.mode == "realtime" and p["command_timing"] == "next_period"
         self._last_command_wall = -1.0
         self._late_periods = 0
         self._centred = 0
@@ -161,6 +169,12 @@ class PlantSimNode(LifecycleNode):
         self._last_centred_s = -1.0
         self._last_tick_ns = 0
         self._tick_gap_max_ns = 0
+        # Real time, separate process: commands by steady arrival time [ns], applied when their period
+        # is integrated (after it has passed, so every arrival in it is known).
+        self._arrivals: deque[tuple[int, float, int]] = deque()
+        self._superseded = 0
+        self.commands_received = 0
+        """Real time: valid commands taken so far (run_driver_cycle drains them at each boundary)."""
         self._wall_start = time.monotonic()
         self._start_ns = 0
         # Real time: ROS time minus steady time [ns] for the stamps (0 in lockstep: sim time).
@@ -176,7 +190,11 @@ class PlantSimNode(LifecycleNode):
         if not cycle:
             # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
             self.create_subscription(
-                JointState, topics.SERVOVALVE_COMMAND.name, self._on_command, CONTROL_QOS, raw=True
+                JointState,
+                topics.SERVOVALVE_COMMAND.name,
+                self._on_command,
+                command_subscription_qos(self.mode),
+                raw=True,
             )
         clock = steady_clock()
         self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
@@ -205,9 +223,13 @@ class PlantSimNode(LifecycleNode):
             # the stamps ROS time (stamp_ns).
             self._start_ns = time.monotonic_ns()
             self._offset_ns = self.get_clock().now().nanoseconds - self._start_ns
-            if not cycle:
+            # next_period (a read-update-write driver): main() runs run_driver_cycle, no timer.
+            if not cycle and not self._next_period:
                 self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
         affinity = set_cpu_affinity(p["cpus"])
+        if not cycle and self.mode == "realtime":
+            # (In the container the cycle thread has its own priority: eh_bringup.container.)
+            affinity = " ".join([affinity, *apply_process_tuning("default", int(p["fifo_priority"]))])
         self.get_logger().info(
             f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
             f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled} "
@@ -278,6 +300,26 @@ class PlantSimNode(LifecycleNode):
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
             "publish_spool_velocity": (True, descriptor("publish x5 in spool velocity[]")),
+            "fifo_priority": (
+                0,
+                descriptor(
+                    "SCHED_FIFO priority of the executor thread if permitted (0: off): the stand-in for a "
+                    "hardware driver, whose cycle runs under a real-time priority",
+                    low=0,
+                    high=99,
+                    integer=True,
+                    read_only=True,
+                ),
+            ),
+            "command_timing": (
+                "arrival",
+                descriptor(
+                    "realtime: a command acts from the sub-step it arrived in (arrival), or from the next "
+                    "period boundary, as a read-update-write driver applies it (next_period)",
+                    choices=COMMAND_TIMINGS,
+                    read_only=True,
+                ),
+            ),
             "publish_piston_velocity": (
                 True,
                 descriptor("publish x2 in joint_states velocity[] (false: empty, a rig without the sensor)"),
@@ -381,8 +423,8 @@ class PlantSimNode(LifecycleNode):
                 self._advance_lockstep(0.0)
             return
         if self.mode == "realtime":
-            self._u = parsed.u
-            self._u_stamp_ns = self._schedule_ns(parsed.stamp)
+            self.commands_received += 1
+            self._arrivals.append((time.monotonic_ns(), parsed.u, self._schedule_ns(parsed.stamp)))
             self._last_command_wall = time.monotonic()
             return
         if round(parsed.stamp * 1e9) != self.stamp_ns():
@@ -436,6 +478,20 @@ class PlantSimNode(LifecycleNode):
 
     # --- real time ----------------------------------------------------------------------------
 
+    @property
+    def driver_cycle(self) -> bool:
+        """Real time in its own process with ``command_timing: next_period`` (see run_driver_cycle)."""
+        return self._next_period and not self._cycle
+
+    def latch_commands(self, boundary_ns: int) -> None:
+        """The commands taken at the boundary ``boundary_ns`` (steady) arrived before it: a driver's write
+        at t_k sends every command it has by then."""
+        self._arrivals = deque((min(a, boundary_ns - 1), u, s) for a, u, s in self._arrivals)
+
+    def realtime_tick(self) -> None:
+        """One real-time tick: integrate the elapsed periods and publish the newest sample."""
+        self._realtime_tick()
+
     def _realtime_tick(self) -> None:
         if not self._active:
             return
@@ -453,13 +509,39 @@ class PlantSimNode(LifecycleNode):
         # Catch up at most 100 periods per tick; beyond that the sim time slips (counted).
         behind = due - self._steps
         for _ in range(min(behind, 100)):
+            held, switch = self._take_commands()
             if self._u_stamp_ns >= 0:
                 late = (self._now_ns() - self._u_stamp_ns) // self._period_ns
                 self._command_delays[max(0, min(late, len(diag.COMMAND_DELAY_KEYS) - 1))] += 1
-            self._step(self._u)
+            self._step(held, self._u, switch)
         if behind > 100:
             self._start_ns += (behind - 100) * self._period_ns
         self._publish_sample()
+
+    def _take_commands(self) -> tuple[float, int]:
+        """The commands that act in the period about to be integrated: (u held at its start, sub-step
+        from which ``self._u`` acts). ``arrival``: the newest command that arrived in the period acts
+        from the sub-step after its arrival (a rig's valve does not see it earlier; an older one of the
+        same period is superseded, counted); ``next_period``: commands act from the first boundary
+        after their arrival, one period late at best, as a read-update-write driver applies them."""
+        start = self._now_ns()
+        end = start + self._period_ns
+        cutoff = start if self._next_period else end
+        held, switch, seen = self._u, 0, 0
+        while self._arrivals and self._arrivals[0][0] < cutoff:
+            arrival, u, stamp = self._arrivals.popleft()
+            if arrival < start:
+                held = u  # arrived in a period already integrated (or before this one: next_period)
+                switch = 0
+            else:
+                seen += 1
+                substep = max(self._period_ns // self._plant.substeps, 1)
+                switch = -(-(arrival - start) // substep)
+            self._u, self._u_stamp_ns = u, stamp
+        self._superseded += max(seen - 1, 0)
+        if switch == 0:
+            held = self._u
+        return held, switch
 
     def destroy_node(self) -> None:
         """Wait (bounded) until the reliable subscribers acknowledged the last samples, then destroy."""
@@ -540,8 +622,9 @@ class PlantSimNode(LifecycleNode):
             **(
                 {"late_periods_total": self._late_periods, "centred_total": self._centred}
                 if self._cycle
-                else {}
+                else {"command_timing": "next_period" if self._next_period else "arrival"}
             ),
+            **({"superseded_commands_total": self._superseded} if self.mode == "realtime" else {}),
             **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
             diag.KEY_COMMAND_TIMEOUTS_TOTAL: self._command_timeouts,
             diag.KEY_LAST_CENTRED: self._last_centred_s,
@@ -565,6 +648,44 @@ class PlantSimNode(LifecycleNode):
         self._pub_diag.publish(diag.make_array(self.stamp_ns() * 1e-9, [status]))
 
 
+DRAIN_MAX_EVENTS = 16
+"""run_driver_cycle: at most this many executor events handled at one boundary."""
+
+
+def run_driver_cycle(node: PlantSimNode, executor: Executor) -> None:
+    """Real time, ``command_timing: next_period``: the simulator as a read-update-write driver.
+
+    One thread, on absolute steady-clock boundaries: sleep to t_k; take every
+    command received meanwhile (they act from t_k on: the write); integrate
+    the elapsed period(s) and publish the sample at t_k (the read); then the
+    executor's other work. Without this loop an rclpy timer's late ticks and
+    the executor's event order let commands that had arrived wait a further
+    period (measured: most commands two or more periods late with the timer).
+    """
+    executor.add_node(node)
+    period = node.period_ns
+    try:
+        while rclpy.utilities.ok() and not SHUTDOWN.is_set() and not node.done:
+            boundary = node.now_ns() + period
+            now = time.monotonic_ns()
+            if now < boundary:
+                time.sleep((boundary - now) * 1e-9)
+            for _ in range(DRAIN_MAX_EVENTS):
+                received = node.commands_received
+                executor.spin_once(timeout_sec=0.0)
+                if node.commands_received == received:
+                    break
+            node.latch_commands(boundary)
+            node.realtime_tick()
+            executor.spin_once(timeout_sec=0.0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.utilities.try_shutdown()
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script ``plant_sim_node`` (``ros2 run eh_plant_sim plant_sim_node``)."""
     node = start_node(PlantSimNode, "plant_sim_node", args)
@@ -572,7 +693,10 @@ def main(args: list[str] | None = None) -> None:
         node.destroy_node()
         sys.exit(1)
     executor = make_executor(str(node.get_parameter("executor").value))
-    spin_until(node, executor, lambda: node.done)
+    if node.driver_cycle:
+        run_driver_cycle(node, executor)
+    else:
+        spin_until(node, executor, lambda: node.done)
     if node.failed:
         sys.exit(1)
 
