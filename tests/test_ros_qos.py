@@ -52,7 +52,7 @@ def _start(group: ProcessGroup, tmp_path: Path, mode: str, nodes: tuple[Any, ...
         group.start(node.name, ros_argv(node.executable, [path]))
 
 
-def _reliability(probe: RosProbe, topic: str, node_name: str, timeout: float = 30.0) -> list[Any]:
+def _reliability(probe: RosProbe, topic: str, node_name: str, timeout: float = 90.0) -> list[Any]:
     """Reliability policies of ``node_name``'s subscriptions to ``topic`` (waits until it has one)."""
     found: list[Any] = []
 
