@@ -35,7 +35,10 @@ def stamps(t: float, **others: float | None) -> dict[str, float | None]:
 
 
 def make(recheck: bool = False, **changes: Any) -> Watchdog:
-    config = WatchdogConfig(stale_timeout_s=STALE, recovery_ticks=RECOVERY, reset_after_s=RESET_AFTER)
+    # The reference on the sensors' timeout unless a test says otherwise: the transitions are the same.
+    config = WatchdogConfig(
+        stale_timeout_s=STALE, recovery_ticks=RECOVERY, reset_after_s=RESET_AFTER, reference_timeout_s=STALE
+    )
     return Watchdog(dataclasses.replace(config, stale_recheck=recheck, **changes))
 
 
@@ -143,7 +146,7 @@ def test_check_names_invalid_then_missing_then_stale_and_changes_nothing() -> No
 
 def test_the_stale_bound_is_stale_timeout_s_exactly() -> None:
     # Binary-exact numbers: an age of exactly stale_timeout_s is not stale.
-    wd = make(stale_timeout_s=0.25)
+    wd = make(stale_timeout_s=0.25, reference_timeout_s=0.25)
     assert wd.check(1.0, stamps(0.75), NO_REJECTIONS) == ""
     assert wd.check(1.0, stamps(0.74), NO_REJECTIONS) == "joint_states stale: 260.0 ms old > 250.0 ms"
 
@@ -389,7 +392,9 @@ def test_the_counters_over_a_mixed_run() -> None:
 def test_reconfigure_applies_from_the_next_tick_and_keeps_the_state() -> None:
     wd = in_long_fault(t_fault=1.0)
     tick(wd, 1.5)
-    wd.reconfigure(dataclasses.replace(wd.config, recovery_ticks=5, stale_timeout_s=0.5))
+    wd.reconfigure(
+        dataclasses.replace(wd.config, recovery_ticks=5, stale_timeout_s=0.5, reference_timeout_s=0.5)
+    )
     first, _ = tick(wd, 1.501, stamps(1.2))
     assert first.reason == "recovering (2/5 good ticks)"
     assert wd.config.stale_timeout_s == 0.5
@@ -420,3 +425,17 @@ def test_the_watchdog_imports_no_rclpy() -> None:
     """A pure core: importable (and testable, and usable offline) without ROS."""
     code = "import sys, eh_controller.core.watchdog; sys.exit('rclpy' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
+def test_a_late_reference_is_extrapolated_until_its_own_timeout_not_the_sensors() -> None:
+    """The reference is not a safety input (issue 12): older than stale_timeout_s but within
+    reference_timeout_s the law runs on (the node moves it along its derivatives); beyond, a fault."""
+    wd = make(reference_timeout_s=0.05)
+    tick(wd, 0.0)
+    late, _ = tick(wd, 1.0, stamps(1.0, reference=1.0 - 0.03))
+    assert late.action is Action.STEP
+    assert wd.check(1.0, stamps(1.0, reference=1.0 - 0.06), NO_REJECTIONS).startswith("reference stale")
+    gone, _ = tick(wd, 1.1, stamps(1.1, reference=1.1 - 0.06))
+    assert gone.action is Action.SAFE
+    # The sensors keep their own, shorter timeout.
+    assert wd.check(2.0, stamps(2.0, spool=2.0 - 0.02), NO_REJECTIONS).startswith("spool stale")

@@ -30,6 +30,7 @@ controller_node:
 - mode
 - poll_period_s
 - recovery_ticks
+- reference_timeout_s
 - reset_after_s
 - stale_recheck
 - stale_timeout_s

@@ -317,6 +317,7 @@ class ControllerNode(LifecycleNode):
                 reset_after_s=float(p["reset_after_s"]),
                 # The recheck is for samples queued behind a held-up process; lockstep has no such wait.
                 stale_recheck=bool(p["stale_recheck"]) and self.mode == "realtime",
+                reference_timeout_s=float(p["reference_timeout_s"]),
             )
         )
         self._max_lead: float = p["max_stamp_lead_s"]
@@ -424,6 +425,15 @@ class ControllerNode(LifecycleNode):
             "stale_timeout_s": (
                 0.01,
                 descriptor("watchdog: a sample older than this is stale [s]", low=1e-4, high=1.0),
+            ),
+            "reference_timeout_s": (
+                0.05,
+                descriptor(
+                    "watchdog: the reference is not a safety input; its newest sample is moved along its "
+                    "derivatives for up to this long before the safe command [s]",
+                    low=1e-4,
+                    high=1.0,
+                ),
             ),
             "recovery_ticks": (
                 20,
@@ -552,6 +562,7 @@ class ControllerNode(LifecycleNode):
                 recovery_ticks=int(changes.get("recovery_ticks", current.recovery_ticks)),
                 reset_after_s=float(changes.get("reset_after_s", current.reset_after_s)),
                 stale_recheck=recheck and self.mode == "realtime",
+                reference_timeout_s=float(changes.get("reference_timeout_s", current.reference_timeout_s)),
             )
             stale = watchdog.stale_timeout_s
             age = float(changes.get("max_stamp_age_s", self._max_age))

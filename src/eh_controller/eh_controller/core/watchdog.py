@@ -72,6 +72,14 @@ class WatchdogConfig:
     stale_recheck: bool = spec(
         False, description="confirm a sample that just turned stale at the next check before the fault"
     )
+    reference_timeout_s: float = spec(
+        0.05,
+        unit="s",
+        low=0.0,
+        low_inclusive=False,
+        description="the reference is not a safety input: its newest sample is moved along its derivatives "
+        "(ReferenceSample.at) for up to this long before the safe command",
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -224,15 +232,18 @@ class Watchdog:
         ``stamps``: each input's newest sample stamp [s] (None: none yet), in
         the order the reasons name them; ``invalid``: input -> why its last
         message was rejected. An invalid input comes first, then a missing
-        one, then a stale one (age ``now - stamp`` above ``stale_timeout_s``).
+        one, then a stale one (age ``now - stamp`` above ``stale_timeout_s``; for the input named
+        ``reference``, above ``reference_timeout_s``).
         """
         for name, rejection in invalid.items():
             return f"invalid {name}: {rejection}"
-        timeout = self._config.stale_timeout_s
         for name, stamp in stamps.items():
             if stamp is None:
                 return f"no {name} yet"
             age = now - stamp
+            timeout = (
+                self._config.reference_timeout_s if name == "reference" else self._config.stale_timeout_s
+            )
             if age > timeout:
                 return f"{name} stale: {age * 1e3:.1f} ms old > {timeout * 1e3:.1f} ms"
         return ""
