@@ -70,6 +70,7 @@ from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
+from eh_msgs_py.rosenv import dds_profile_env
 
 RECORDER_DEPTH = 5000
 """Subscription history depth: the DDS reader cache holds 5 s at 1 kHz while the recorder is starved."""
@@ -334,6 +335,7 @@ def _desc(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``recorder_node``; ROS arguments (``--ros-args -p output:=...``) as usual."""
+    dds_profile_env(os.environ)  # the project's Fast DDS profile, as every node (a user's own wins)
     rclpy.init(args=list(argv) if argv is not None else sys.argv)
     # rclpy's handlers finish the bag on SIGINT/SIGTERM; a dead supervisor sends SIGTERM.
     stop_with_parent()

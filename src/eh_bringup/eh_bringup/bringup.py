@@ -55,7 +55,7 @@ from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import ParameterError
-from eh_msgs_py.rosenv import DomainLease, lease_domain, local_ros_env
+from eh_msgs_py.rosenv import DomainLease, dds_profile_env, lease_domain, local_ros_env
 
 PROG = "eh-bringup"
 MODES = topics.TIME_MODES
@@ -314,6 +314,8 @@ class _Monitor:
         from eh_msgs_py.qos import DIAGNOSTICS_QOS  # noqa: PLC0415
 
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        # The monitor is a participant of the run too: the same DDS profile as the nodes (docs/faults.md).
+        dds_profile_env(os.environ)
         self.statuses: dict[str, diag.StatusReport] = {}
         self.controller_history: list[diag.StatusReport] = []
         self._context = Context()

@@ -73,6 +73,7 @@ from eh_msgs_py.executors import (
     make_executor,
 )
 from eh_msgs_py.params import ParameterError
+from eh_msgs_py.rosenv import dds_profile_env
 
 PROG = "container"
 NODE_KINDS = ("recorder", "reference", "controller", "simulator")
@@ -266,6 +267,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     cycle = set(kinds) >= CYCLE_NODES
+    # The project's Fast DDS profile (no shared-memory ports; a user's own profile wins), as start_node.
+    dds_profile_env(os.environ)
     rclpy.init(args=args_in, signal_handler_options=SignalHandlerOptions.NO)
     install_shutdown_signals()
     nodes: dict[str, Node] = {}
