@@ -169,12 +169,15 @@ def test_a_deactivated_simulator_centres_the_valve(ros_domain: int) -> None:
     try:
         assert bring_up(node)
         node._on_command(serialize_message(conv.command_msg(Command(node.stamp_ns() * 1e-9, 0.004))))
-        assert node._u == 0.004
+        assert node._arrivals, "an active simulator takes the command (applied at its sub-step)"
+        node._u = 0.004  # as applied
         node.trigger_deactivate()
         assert node._u == 0.0
+        assert not node._arrivals
         # Inactive: commands are ignored, the valve stays centred.
         node._on_command(serialize_message(conv.command_msg(Command(node.stamp_ns() * 1e-9, 0.004))))
         assert node._u == 0.0
+        assert not node._arrivals
     finally:
         node.destroy_node()
         rclpy.utilities.try_shutdown()

@@ -268,6 +268,7 @@ class PlantSimNode(LifecycleNode):
     def _stop(self, label: str) -> None:
         was_active, self._active = self._active, False
         self._u, self._u_stamp_ns = 0.0, -1
+        self._arrivals.clear()  # commands not applied yet are dropped with the rest
         if was_active:
             self.get_logger().info(f"{label}: valve centred, publishing stopped")
 
@@ -560,6 +561,11 @@ class PlantSimNode(LifecycleNode):
         return bool(self._started)
 
     @property
+    def active(self) -> bool:
+        """The lifecycle state is active (samples flow, commands apply)."""
+        return self._active
+
+    @property
     def period_ns(self) -> int:
         """Control period [ns]."""
         return self._period_ns
@@ -666,6 +672,10 @@ def run_driver_cycle(node: PlantSimNode, executor: Executor) -> None:
     period = node.period_ns
     try:
         while rclpy.utilities.ok() and not SHUTDOWN.is_set() and not node.done:
+            if not node.active:
+                # Inactive (lifecycle): no schedule to keep; the services and parameters stay served.
+                executor.spin_once(timeout_sec=period * 1e-9)
+                continue
             boundary = node.now_ns() + period
             now = time.monotonic_ns()
             if now < boundary:
