@@ -20,6 +20,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
 
+  <!-- tests/test_ros_lifecycle.py drives the lifecycle services (ChangeState, GetState). -->
+  <test_depend>lifecycle_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
 
