@@ -895,8 +895,12 @@ class ControllerNode(LifecycleNode):
 
     def destroy_node(self) -> None:
         """Send the safe command (real time), wait (at most 1 s) until the reliable subscribers (the
-        recorder) acknowledged the last commands, then destroy."""
+        recorder) acknowledged the last commands, then destroy. A last /diagnostics report goes out
+        first, so the final status carries the whole run (a short lockstep run may end between two
+        reports)."""
         self.send_safe_command()
+        if self._configured:
+            self.publish_diagnostics()
         if self._pub_cmd is not None and not self._pub_cmd.wait_for_all_acked(Duration(seconds=1)):
             self.get_logger().warning(f"{self._pub_cmd.topic_name}: last commands not acknowledged in time")
         super().destroy_node()
