@@ -54,7 +54,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
@@ -69,6 +69,7 @@ from eh_msgs_py.executors import (
     SHUTDOWN,
     bring_up,
     check_parameter_overrides,
+    freeze_heap,
     install_shutdown_signals,
     make_executor,
 )
@@ -105,6 +106,8 @@ class CycleStats:
     """Wake-ups that found one or more periods missed."""
     longest_burst: int = 0
     """Most periods missed at one wake-up."""
+    bursts: list[tuple[int, int]] = field(default_factory=list)
+    """(period index, periods missed) of the first late wake-ups, for the log."""
     worst_wake_late_s: float = 0.0
     error: BaseException | None = None
 
@@ -196,6 +199,8 @@ def run_cycle(
                 return stats
             poll()
             time.sleep(0.001)
+        if realtime:
+            sim.restart_schedule()  # the start-up (bring-up, heap freeze) is not late periods
         while not stop.is_set() and not sim.done:
             boundary = int(sim.now_ns())
             if realtime:
@@ -209,6 +214,8 @@ def run_cycle(
                     stats.late_periods += missed
                     stats.late_bursts += 1
                     stats.longest_burst = max(stats.longest_burst, missed)
+                    if len(stats.bursts) < 20:
+                        stats.bursts.append((stats.periods, missed))
                 stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
             piston, pressure, spool = sim.cycle_read()
             # boundary: the steady-clock deadline; the sample's stamp (ROS time) is stamp_ns().
@@ -290,6 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 started.destroy_node()
             rclpy.utilities.try_shutdown()
             return 1
+    freeze_heap()
     return _spin(nodes, cycle, args.executor, args.cycle_priority)
 
 
@@ -365,6 +373,9 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int
             f"{stats.worst_wake_late_s * 1e3:.2f} ms late",
             file=sys.stderr,
         )
+        if stats.bursts:
+            shown = ", ".join(f"{missed} at period {index}" for index, missed in stats.bursts)
+            print(f"{PROG}: late wake-ups (periods missed): {shown}", file=sys.stderr)
     return code
 
 

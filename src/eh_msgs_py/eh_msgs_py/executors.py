@@ -109,6 +109,20 @@ def check_parameter_overrides(node: Node) -> None:
     check_known_parameters(node.get_name(), overrides, declared)
 
 
+def freeze_heap() -> None:
+    """Collect once, then move every object alive now out of the collector's reach (``gc.freeze``).
+
+    Call when the nodes are built, before the loop starts: a full (generation 2)
+    collection walks every tracked object, and the imports (rclpy, numpy, numba,
+    llvmlite) leave hundreds of thousands. Measured in the container's cycle:
+    generation-2 collections of 173, 103 and 83 ms in 30 s, each a late burst
+    of that many periods (the cycle thread under SCHED_FIFO waited for nothing
+    else). Collections of what the loop allocates later stay short.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] | None = None) -> NodeT:
     """rclpy.init with the project's signal handling, then construct the node.
 
@@ -133,6 +147,7 @@ def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] |
     try:
         node = factory()
         check_parameter_overrides(node)
+        freeze_heap()
         return node
     except (ParameterError, ParameterException) as err:
         # ParameterException: rclpy refused a value at declaration (out of range, wrong type).

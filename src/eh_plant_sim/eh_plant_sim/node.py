@@ -245,8 +245,7 @@ class PlantSimNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Samples flow and commands are applied; in real time the schedule continues from now."""
         if self.mode == "realtime" and self._steps:
-            self._start_ns = time.monotonic_ns() - self._steps * self._period_ns
-            self._offset_ns = self.get_clock().now().nanoseconds - time.monotonic_ns()
+            self.restart_schedule()
         self._active = True
         self.get_logger().info("active: publishing")
         return super().on_activate(state)
@@ -479,6 +478,13 @@ class PlantSimNode(LifecycleNode):
 
     # --- real time ----------------------------------------------------------------------------
 
+    def restart_schedule(self) -> None:
+        """Real time: the period schedule continues from now (the plant time does not jump): after an
+        activation, or when a loop starts driving the node, the wait since construction is not a run of
+        late periods."""
+        self._start_ns = time.monotonic_ns() - self._steps * self._period_ns
+        self._offset_ns = self.get_clock().now().nanoseconds - time.monotonic_ns()
+
     @property
     def driver_cycle(self) -> bool:
         """Real time in its own process with ``command_timing: next_period`` (see run_driver_cycle)."""
@@ -670,6 +676,7 @@ def run_driver_cycle(node: PlantSimNode, executor: Executor) -> None:
     """
     executor.add_node(node)
     period = node.period_ns
+    node.restart_schedule()  # the start-up is not a run of late periods
     try:
         while rclpy.utilities.ok() and not SHUTDOWN.is_set() and not node.done:
             if not node.active:
