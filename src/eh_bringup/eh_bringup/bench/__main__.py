@@ -21,6 +21,7 @@ import importlib
 import io
 import os
 import platform
+import shlex
 import sys
 import time
 from collections.abc import Mapping
@@ -118,7 +119,20 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FILE",
         help="also write each benchmark's output between its markers in this markdown file",
     )
+    parser.add_argument(
+        "--options",
+        action="append",
+        default=[],
+        metavar="NAME=ARGS",
+        help="options for one benchmark instead of its defaults, e.g. loop='--duration 30 --rounds 2'",
+    )
     args = parser.parse_args(argv)
+    options: dict[str, list[str]] = {}
+    for item in args.options:
+        name, sep, text = item.partition("=")
+        if not sep or name not in BENCHMARKS:
+            parser.error(f"--options {item!r}: expected NAME=ARGS with NAME one of {', '.join(BENCHMARKS)}")
+        options[name] = shlex.split(text)
     unknown = [name for name in args.names if name not in BENCHMARKS]
     if unknown:
         parser.error(f"unknown benchmark {unknown[0]!r}; choose from {', '.join(BENCHMARKS)}")
@@ -131,8 +145,8 @@ def main(argv: list[str] | None = None) -> int:
         tee = _Tee(sys.stdout)
         try:
             module = importlib.import_module(f"eh_bringup.bench.{name}")
-            # Each benchmark parses its own options; run it with its defaults.
-            sys.argv = [f"eh_bringup.bench.{name}"]
+            # Each benchmark parses its own options: its defaults, or what --options gave it.
+            sys.argv = [f"eh_bringup.bench.{name}", *options.get(name, [])]
             with contextlib.redirect_stdout(tee):
                 module.main()
         except Exception as err:  # one failing benchmark must not hide the others
@@ -146,7 +160,11 @@ def main(argv: list[str] | None = None) -> int:
             body = section_body(
                 name,
                 f"{tee.copy.getvalue().rstrip()}\n({wall:.1f} s wall)",
-                command=f"python -m eh_bringup.bench {name}",
+                command=(
+                    " ".join([f"python -m eh_bringup.bench.{name}", *map(shlex.quote, options[name])])
+                    if name in options
+                    else f"python -m eh_bringup.bench {name}"
+                ),
                 date=date,
                 host=platform.node(),
                 cpus=len(os.sched_getaffinity(0)),  # as nproc counts them
