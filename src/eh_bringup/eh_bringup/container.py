@@ -66,9 +66,11 @@ from rclpy.signals import SignalHandlerOptions
 
 from eh_bag.storage import BagError
 from eh_msgs_py.executors import (
+    HELPER_PRIORITY_BELOW,
     SHUTDOWN,
     bring_up,
     check_parameter_overrides,
+    fifo_priorities,
     freeze_heap,
     install_shutdown_signals,
     make_executor,
@@ -86,6 +88,9 @@ CYCLE_PRIORITY = 50
 """SCHED_FIFO priority of the real-time cycle thread (ros2_control's default for its update loop). The
 thread sleeps most of each period (about 0.3 ms of work in 1 ms), so it cannot starve the machine, and
 Linux's RT throttling keeps 5 % for the rest in any case."""
+THREAD_PRIORITY = CYCLE_PRIORITY - HELPER_PRIORITY_BELOW
+"""SCHED_FIFO priority of the container's other threads (DDS) in real time: above ordinary processes,
+below the cycle (eh_msgs_py.executors.fifo_priorities)."""
 SWITCH_INTERVAL_S = 5e-4
 POLL_EVERY_PERIODS = 4
 """With the cycle, the executor is polled (``spin_once(0)``, one event) by the cycle thread every this
@@ -147,16 +152,6 @@ def parse_nodes(text: str) -> list[str]:
     if not kinds:
         raise ValueError("--nodes: name at least one of " + ", ".join(NODE_KINDS))
     return [k for k in NODE_KINDS if k in kinds]
-
-
-def realtime_priority(priority: int) -> str:
-    """Put the calling thread under SCHED_FIFO ``priority``; what happened, for the log (a refusal only
-    warns: the loop runs on under normal scheduling, as ros2_control's does)."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, OSError) as err:
-        return f"SCHED_FIFO {priority} not permitted ({err.strerror or err}), normal scheduling"
-    return f"SCHED_FIFO priority {priority}"
 
 
 def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
@@ -261,6 +256,14 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"real time: SCHED_FIFO priority of the cycle thread when permitted (default {CYCLE_PRIORITY}, "
         "as ros2_control's update loop; 0: normal scheduling)",
     )
+    parser.add_argument(
+        "--thread-priority",
+        type=int,
+        default=THREAD_PRIORITY,
+        metavar="N",
+        help=f"real time: SCHED_FIFO priority of the process's other threads (DDS) when permitted, below the "
+        f"cycle's (default {THREAD_PRIORITY}; 0: normal scheduling)",
+    )
     return parser
 
 
@@ -298,10 +301,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             rclpy.utilities.try_shutdown()
             return 1
     freeze_heap()
-    return _spin(nodes, cycle, args.executor, args.cycle_priority)
+    return _spin(nodes, cycle, args.executor, args.cycle_priority, args.thread_priority)
 
 
-def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int = 0) -> int:
+def _spin(
+    nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int = 0, helper_priority: int = 0
+) -> int:
     """Spin until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
     executor = make_executor(executor_kind)
     recorder: Any = nodes.get("recorder")
@@ -324,7 +329,8 @@ def _spin(nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int
         def body() -> None:
             nonlocal stats
             if sim.mode == "realtime" and priority > 0:
-                print(f"{PROG}: cycle thread: {realtime_priority(priority)}", file=sys.stderr, flush=True)
+                note = fifo_priorities(priority, helper_priority)
+                print(f"{PROG}: cycle thread: {note}", file=sys.stderr, flush=True)
             stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll)
 
         def poll() -> None:

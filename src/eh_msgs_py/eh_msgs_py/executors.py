@@ -17,6 +17,7 @@ node offers as parameters:
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import gc
 import os
@@ -217,12 +218,32 @@ def apply_process_tuning(gc_mode: str, fifo_priority: int) -> list[str]:
     elif gc_mode != "default":
         raise ValueError(f"gc_mode: {gc_mode!r} is not one of {', '.join(GC_MODES)}")
     if fifo_priority > 0:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
-            notes.append(f"SCHED_FIFO priority {fifo_priority}")
-        except PermissionError:
-            notes.append(f"SCHED_FIFO priority {fifo_priority} not permitted, normal scheduling kept")
+        notes.append(fifo_priorities(fifo_priority, max(fifo_priority - HELPER_PRIORITY_BELOW, 1)))
     return notes
+
+
+HELPER_PRIORITY_BELOW = 5
+"""The process's other threads (DDS) run this far below a SCHED_FIFO loop thread (fifo_priorities)."""
+
+
+def fifo_priorities(priority: int, others: int = 0) -> str:
+    """SCHED_FIFO ``priority`` for the calling thread and ``others`` for every other thread of the
+    process now (0: leave them; threads they start later inherit theirs); a note for the log. A
+    refusal only warns: the loop runs on under normal scheduling, as ros2_control's does.
+
+    The loop thread publishes through DDS: a DDS thread at normal priority holding a lock the
+    publish needs, preempted by an ordinary busy process, would hold the SCHED_FIFO loop up (a
+    priority inversion); below the loop's priority they never preempt it.
+    """
+    try:
+        if others > 0:
+            for task in Path("/proc/self/task").iterdir():
+                with contextlib.suppress(ProcessLookupError, FileNotFoundError):
+                    os.sched_setscheduler(int(task.name), os.SCHED_FIFO, os.sched_param(others))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as err:
+        return f"SCHED_FIFO {priority} not permitted ({err.strerror or err}), normal scheduling kept"
+    return f"SCHED_FIFO priority {priority}" + (f", the other threads {others}" if others > 0 else "")
 
 
 def parse_cpus(text: str) -> set[int]:
