@@ -114,6 +114,8 @@ class CycleStats:
     bursts: list[tuple[int, int]] = field(default_factory=list)
     """(period index, periods missed) of the first late wake-ups, for the log."""
     worst_wake_late_s: float = 0.0
+    wall_s: float = 0.0
+    """Steady time from the first period to the last [s] (the cycle's speed: periods x period / wall)."""
     error: BaseException | None = None
 
 
@@ -196,6 +198,7 @@ def run_cycle(
             time.sleep(0.001)
         if realtime:
             sim.restart_schedule()  # the start-up (bring-up, heap freeze) is not late periods
+        begin = time.monotonic()
         while not stop.is_set() and not sim.done:
             boundary = int(sim.now_ns())
             if realtime:
@@ -223,6 +226,7 @@ def run_cycle(
             switch = -(-(time.monotonic_ns() - boundary) // substep_ns) if realtime else 0
             sim.cycle_write(u, switch)
             stats.periods += 1
+            stats.wall_s = time.monotonic() - begin
             if stats.periods % POLL_EVERY_PERIODS == 0:
                 poll()
     except BaseException as err:
@@ -374,7 +378,9 @@ def _spin(
         rclpy.utilities.try_shutdown()
     if cycle:
         print(
-            f"{PROG}: {stats.periods} periods, {stats.late_periods} late in {stats.late_bursts} wake-ups "
+            f"{PROG}: {stats.periods} periods in {stats.wall_s:.2f} s "
+            f"({stats.periods * sim.period_ns * 1e-9 / max(stats.wall_s, 1e-9):.2f}x real time), "
+            f"{stats.late_periods} late in {stats.late_bursts} wake-ups "
             f"(at most {stats.longest_burst} at once), worst wake-up "
             f"{stats.worst_wake_late_s * 1e3:.2f} ms late",
             file=sys.stderr,

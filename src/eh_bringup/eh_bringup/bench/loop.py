@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import statistics
 import subprocess
 import sys
@@ -191,6 +192,10 @@ def lockstep(duration: float, domain: int) -> None:
             )
             plant = result.statuses.get(diag.PLANT_STATUS)
             steady = plant.number("sim_seconds_per_wall_second") if plant else None
+            if layout == "composed":
+                # The container's own count of its cycle (its last /diagnostics may not reach the monitor).
+                found = re.search(r"\(([0-9.]+)x real time\)", (Path(tmp) / "container.log").read_text())
+                steady = float(found.group(1)) if found else steady
             cpu = sum(c for c in result.cpu_seconds.values() if math.isfinite(c))
             print(
                 f"  {layout:10s} steady state {steady or math.nan:.2f}x real time, "
