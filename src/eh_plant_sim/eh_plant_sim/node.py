@@ -517,13 +517,18 @@ class PlantSimNode(LifecycleNode):
         behind = due - self._steps
         for _ in range(min(behind, 100)):
             held, switch = self._take_commands()
-            if self._u_stamp_ns >= 0:
-                late = (self._now_ns() - self._u_stamp_ns) // self._period_ns
-                self._command_delays[max(0, min(late, len(diag.COMMAND_DELAY_KEYS) - 1))] += 1
+            self._count_command_delay()
             self._step(held, self._u, switch)
         if behind > 100:
             self._start_ns += (behind - 100) * self._period_ns
         self._publish_sample()
+
+    def _count_command_delay(self) -> None:
+        """Count, for the period about to be integrated, the whole periods between the sample the applied
+        command answers and the period's start (command_delay_<n>_total; none while no command)."""
+        if self._u_stamp_ns >= 0:
+            age = (self._now_ns() - self._u_stamp_ns) // self._period_ns
+            self._command_delays[max(0, min(age, len(self._command_delays) - 1))] += 1
 
     def _take_commands(self) -> tuple[float, int]:
         """The commands that act in the period about to be integrated: (u held at its start, sub-step
@@ -535,6 +540,7 @@ class PlantSimNode(LifecycleNode):
         end = start + self._period_ns
         cutoff = start if self._next_period else end
         held, switch, seen = self._u, 0, 0
+        substep = max(self._period_ns // self._plant.substeps, 1)
         while self._arrivals and self._arrivals[0][0] < cutoff:
             arrival, u, stamp = self._arrivals.popleft()
             if arrival < start:
@@ -542,7 +548,6 @@ class PlantSimNode(LifecycleNode):
                 switch = 0
             else:
                 seen += 1
-                substep = max(self._period_ns // self._plant.substeps, 1)
                 switch = -(-(arrival - start) // substep)
             self._u, self._u_stamp_ns = u, stamp
         self._superseded += max(seen - 1, 0)
@@ -610,10 +615,7 @@ class PlantSimNode(LifecycleNode):
             self._u, self._u_stamp_ns = 0.0, -1
         if late:
             self._late_periods += 1
-        if self._u_stamp_ns >= 0:
-            # Whole periods between the sample the applied command answers and this period's start.
-            age = (self._now_ns() - self._u_stamp_ns) // self._period_ns
-            self._command_delays[min(age, len(self._command_delays) - 1)] += 1
+        self._count_command_delay()
         self._step(held, self._u, switch_substeps if u is not None else 0)
         if self._duration_ns and self._now_ns() >= self._duration_ns:
             self.done = True
