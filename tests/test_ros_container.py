@@ -107,6 +107,28 @@ def _alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
+def _still_running(children: list[int], run_dir: Path) -> str:
+    """The failure message: which node processes are alive, where their threads wait, their log tails."""
+    lines = ["nodes still running:"]
+    for pid in children:
+        if not _alive(pid):
+            continue
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        lines.append(f"  {pid}: {cmdline[:200]}")
+        for task in sorted(Path(f"/proc/{pid}/task").iterdir()):
+            try:
+                comm = (task / "comm").read_text().strip()
+                wchan = (task / "wchan").read_text().strip()
+                state = (task / "stat").read_text().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            lines.append(f"    thread {task.name} {comm}: state {state}, waits in {wchan}")
+    for log in sorted(run_dir.glob("*.log")):
+        tail = log.read_text(encoding="utf-8", errors="replace").splitlines()[-15:]
+        lines += [f"--- {log.name} (last lines)", *tail]
+    return "\n".join(lines)
+
+
 def _start_bringup(tmp_path: Path, env: dict[str, str], name: str) -> tuple[subprocess.Popen[str], Path]:
     """A recorded real-time eh-bringup run, long enough to be stopped; returns once the loop tracks."""
     bag = tmp_path / f"{name}-bag"
@@ -169,7 +191,9 @@ def test_nodes_of_a_killed_bringup_stop_cleanly(
         proc.kill()
         proc.wait(timeout=10)
         # The nodes notice at once (SIGTERM from the kernel) and stop cleanly: bounded, not a timing goal.
-        assert wait_until(lambda: not any(_alive(pid) for pid in children), 15.0), "nodes still running"
+        assert wait_until(lambda: not any(_alive(pid) for pid in children), 15.0), _still_running(
+            children, tmp_path / "killed"
+        )
         stopped = time.monotonic() - killed
     finally:
         for pid in children:

@@ -53,8 +53,24 @@ SHUTDOWN = threading.Event()
 """Set by SIGINT/SIGTERM (see :func:`install_shutdown_signals`); the spin loops stop when it is."""
 
 
+_signalled = False
+
+
 def _interrupt(signum: int, frame: object) -> None:
-    # Only a flag: raising here would abort whichever callback is running.
+    """Set :data:`SHUTDOWN` once; a signal that comes again returns at once.
+
+    Only a flag: raising here would abort whichever callback is running. The guard matters:
+    Python runs a second handler inside the first, and ``Event.set`` holds the event's lock
+    (not reentrant), so a stop signal arriving during the first ``set`` deadlocked the main
+    thread for good. That happens: ``PR_SET_PDEATHSIG`` fires each time the parent's thread
+    that owns the child exits, and a killed multi-threaded supervisor hands the child on from
+    thread to thread (measured: 8 nested handlers in a container left running after
+    ``eh-bringup`` was SIGKILLed, 2 of 8 kills under a CPU hog; tests/test_ros_container.py).
+    """
+    global _signalled  # noqa: PLW0603 - the guard must be checkable without a lock
+    if _signalled:
+        return
+    _signalled = True
     SHUTDOWN.set()
 
 
