@@ -850,11 +850,15 @@ class ControllerNode(LifecycleNode):
         self._last_command = command
         self._last_command_ns = _stamp_ns(now)
         self.stats.tick(start, done - start)
-        newest = max(self._arrival["joint_states"], self._arrival["load_pressure"], self._arrival["spool"])
+        newest = self._newest_arrival()
         if ok and newest > 0.0:
             self.stats.latency(steady_now() - newest)
         if self._log_path:
             self._log_row(now, u, ok, measurement, reference)
+
+    def _newest_arrival(self) -> float:
+        """Steady time [s] the newest sensor message arrived (0.0: none yet)."""
+        return max(self._arrival["joint_states"], self._arrival["load_pressure"], self._arrival["spool"])
 
     def _log_row(
         self,
@@ -956,7 +960,15 @@ class ControllerNode(LifecycleNode):
                 else {}
             ),
             **({diag.KEY_TIMER_STEPS_TOTAL: self._timer_steps} if self.timing == "sensor" else {}),
-            **({KEY_STAMP_OFFSET: self._stamp_offset} if self.mode == "realtime" else {}),
+            **(
+                {
+                    KEY_STAMP_OFFSET: self._stamp_offset,
+                    diag.KEY_FAULT_SINCE: watchdog.fault_since if watchdog.faults_total else -1.0,
+                    diag.KEY_LAST_SAMPLE: self._newest_arrival() or -1.0,
+                }
+                if self.mode == "realtime"
+                else {}
+            ),
             **self.stats.window(),
             **rejected,
         }

@@ -98,6 +98,13 @@ KEY_LAST_CENTRED = "last_centred_steady_s"
 KEY_LAST_COMMAND = "last_command_steady_s"
 """Plant (real time): steady time [s] the last valid command arrived (-1: none yet); the valve is centred
 when :data:`KEY_LAST_CENTRED` is later."""
+KEY_FAULT_SINCE = "fault_since_steady_s"
+"""Controller (real time): steady time [s, CLOCK_MONOTONIC] of the tick that entered the last fault and
+published its first safe command (-1: no fault yet); a peer on the same machine compares it with its own
+``time.monotonic()`` (the kill benchmark does)."""
+KEY_LAST_SAMPLE = "last_sample_steady_s"
+"""Controller (real time): steady time [s] the newest sensor message (joint_states, load_pressure,
+spool) arrived (-1: none yet)."""
 KEY_TICK_GAP_MAX = "tick_gap_max_s"
 """Plant (real time): longest interval [s] between two ticks of its loop in the reporting window."""
 COMMAND_DELAY_KEYS = (

@@ -52,13 +52,24 @@ from typing import Any
 
 import numpy as np
 
-from eh_bringup.bringup import CONTROLLER, RECORDER, REFERENCE, SIMULATOR, RunOptions, build_params
+from eh_bringup.bringup import (
+    CONTROLLER,
+    RECORDER,
+    REFERENCE,
+    SIMULATOR,
+    RunOptions,
+    build_params,
+    process_set,
+)
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.rosenv import DDS_PROFILE_VARIABLES, dds_profile_env, lease_domain, local_ros_env
 
 ROLES = {"simulator": SIMULATOR, "controller": CONTROLLER, "reference": REFERENCE, "recorder": RECORDER}
+LAYOUTS = ("processes", "driver")
+"""processes: every node its own process (before the composition work); driver: the harvester's
+layout, reference + controller in the container and the simulator as a stand-in driver beside it."""
 CONFIGS = ("no-profile", "profile")
 SETTLE_S = 1.0
 """Tracking time before each kill [s]."""
@@ -90,6 +101,8 @@ class KillRecord:
 
     wall_ns: int
     safe_s: float = float("nan")
+    react_s: float = float("nan")
+    sample_s: float = float("nan")
     centre_s: float = float("nan")
     controller_tick_s: float = float("nan")
     simulator_tick_s: float = float("nan")
@@ -246,8 +259,11 @@ def _bag_gaps(bag: Path, kills: Sequence[KillRecord], role: str) -> None:
         kill.recorder_gap_before_s = longest_gap(kill.wall_ns - window, kill.wall_ns)
 
 
-def run_worker(role: str, kills: int, config: str, stack_on_stall: bool, run_dir: Path) -> dict[str, Any]:
-    """Kill ``role`` ``kills`` times under the running loop; the records and the run's timeouts."""
+def run_worker(
+    role: str, kills: int, config: str, stack_on_stall: bool, run_dir: Path, layout: str = "processes"
+) -> dict[str, Any]:
+    """Kill ``role``'s process ``kills`` times under the running loop (``layout`` as ``eh-bringup
+    --layout``); the records and the run's timeouts."""
     run_dir.mkdir(parents=True, exist_ok=True)
     if config == "profile":
         # The probe's participant too: a profiled writer still opens an unprofiled reader's SHM port.
@@ -258,10 +274,13 @@ def run_worker(role: str, kills: int, config: str, stack_on_stall: bool, run_dir
             for name in DDS_PROFILE_VARIABLES:
                 env.pop(name, None)
         bag_dir = run_dir / "bag"
-        options = RunOptions(
-            mode="realtime", record=True, node_params={CONTROLLER.name: {"fifo_priority": 0}}
-        )
+        # processes: as before the composition work, no SCHED_FIFO; driver: what eh-bringup starts.
+        tuning = {CONTROLLER.name: {"fifo_priority": 0}} if layout == "processes" else {}
+        options = RunOptions(mode="realtime", record=True, layout=layout, node_params=tuning)
         params = build_params(options, run_dir, bag_dir)
+        launches = process_set(record=True, layout=layout, mode="realtime")
+        process_of = {node.name: launch for launch in launches for node in launch.nodes}
+        target = process_of[ROLES[role].name]
         stale = float(params[CONTROLLER.name].get("stale_timeout_s", 0.01))
         command_timeout = float(params[SIMULATOR.name].get("command_timeout_s", 0.1))
         path = write_params_file(run_dir / "params.yaml", params)
@@ -270,15 +289,24 @@ def run_worker(role: str, kills: int, config: str, stack_on_stall: bool, run_dir
         probe = _Probe(lease.domain_id)
         try:
             with ProcessGroup(env, run_dir / "logs") as group:
-                for node in (RECORDER, CONTROLLER, REFERENCE, SIMULATOR):
-                    group.start(node.name, ros_argv(node.executable, [path]))
+                for launch in launches:
+                    group.start(launch.name, ros_argv(launch.executable, [path], args=launch.args))
                 if not _wait(lambda: probe.tracking_since(time.monotonic() - 0.5), RECOVER_TIMEOUT_S, 0.05):
                     raise RuntimeError(f"{role}/{config}: the loop never tracked; logs in {run_dir}")
-                node = ROLES[role]
+                survivors = {
+                    "simulator": process_of[CONTROLLER.name].name,
+                    "controller": process_of[SIMULATOR.name].name,
+                }
                 for k in range(kills):
                     time.sleep(SETTLE_S)
                     record = _kill_once(
-                        group, probe, role, k, stale, command_timeout, stack_on_stall, run_dir
+                        group,
+                        probe,
+                        (role, target.name, survivors.get(role, "")),
+                        k,
+                        (stale, command_timeout),
+                        stack_on_stall,
+                        run_dir,
                     )
                     records.append(record)
                     node_path = path
@@ -287,7 +315,7 @@ def run_worker(role: str, kills: int, config: str, stack_on_stall: bool, run_dir
                         params[RECORDER.name]["output"] = str(bags[-1])
                         node_path = write_params_file(run_dir / f"params_{k + 1}.yaml", params)
                     restarted = time.monotonic()
-                    group.start(node.name, ros_argv(node.executable, [node_path]))
+                    group.start(target.name, ros_argv(target.executable, [node_path], args=target.args))
                     record.recovered = _wait(
                         lambda since=restarted: (
                             probe.tracking_since(since)
@@ -314,6 +342,8 @@ def run_worker(role: str, kills: int, config: str, stack_on_stall: bool, run_dir
     return {
         "role": role,
         "config": config,
+        "layout": layout,
+        "process": target.name,
         "stale_timeout_s": stale,
         "command_timeout_s": command_timeout,
         "records": [asdict(r) for r in records],
@@ -324,16 +354,19 @@ def run_worker(role: str, kills: int, config: str, stack_on_stall: bool, run_dir
 def _kill_once(
     group: ProcessGroup,
     probe: _Probe,
-    role: str,
+    who: tuple[str, str, str],
     k: int,
-    stale: float,
-    command_timeout: float,
+    timeouts: tuple[float, float],
     stack_on_stall: bool,
     run_dir: Path,
 ) -> KillRecord:
+    """``who``: the role, its process and the surviving process whose reaction is timed;
+    ``timeouts``: the controller's ``stale_timeout_s`` and the simulator's ``command_timeout_s``."""
+    role, victim, survivor = who
+    stale, command_timeout = timeouts
     killed_wall = time.time_ns()
     killed = time.monotonic()
-    group[ROLES[role].name].kill()
+    group[victim].kill()
     record = KillRecord(wall_ns=killed_wall)
 
     def centred() -> float | None:
@@ -348,11 +381,11 @@ def _kill_once(
 
     if role in ("simulator", "controller"):
         if role == "simulator":
-            survivor, deadline, seen = CONTROLLER.name, stale, lambda: probe.first_safe_after(killed)
+            deadline, seen = stale, lambda: probe.first_safe_after(killed)
             # The stack is taken when not even one safe command came (the onset needs 0.2 s more).
             reacted = any_safe
         else:
-            survivor, deadline, seen = SIMULATOR.name, command_timeout, centred
+            deadline, seen = command_timeout, centred
             reacted = centred
         if not _wait(lambda: reacted() is not None, deadline + STALL_MARGIN_S) and stack_on_stall:
             dump = _dump_stacks(group[survivor].pid, run_dir / f"stall_{role}_{k + 1}_{survivor}.txt")
@@ -365,6 +398,7 @@ def _kill_once(
         if at is not None:
             if role == "simulator":
                 record.safe_s = at - killed
+                record.react_s, record.sample_s = _controller_reaction(probe, killed)
             else:
                 record.centre_s = at - killed
     time.sleep(max(0.0, killed + OBSERVE_S + 0.15 - time.monotonic()))
@@ -376,6 +410,16 @@ def _kill_once(
         record.simulator_tick_s = _simulator_tick(probe, killed, end)
         record.simulator_tick_before_s = _simulator_tick(probe, killed - OBSERVE_S, killed)
     return record
+
+
+def _controller_reaction(probe: _Probe, killed: float) -> tuple[float, float]:
+    """From the controller's own /diagnostics after ``killed``: when it published the fault's first safe
+    command and when its newest sample had arrived, each relative to the kill [s] (NaN: not reported)."""
+    for status in probe.statuses_between(diag.CONTROLLER_STATUS, killed, float("inf")):
+        since, sample = status.number(diag.KEY_FAULT_SINCE), status.number(diag.KEY_LAST_SAMPLE)
+        if since is not None and since >= killed:
+            return since - killed, (sample - killed) if sample is not None else float("nan")
+    return float("nan"), float("nan")
 
 
 def _controller_tick(probe: _Probe, t0: float, t1: float) -> float:
@@ -484,42 +528,48 @@ def _fmt(values: Sequence[float], goal: float | None) -> str:
 
 
 def report(results: Sequence[dict[str, Any]]) -> None:
-    """The table: per role and configuration, worst / p99 [ms] of each figure and its goal.
+    """The table: per layout, role and configuration, worst / p99 [ms] of each figure and its goal.
 
-    A second row per run gives the same survivor figures over the second before each kill: what the
-    loop shows without a fault on this machine, against which the row after the kill reads.
+    ``safe``: as the probe received it; ``react``: when the controller published it, from its own
+    /diagnostics (the survivor's reaction, without the probe's receive delay); ``sample``: the newest
+    sample's arrival at the controller relative to the kill (the sensor data still in flight). A
+    second row per run gives the survivor figures over the second before each kill: what the loop
+    shows without a fault on this machine, against which the row after the kill reads.
     """
     print(
-        f"{'role':10s} {'config':10s} {'kills':>5s} {'window':>6s} {'safe ms':>20s} {'centre ms':>20s} "
-        f"{'ctrl tick ms':>20s} {'sim tick ms':>20s} {'rec gap ms':>17s} recovered"
+        f"{'layout':9s} {'role':10s} {'config':10s} {'kills':>5s} {'window':>6s} {'safe ms':>17s} "
+        f"{'react ms':>17s} {'sample ms':>15s} {'centre ms':>17s} {'ctrl tick ms':>17s} "
+        f"{'sim tick ms':>17s} {'rec gap ms':>15s} recovered"
     )
     for result in results:
         records = result["records"]
         safe_goal = result["stale_timeout_s"] + 2 * topics.CONTROL_PERIOD_S
         centre_goal = result["command_timeout_s"] + 0.010
-        column = {key: [r[key] for r in records] for key in KillRecord.__dataclass_fields__}
+        column = {key: [r.get(key, float("nan")) for r in records] for key in KillRecord.__dataclass_fields__}
         recovered = sum(bool(r["recovered"]) for r in records)
         print(
-            f"{result['role']:10s} {result['config']:10s} {len(records):5d} {'after':>6s} "
-            f"{_fmt(column['safe_s'], safe_goal):>20s} {_fmt(column['centre_s'], centre_goal):>20s} "
-            f"{_fmt(column['controller_tick_s'], 0.005):>20s} {_fmt(column['simulator_tick_s'], 0.005):>20s} "
-            f"{_fmt(column['recorder_gap_s'], None):>17s} {recovered}/{len(records)}"
+            f"{result.get('layout', 'processes'):9s} {result['role']:10s} {result['config']:10s} "
+            f"{len(records):5d} {'after':>6s} "
+            f"{_fmt(column['safe_s'], safe_goal):>17s} {_fmt(column['react_s'], safe_goal):>17s} "
+            f"{_fmt(column['sample_s'], None):>15s} {_fmt(column['centre_s'], centre_goal):>17s} "
+            f"{_fmt(column['controller_tick_s'], 0.005):>17s} {_fmt(column['simulator_tick_s'], 0.005):>17s} "
+            f"{_fmt(column['recorder_gap_s'], None):>15s} {recovered}/{len(records)}"
         )
         print(
-            f"{'':28s} {'before':>6s} {'':>20s} {'':>20s} "
-            f"{_fmt(column['controller_tick_before_s'], 0.005):>20s} "
-            f"{_fmt(column['simulator_tick_before_s'], 0.005):>20s} "
-            f"{_fmt(column['recorder_gap_before_s'], None):>17s}"
+            f"{'':38s} {'before':>6s} {'':>17s} {'':>17s} {'':>15s} {'':>17s} "
+            f"{_fmt(column['controller_tick_before_s'], 0.005):>17s} "
+            f"{_fmt(column['simulator_tick_before_s'], 0.005):>17s} "
+            f"{_fmt(column['recorder_gap_before_s'], None):>15s}"
         )
         stacks = [path for r in records for path in r["stacks"]]
         if stacks:
-            print(f"{'':28s} stacks of stalled survivors: {', '.join(stacks)}")
+            print(f"{'':38s} stacks of stalled survivors: {', '.join(stacks)}")
         if result["last_bag_counts"]:
             counts = ", ".join(f"{t} {n}" for t, n in sorted(result["last_bag_counts"].items()))
-            print(f"{'':28s} bag of the last restarted recorder: {counts}")
+            print(f"{'':38s} bag of the last restarted recorder: {counts}")
     goals = results[0] if results else {"stale_timeout_s": float("nan"), "command_timeout_s": float("nan")}
     print(
-        "worst / p99 over the kills; goals: safe <= stale_timeout_s + 2 periods "
+        "worst / p99 over the kills; goals: safe and react <= stale_timeout_s + 2 periods "
         f"({(goals['stale_timeout_s'] + 2e-3) * 1e3:.0f} ms), centre <= command_timeout_s + 10 ms "
         f"({(goals['command_timeout_s'] + 0.01) * 1e3:.0f} ms), tick delay <= 5 ms "
         "(controller: jitter_max_s of its /diagnostics windows, simulator: tick_gap_max_s - 1 ms); "
@@ -537,6 +587,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--kills", type=int, default=30, help="kills per role and configuration (0: CPU only)"
     )
     parser.add_argument("--roles", default=",".join(ROLES), help="comma-separated roles to kill")
+    parser.add_argument(
+        "--layouts",
+        default=",".join(LAYOUTS),
+        help="comma-separated layouts, as eh-bringup --layout (default: processes,driver); in driver the "
+        "reference shares the controller's process and is not killed on its own",
+    )
     profile = parser.add_mutually_exclusive_group()
     profile.add_argument("--profile", dest="configs", action="store_const", const=["profile"])
     profile.add_argument("--no-profile", dest="configs", action="store_const", const=["no-profile"])
@@ -546,7 +602,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--cpu-seconds", type=float, default=10.0, help="measured seconds per CPU round")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default out/bench/faults/<time>)")
-    parser.add_argument("--worker", nargs=2, metavar=("ROLE", "CONFIG"), help=argparse.SUPPRESS)
+    parser.add_argument("--worker", nargs=3, metavar=("ROLE", "CONFIG", "LAYOUT"), help=argparse.SUPPRESS)
     parser.add_argument("--cpu-peer", choices=("pub", "sub"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.cpu_peer:
@@ -554,35 +610,44 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     out = args.out or OUT_DIR / time.strftime("%Y%m%d-%H%M%S")
     if args.worker:
-        role, config = args.worker
-        result = run_worker(role, args.kills, config, args.stack_on_stall, out / f"{role}-{config}")
-        (out / f"{role}-{config}.json").write_text(json.dumps(result), encoding="utf-8")
+        role, config, layout = args.worker
+        name = f"{layout}-{role}-{config}"
+        result = run_worker(role, args.kills, config, args.stack_on_stall, out / name, layout)
+        (out / f"{name}.json").write_text(json.dumps(result), encoding="utf-8")
         return 0
     roles = [r.strip() for r in args.roles.split(",") if r.strip()]
     unknown = [r for r in roles if r not in ROLES]
     if unknown:
         parser.error(f"unknown role {unknown[0]!r}; choose from {', '.join(ROLES)}")
+    layouts = [x.strip() for x in args.layouts.split(",") if x.strip()]
+    if any(x not in LAYOUTS for x in layouts):
+        parser.error(f"--layouts: choose from {', '.join(LAYOUTS)}")
     configs = args.configs or list(CONFIGS)
     out.mkdir(parents=True, exist_ok=True)
     print(
-        f"{args.kills} kills per role and configuration ({', '.join(configs)}); run folder {out}", flush=True
+        f"{args.kills} kills per role, layout ({', '.join(layouts)}) and configuration "
+        f"({', '.join(configs)}); run folder {out}",
+        flush=True,
     )
+    runs = [
+        (x, r, c) for x in layouts for r in roles for c in configs if not (x == "driver" and r == "reference")
+    ]
     results = []
-    for role in roles if args.kills > 0 else []:
-        for config in configs:
-            started = time.monotonic()
-            env = {k: v for k, v in os.environ.items() if k not in DDS_PROFILE_VARIABLES}
-            worker = [sys.executable, "-m", "eh_bringup.bench.faults", "--worker", role, config]
-            worker += ["--kills", str(args.kills), "--out", str(out)] + (
-                ["--stack-on-stall"] * args.stack_on_stall
-            )
-            code = subprocess.run(worker, env=env, check=False).returncode
-            path = out / f"{role}-{config}.json"
-            if code != 0 or not path.is_file():
-                print(f"  {role}/{config}: worker failed (exit {code}); logs in {out / f'{role}-{config}'}")
-                continue
-            results.append(json.loads(path.read_text(encoding="utf-8")))
-            print(f"  {role}/{config}: {time.monotonic() - started:.0f} s", flush=True)
+    for layout, role, config in runs if args.kills > 0 else []:
+        started = time.monotonic()
+        env = {k: v for k, v in os.environ.items() if k not in DDS_PROFILE_VARIABLES}
+        worker = [sys.executable, "-m", "eh_bringup.bench.faults", "--worker", role, config, layout]
+        worker += ["--kills", str(args.kills), "--out", str(out)] + (
+            ["--stack-on-stall"] * args.stack_on_stall
+        )
+        code = subprocess.run(worker, env=env, check=False).returncode
+        name = f"{layout}-{role}-{config}"
+        path = out / f"{name}.json"
+        if code != 0 or not path.is_file():
+            print(f"  {name}: worker failed (exit {code}); logs in {out / name}")
+            continue
+        results.append(json.loads(path.read_text(encoding="utf-8")))
+        print(f"  {name}: {time.monotonic() - started:.0f} s", flush=True)
     if results:
         report(results)
     if args.cpu_rounds > 0:
