@@ -42,6 +42,7 @@ BENCHMARKS: dict[str, str] = {
     "lockstep": "three-process lockstep loop: sim seconds per wall second (issue 4)",
     "recorder": "recorder under 1 kHz load on every topic: drops, throughput, CPU (issue 5)",
     "faults": "SIGKILL of each loop process: survivors' reaction, profile vs none, DDS CPU (issue 11)",
+    "gaps": "sensor gaps with a separate driver: safe at once, or step/hold for a while (issue 13)",
 }
 
 
