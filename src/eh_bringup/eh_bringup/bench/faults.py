@@ -17,7 +17,11 @@ the profile once per process. Printed per role and configuration, worst and
 p99 over the kills (not asserted):
 
 - ``safe``: simulator killed: time from the SIGKILL to the first safe
-  command (u = 0) the probe receives (goal: ``stale_timeout_s`` + 2 periods);
+  command (u = 0) the probe receives, by the time its DDS layer received it
+  (rmw's ``received_timestamp``; goal: ``stale_timeout_s`` + 2 periods);
+- ``react``: the same, by the controller's own /diagnostics
+  (``fault_since_steady_s``: the tick that published it); ``sample``: its
+  newest sample's arrival, relative to the kill (data still in flight);
 - ``centre``: controller killed: from the SIGKILL to the simulator's
   centring of the valve, the steady time it reports on /diagnostics
   (``last_centred_steady_s``; goal: ``command_timeout_s`` + 10 ms);
@@ -127,14 +131,18 @@ class _Probe:
 
         from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS  # noqa: PLC0415
 
+        self._wall_minus_steady = time.time() - time.monotonic()
         self._context = Context()
         rclpy.init(context=self._context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("eh_faults_probe", context=self._context)
         self.lock = threading.Lock()
         self.commands: list[tuple[float, float]] = []
         self.statuses: list[tuple[float, diag.StatusReport]] = []
-        self.node.create_subscription(
-            JointState, topics.SERVOVALVE_COMMAND.resolve(), self._on_command, CONTROL_QOS
+        self.node.create_subscription(  # rclpy passes the message info to a two-argument callback
+            JointState,
+            topics.SERVOVALVE_COMMAND.resolve(),
+            self._on_command,  # type: ignore[arg-type]
+            CONTROL_QOS,
         )
         self.node.create_subscription(
             DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diag, DIAGNOSTICS_QOS
@@ -149,9 +157,12 @@ class _Probe:
         while not self._stop.is_set() and self._context.ok():
             self._executor.spin_once(timeout_sec=0.01)
 
-    def _on_command(self, msg: Any) -> None:
+    def _on_command(self, msg: Any, info: Any) -> None:
+        # When the probe's DDS layer received it (rmw's received_timestamp, system clock), moved to the
+        # steady clock: the probe's own executor delay (this Python callback) is not the survivor's.
+        received = info["received_timestamp"] * 1e-9 - self._wall_minus_steady
         with self.lock:
-            self.commands.append((time.monotonic(), float(msg.effort[0]) if msg.effort else float("nan")))
+            self.commands.append((received, float(msg.effort[0]) if msg.effort else float("nan")))
 
     def _on_diag(self, msg: Any) -> None:
         now = time.monotonic()
@@ -233,11 +244,13 @@ def _dump_stacks(pid: int, path: Path) -> str:
     return str(path)
 
 
-def _bag_gaps(bag: Path, kills: Sequence[KillRecord], role: str) -> None:
-    """Longest gap [s] of each surviving 1 kHz topic in ``bag`` over each kill's observation window."""
+def _bag_gaps(bag: Path, kills: Sequence[KillRecord], silenced: Sequence[str]) -> None:
+    """Longest gap [s] of each surviving 1 kHz topic in ``bag`` over each kill's observation window;
+    ``silenced``: the roles whose topics die with the killed process (the container hosts two)."""
     from eh_bag.bagread import open_bag  # noqa: PLC0415
 
-    surviving = {t.resolve() for t in FAST_TOPICS} - {t.resolve() for t in PUBLISHED[role]}
+    dead = {t.resolve() for role in silenced for t in PUBLISHED[role]}
+    surviving = {t.resolve() for t in FAST_TOPICS} - dead
     times: dict[str, list[int]] = {name: [] for name in surviving}
     with open_bag(bag) as reader:
         connections = [c for c in reader.connections if c.topic in surviving]
@@ -333,7 +346,8 @@ def run_worker(
             probe.close()
         recorded: dict[str, int] = {}
         if role != "recorder":
-            _bag_gaps(bag_dir, records, role)
+            role_of = {node.name: name for name, node in ROLES.items()}
+            _bag_gaps(bag_dir, records, [role_of[node.name] for node in target.nodes])
         else:
             from eh_bag.bagread import open_bag  # noqa: PLC0415
 
