@@ -23,7 +23,10 @@ seconds per round, the rounds alternating the variants:
 Per run, over t >= 2 s after the first tick: tracking RMS and max error
 (the controller's per-tick log, the ``eh-sim`` definition), watchdog faults
 per minute (``faults_total``), safe-command ticks, periods the container's
-cycle caught up late, and the CPU of all processes of the run (cores).
+cycle caught up late, the CPU of all processes of the run (cores), and the
+machine's own stalls over the run (``bench.observer``: a SCHED_FIFO 60 thread
+that only sleeps, beside the stack; its worst wake-up and how many were
+later than 10 ms).
 Per variant: median and worst over the rounds.
 
 ``--lockstep``: the lockstep loop's throughput, composed and separate
@@ -87,11 +90,30 @@ def _hog() -> subprocess.Popen[bytes]:
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
+def _observer(seconds: float) -> subprocess.Popen[str]:
+    """The machine-stall observer (:mod:`eh_bringup.bench.observer`) for ``seconds``."""
+    argv = [sys.executable, "-m", "eh_bringup.bench.observer", f"{seconds:g}"]
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, text=True)
+
+
+def _observed(observer: subprocess.Popen[str]) -> dict[str, float]:
+    """The observer's figures: its worst wake-up [ms] and the count later than 10 ms (NaN: none)."""
+    if observer.poll() is None:
+        observer.kill()
+    output, _ = observer.communicate()
+    found = re.search(r"worst ([0-9.]+) ms late, ([0-9]+) later than 10 ms", output or "")
+    if found is None:
+        return {"stall_max_ms": math.nan, "stalls_10ms": math.nan}
+    return {"stall_max_ms": float(found.group(1)), "stalls_10ms": float(found.group(2))}
+
+
 def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, float]:
-    """One real-time run of ``variant``; its figures."""
+    """One real-time run of ``variant``; its figures, with the observer's over the run."""
     with tempfile.TemporaryDirectory(prefix=f"bench-loop-{variant.name}-") as tmp:
         run_dir = Path(tmp)
         hog = _hog() if variant.hog else None
+        # Over the start-up too (about 5 s); it ends by itself a little after the run.
+        observer = _observer(duration + 8.0)
         try:
             result = run_stack(
                 RunOptions(
@@ -110,7 +132,8 @@ def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, flo
             if hog is not None:
                 hog.kill()
                 hog.wait()
-        return figures(result, duration)
+            observed = _observed(observer)
+        return {**figures(result, duration), **observed}
 
 
 def figures(result: RunResult, duration: float) -> dict[str, float]:
@@ -150,8 +173,12 @@ COLUMNS = (
     "delay_1_pct",
     "delay_2plus_pct",
     "cores",
+    "stall_max_ms",
+    "stalls_10ms",
 )
-"""Per run; delay_n_pct: the share of periods whose applied command answered the sample n periods before
+"""Per run; stall_max_ms / stalls_10ms: the machine's own stalls over the run, the worst wake-up of a
+SCHED_FIFO 60 thread that only sleeps (:mod:`eh_bringup.bench.observer`) and how many were later than
+10 ms; delay_n_pct: the share of periods whose applied command answered the sample n periods before
 (the simulator's count), so 0 is the cycle's (lockstep's) timing and 1 a read-update-write driver's."""
 
 

@@ -1,0 +1,71 @@
+"""The machine's own stalls: a thread that only sleeps to 1 ms boundaries, at a priority above the stack's.
+
+    python -m eh_bringup.bench.observer SECONDS [--out FILE]
+
+SCHED_FIFO 60 when permitted (the stack's loop threads run at 50, their other threads at 45), so
+nothing of the stack can hold it up: a wake-up it gets late is a stall of the machine itself (the
+virtual CPU not running, the kernel busy), which every thread of the stack suffers too. Every
+wake-up later than ``LATE_MS`` is written as ``<steady time s> <late ms>``, and at the end one line
+``observer: <wake-ups> wake-ups, worst <ms> ms late, <n> later than 10 ms`` (stdout).
+``bench.loop`` runs it beside each run: a tracking error peak in the same second as a stall the
+observer saw too is the machine's, not the loop's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+PRIORITY = 60
+LATE_MS = 3.0
+PERIOD_NS = 1_000_000
+
+
+def observe(seconds: float, out: Path | None) -> tuple[int, float, int]:
+    """Sleep to 1 ms boundaries for ``seconds``: (wake-ups, worst lateness [ms], wake-ups > 10 ms late)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY))
+    except OSError as err:
+        print(f"observer: SCHED_FIFO {PRIORITY} not permitted ({err}), normal scheduling", file=sys.stderr)
+    sink = out.open("w", encoding="utf-8") if out is not None else None
+    boundary = time.monotonic_ns() + PERIOD_NS
+    end = boundary + round(seconds * 1e9)
+    wakes, worst, over_10 = 0, 0.0, 0
+    try:
+        while boundary < end:
+            now = time.monotonic_ns()
+            if now < boundary:
+                time.sleep((now - boundary) * -1e-9)
+            woke = time.monotonic_ns()
+            late_ms = (woke - boundary) * 1e-6
+            wakes += 1
+            worst = max(worst, late_ms)
+            over_10 += late_ms > 10.0
+            if late_ms > LATE_MS and sink is not None:
+                sink.write(f"{boundary * 1e-9:.6f} {late_ms:.2f}\n")
+            # The next boundary after the wake-up (a stall is one late wake-up, not a burst of them).
+            boundary += PERIOD_NS * max(1, (woke - boundary) // PERIOD_NS + 1)
+    finally:
+        if sink is not None:
+            sink.close()
+    return wakes, worst, over_10
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m eh_bringup.bench.observer", description=(__doc__ or "").splitlines()[0]
+    )
+    parser.add_argument("seconds", type=float, help="how long to observe [s]")
+    parser.add_argument("--out", type=Path, default=None, help="file of the late wake-ups")
+    args = parser.parse_args(argv)
+    wakes, worst, over_10 = observe(args.seconds, args.out)
+    print(f"observer: {wakes} wake-ups, worst {worst:.2f} ms late, {over_10} later than 10 ms", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
