@@ -24,7 +24,7 @@ from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
 from sensor_msgs.msg import JointState
 
 from eh_bag.info import bag_info
-from eh_bringup.bringup import RunOptions, run_stack
+from eh_bringup.bringup import REFERENCE, RunOptions, run_stack
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS
 
@@ -204,3 +204,32 @@ def test_nodes_of_a_killed_bringup_stop_cleanly(
     assert received, "no command seen around the kill"
     assert received[-1].effort[0] == 0.0, "the controller's last command must be the safe command"
     assert _commands_in(bag) > 500, "the bag was not closed with the run's commands"
+
+
+def test_a_reference_published_at_100_hz_still_feeds_the_controller_every_period(
+    tmp_path: Path, ros_domain: int
+) -> None:
+    logs = {}
+    for rate in (1000.0, 100.0):
+        run_dir = tmp_path / f"rate{rate:g}"
+        result = run_stack(
+            RunOptions(
+                mode="lockstep",
+                duration=2.0,
+                record=True,
+                run_dir=run_dir,
+                bag_dir=run_dir / "bag",
+                progress=False,
+                domain_id=ros_domain,
+                node_params={REFERENCE.name: {"rate_hz": rate}},
+            )
+        )
+        assert result.completed, f"rate {rate:g}: the run did not complete; logs in {run_dir}"
+        info = bag_info(run_dir / "bag", progress=False)
+        counts = {t["name"]: int(t["count"]) for t in info["topics"]}
+        published = counts[topics.REFERENCE.resolve()]
+        assert abs(published - 2.0 * rate) <= 0.02 * 2.0 * rate + 2, (rate, published)
+        logs[rate] = np.genfromtxt(result.controller_log, delimiter=",", names=True)
+    # The topic is thinned, not the controller's reference: the same commands either way.
+    np.testing.assert_array_equal(logs[1000.0]["u"], logs[100.0]["u"])
+    np.testing.assert_array_equal(logs[1000.0]["r"], logs[100.0]["r"])

@@ -120,6 +120,7 @@ class ReferenceNode(LifecycleNode):
         self._message = JointState()
         self._lookahead = int(p["lookahead_steps"])
         self._period_ns = round(1e9 / float(p["rate_hz"]))
+        self._next_cycle_publish_ns = 0
         self._sent_ns: deque[int] = deque(maxlen=self._lookahead + 4)
         self._last_clock_ns = -1
         self.failed = False
@@ -271,13 +272,15 @@ class ReferenceNode(LifecycleNode):
             f"(engagement {self._engagements})"
         )
 
-    def _publish(self, t: float) -> JointState | None:
+    def _publish(self, t: float, send: bool = True) -> JointState | None:
+        """ref(t) as a message, published unless ``send`` is false (None: before the engagement)."""
         assert self._generator is not None
         if t < self._generator.start_time:
             return None
         msg = conv.reference_msg(self._generator.sample(t), self._message)
-        self._pub.publish(msg)
-        self._published += 1
+        if send:
+            self._pub.publish(msg)
+            self._published += 1
         return msg
 
     @property
@@ -288,13 +291,22 @@ class ReferenceNode(LifecycleNode):
     def cycle(self, t: float, piston: Any) -> JointState | None:
         """The container's period at ``t`` [s]: take the piston sample (engage from it, or re-engage
         after a gap in real time), publish ref(t) and return its message (None: no valid piston
-        sample yet; reused by the next call)."""
+        sample yet; reused by the next call).
+
+        The controller gets ref(t) every period; the topic carries it at ``rate_hz`` (the control
+        rate by default; lower, e.g. 100 Hz, only for the recorder and other listeners: in the
+        container the controller never reads the topic)."""
         self._on_piston(piston)
         if self._latest_position is None:
             return None
         if self._pending_engage or self._generator is None:
             self._engage(t)
-        return self._publish(t)
+        t_ns = round(t * 1e9)
+        due = t_ns >= self._next_cycle_publish_ns
+        if due:
+            # 0.1 ms early still counts: the samples' stamps are period boundaries, give or take.
+            self._next_cycle_publish_ns = t_ns + self._period_ns - 100_000
+        return self._publish(t, send=due)
 
     def _answer_clock(self, t_ns: int) -> None:
         """Lockstep: ref(t_k) .. ref(t_k + L periods), each once; all again for a repeated /clock."""

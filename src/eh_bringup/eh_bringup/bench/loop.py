@@ -17,6 +17,10 @@ seconds per round, the rounds alternating the variants:
   driver: read-update-write, each command acting from the next period);
 - ``...-tuned`` / ``...-realtime`` / ``...-driver``: the variant with that
   bcsm-hinf preset instead of the layout's default;
+- ``...-ref100``: the reference topic at 100 Hz instead of the control rate
+  (the controller still gets the reference every period: in the container
+  it samples the reference node directly; only the recorder and other
+  listeners get fewer messages);
 - ``...-hog``: the variant while the bench keeps one core busy (a CPU hog
   process it starts before and stops after the run).
 
@@ -52,7 +56,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from eh_bringup.bringup import RunOptions, RunResult, log_metrics, run_stack
+from eh_bringup.bringup import REFERENCE, RunOptions, RunResult, log_metrics, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py.rosenv import lease_domain
 
@@ -69,20 +73,28 @@ class Variant:
     layout: str
     preset: str | None
     hog: bool
+    reference_hz: float | None = None
+    """``-ref<N>``: the reference topic published at N Hz (``reference_node.rate_hz``)."""
 
 
 def parse_variant(name: str) -> Variant:
-    """``default``, ``driver-hog``, ``default-tuned-hog``, ...; ValueError naming a bad one."""
+    """``default``, ``driver-hog``, ``default-tuned-hog``, ``default-ref100``, ...; ValueError naming a
+    bad one. After the layout: an optional preset, an optional ``ref<N>``, an optional ``hog``."""
     parts = name.split("-")
     base, rest = parts[0], parts[1:]
     if base not in LAYOUT_OF:
         raise ValueError(f"variant {name!r}: starts with one of {', '.join(LAYOUT_OF)}")
     hog = bool(rest) and rest[-1] == "hog"
     rest = rest[:-1] if hog else rest
+    reference_hz = None
+    if rest and re.fullmatch(r"ref[0-9]+", rest[-1]):
+        reference_hz = float(rest.pop()[3:])
     preset = rest[0] if rest else None
     if len(rest) > 1 or (preset is not None and preset not in PRESETS):
-        raise ValueError(f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then '-hog'")
-    return Variant(name, LAYOUT_OF[base], preset, hog)
+        raise ValueError(
+            f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then 'ref<Hz>', then 'hog'"
+        )
+    return Variant(name, LAYOUT_OF[base], preset, hog, reference_hz)
 
 
 def _hog() -> subprocess.Popen[bytes]:
@@ -98,9 +110,12 @@ def _observer(seconds: float) -> subprocess.Popen[str]:
 
 def _observed(observer: subprocess.Popen[str]) -> dict[str, float]:
     """The observer's figures: its worst wake-up [ms] and the count later than 10 ms (NaN: none)."""
-    if observer.poll() is None:
+    observer.terminate()  # it prints its figures and ends
+    try:
+        output, _ = observer.communicate(timeout=10.0)
+    except subprocess.TimeoutExpired:
         observer.kill()
-    output, _ = observer.communicate()
+        output, _ = observer.communicate()
     found = re.search(r"worst ([0-9.]+) ms late, ([0-9]+) later than 10 ms", output or "")
     if found is None:
         return {"stall_max_ms": math.nan, "stalls_10ms": math.nan}
@@ -112,8 +127,8 @@ def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, flo
     with tempfile.TemporaryDirectory(prefix=f"bench-loop-{variant.name}-") as tmp:
         run_dir = Path(tmp)
         hog = _hog() if variant.hog else None
-        # Over the start-up too (about 5 s); it ends by itself a little after the run.
-        observer = _observer(duration + 8.0)
+        # Over the start-up too; stopped when the run is over (or ends by itself at worst).
+        observer = _observer(duration + 120.0)
         try:
             result = run_stack(
                 RunOptions(
@@ -126,6 +141,9 @@ def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, flo
                     domain_id=domain,
                     layout=variant.layout,
                     preset=variant.preset,
+                    node_params=(
+                        {REFERENCE.name: {"rate_hz": variant.reference_hz}} if variant.reference_hz else {}
+                    ),
                 )
             )
         finally:

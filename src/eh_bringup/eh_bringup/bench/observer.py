@@ -6,7 +6,8 @@ SCHED_FIFO 60 when permitted (the stack's loop threads run at 50, their other th
 nothing of the stack can hold it up: a wake-up it gets late is a stall of the machine itself (the
 virtual CPU not running, the kernel busy), which every thread of the stack suffers too. Every
 wake-up later than ``LATE_MS`` is written as ``<steady time s> <late ms>``, and at the end one line
-``observer: <wake-ups> wake-ups, worst <ms> ms late, <n> later than 10 ms`` (stdout).
+``observer: <wake-ups> wake-ups, worst <ms> ms late, <n> later than 10 ms`` (stdout), also when
+it is stopped early by SIGTERM.
 ``bench.loop`` runs it beside each run: a tracking error peak in the same second as a stall the
 observer saw too is the machine's, not the loop's.
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -35,8 +37,11 @@ def observe(seconds: float, out: Path | None) -> tuple[int, float, int]:
     boundary = time.monotonic_ns() + PERIOD_NS
     end = boundary + round(seconds * 1e9)
     wakes, worst, over_10 = 0, 0.0, 0
+    stopped = []
+    # SIGTERM (the bench, when its run is over) ends the loop; the figures are printed as at the end.
+    previous = signal.signal(signal.SIGTERM, lambda *_: stopped.append(True))
     try:
-        while boundary < end:
+        while boundary < end and not stopped:
             now = time.monotonic_ns()
             if now < boundary:
                 time.sleep((now - boundary) * -1e-9)
@@ -50,6 +55,7 @@ def observe(seconds: float, out: Path | None) -> tuple[int, float, int]:
             # The next boundary after the wake-up (a stall is one late wake-up, not a burst of them).
             boundary += PERIOD_NS * max(1, (woke - boundary) // PERIOD_NS + 1)
     finally:
+        signal.signal(signal.SIGTERM, previous)
         if sink is not None:
             sink.close()
     return wakes, worst, over_10

@@ -1,0 +1,26 @@
+"""bench.loop's variant names: layout, optional preset, optional reference rate, optional CPU hog."""
+
+from __future__ import annotations
+
+import pytest
+
+from eh_bringup.bench.loop import Variant, parse_variant
+
+
+@pytest.mark.parametrize(
+    ("name", "expected"),
+    [
+        ("default", Variant("default", "composed", None, False)),
+        ("driver-hog", Variant("driver-hog", "driver", None, True)),
+        ("default-ref100", Variant("default-ref100", "composed", None, False, 100.0)),
+        ("driver-tuned-ref100-hog", Variant("driver-tuned-ref100-hog", "driver", "tuned", True, 100.0)),
+    ],
+)
+def test_variant_names(name: str, expected: Variant) -> None:
+    assert parse_variant(name) == expected
+
+
+@pytest.mark.parametrize("name", ["composed", "default-ref100-tuned", "default-fast", "driver-hog-tuned"])
+def test_bad_variant_names_are_refused(name: str) -> None:
+    with pytest.raises(ValueError, match="variant"):
+        parse_variant(name)
