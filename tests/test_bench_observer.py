@@ -12,7 +12,7 @@ from pathlib import Path
 def test_observer_counts_its_wake_ups_and_writes_the_late_ones(tmp_path: Path) -> None:
     out = tmp_path / "late.txt"
     done = subprocess.run(
-        [sys.executable, "-m", "eh_bringup.bench.observer", "0.3", "--out", str(out)],
+        [sys.executable, "-m", "eh_bringup.bench.observer", "0.3", "--period-ms", "1", "--out", str(out)],
         capture_output=True,
         text=True,
         timeout=30,

@@ -29,7 +29,7 @@ Per run, over t >= 2 s after the first tick: tracking RMS and max error
 per minute (``faults_total``), safe-command ticks, periods the container's
 cycle caught up late, the CPU of all processes of the run (cores), and the
 machine's own stalls over the run (``bench.observer``: a SCHED_FIFO 60 thread
-that only sleeps, beside the stack; its worst wake-up and how many were
+that only sleeps to 10 ms boundaries, beside the stack; its worst wake-up and how many were
 later than 10 ms).
 Per variant: median and worst over the rounds.
 
@@ -195,9 +195,10 @@ COLUMNS = (
     "stalls_10ms",
 )
 """Per run; stall_max_ms / stalls_10ms: the machine's own stalls over the run, the worst wake-up of a
-SCHED_FIFO 60 thread that only sleeps (:mod:`eh_bringup.bench.observer`) and how many were later than
-10 ms; delay_n_pct: the share of periods whose applied command answered the sample n periods before
-(the simulator's count), so 0 is the cycle's (lockstep's) timing and 1 a read-update-write driver's."""
+SCHED_FIFO 60 thread that only sleeps to 10 ms boundaries (:mod:`eh_bringup.bench.observer`) and how
+many were later than 10 ms; delay_n_pct: the share of periods whose applied command answered the
+sample n periods before (the simulator's count), so 0 is the cycle's (lockstep's) timing and 1 a
+read-update-write driver's."""
 
 
 def _table(results: dict[str, list[dict[str, float]]]) -> str:
