@@ -18,7 +18,10 @@ def test_a_lockstep_run_reports_diagnostic_updater_names_and_hardware_ids(
     result = run_stack(
         RunOptions(
             mode="lockstep",
-            duration=1.0,
+            # Long enough that the bringup's monitor has matched the nodes before the end even when
+            # Fast DDS's first discovery announcements were missed (the next come 3 s later); the
+            # container then flushes each node's last report (container._final_diagnostics).
+            duration=5.0,
             record=False,
             run_dir=tmp_path / "run",
             progress=False,
@@ -36,4 +39,4 @@ def test_a_lockstep_run_reports_diagnostic_updater_names_and_hardware_ids(
     assert all(s.name == diag.CONTROLLER_STATUS for s in result.controller_history)
     ticks = result.statuses[diag.CONTROLLER_STATUS].number(diag.KEY_TICKS_TOTAL)
     assert ticks is not None
-    assert 0 < ticks <= 1001, "the status carries the loop statistics as before"
+    assert 0 < ticks <= 5001, "the status carries the loop statistics as before"

@@ -59,6 +59,7 @@ from typing import Any
 
 import rclpy
 import rclpy.utilities
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -67,6 +68,7 @@ from rclpy.signals import SignalHandlerOptions
 from eh_bag.storage import BagError
 from eh_msgs_py.executors import (
     HELPER_PRIORITY_BELOW,
+    PARENT_PID_ENV,
     SHUTDOWN,
     bring_up,
     check_parameter_overrides,
@@ -406,10 +408,42 @@ def _finish_recorder(recorder: Any, thread: threading.Thread, stop: threading.Ev
     return int(failed)
 
 
+FINAL_DIAGNOSTICS_TIMEOUT_S = 0.5
+"""How long a stopping node waits for its last /diagnostics report to be acknowledged [s]."""
+MONITOR_MATCH_TIMEOUT_S = 3.5
+"""Under eh-bringup: how long a stopping node waits for the bringup's monitor to match [s]."""
+
+
+def _final_diagnostics(node: Node) -> None:
+    """One last /diagnostics report of ``node``, acknowledged (bounded) before the node goes.
+
+    A composed lockstep run of a second of sim time lasts a fraction of a second of wall time, and
+    the reports on its timers may never reach a listener that matched late (the bringup's monitor
+    got none in one loaded run); the last one, with the run's totals, must.
+    """
+    publish = getattr(node, "publish_diagnostics", None) or getattr(node, "_publish_diagnostics", None)
+    publisher = getattr(node, "_pub_diag", None)
+    if publish is None or publisher is None:
+        return
+    try:
+        if os.environ.get(PARENT_PID_ENV):
+            # Started by eh-bringup, whose monitor listens: wait for it to have matched (Fast DDS
+            # announces a participant again every 3 s when the first announcements were missed).
+            end = time.monotonic() + MONITOR_MATCH_TIMEOUT_S
+            while publisher.get_subscription_count() < 1 and time.monotonic() < end:
+                time.sleep(0.01)
+        publish()
+        publisher.wait_for_all_acked(Duration(nanoseconds=round(FINAL_DIAGNOSTICS_TIMEOUT_S * 1e9)))
+    except Exception as err:  # the stop path goes on whatever the report does
+        print(f"{PROG}: {node.get_name()}: last /diagnostics report failed: {err!r}", file=sys.stderr)
+
+
 def _finish(node: Node) -> None:
-    """What the node's own console script does at its end (the controller writes its log)."""
+    """What the node's own console script does at its end (the controller writes its log), after its
+    last /diagnostics report."""
     write_log = getattr(node, "write_log", None)
     try:
+        _final_diagnostics(node)
         node.destroy_node()
     finally:
         if write_log is not None:
