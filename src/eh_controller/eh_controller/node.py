@@ -518,14 +518,6 @@ class ControllerNode(LifecycleNode):
                 ),
             ),
             "gc_mode": ("freeze", descriptor("Python GC during the run", choices=GC_MODES, read_only=True)),
-            "autostart": (
-                True,
-                descriptor(
-                    "the console script configures and activates the node at once (false: it waits, "
-                    "unconfigured, for the lifecycle services, e.g. ros2 lifecycle set)",
-                    read_only=True,
-                ),
-            ),
             "fifo_priority": (
                 0,
                 descriptor(

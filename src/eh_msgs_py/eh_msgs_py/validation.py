@@ -147,11 +147,19 @@ ParamSpecs = dict[str, tuple[Any, ParameterDescriptor]]
 
 
 def node_specs() -> ParamSpecs:
-    """What every loop node declares alike: ``mode``, ``executor``, ``cpus`` (the namespace is the
-    node's own, from ``__ns`` or the launch file)."""
+    """What every loop node declares alike: ``mode``, ``executor``, ``cpus``, ``autostart`` (the
+    namespace is the node's own, from ``__ns`` or the launch file)."""
     modes = topics.TIME_MODES
     return {
         "mode": (modes[0], descriptor("time mode", choices=modes, read_only=True)),
+        "autostart": (
+            True,
+            descriptor(
+                "the console script configures and activates the node at once (false: it waits, "
+                "unconfigured, for the lifecycle services, e.g. ros2 lifecycle set)",
+                read_only=True,
+            ),
+        ),
         "executor": ("events", descriptor("rclpy executor", choices=EXECUTORS, read_only=True)),
         "cpus": (
             "",

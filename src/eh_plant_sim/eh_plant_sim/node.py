@@ -274,14 +274,6 @@ class PlantSimNode(LifecycleNode):
     def _declare(self) -> dict[str, Any]:
         specs: ParamSpecs = {
             **node_specs(),
-            "autostart": (
-                True,
-                descriptor(
-                    "the console script configures and activates the node at once (false: it waits, "
-                    "unconfigured, for the lifecycle services)",
-                    read_only=True,
-                ),
-            ),
             "config_file": (
                 "",
                 descriptor("plant YAML (empty: eh_plant_sim/config/plant.yaml)", read_only=True),

@@ -167,14 +167,6 @@ class ReferenceNode(LifecycleNode):
                 "",
                 descriptor("reference YAML (empty: eh_reference/config/reference.yaml)", read_only=True),
             ),
-            "autostart": (
-                True,
-                descriptor(
-                    "the console script configures and activates the node at once (false: it waits, "
-                    "unconfigured, for the lifecycle services)",
-                    read_only=True,
-                ),
-            ),
             "kind": (
                 "",
                 descriptor("profile override (empty: the file's)", choices=("", *KINDS), read_only=True),

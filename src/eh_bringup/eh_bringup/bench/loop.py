@@ -29,8 +29,8 @@ Per run, over t >= 2 s after the first tick: tracking RMS and max error
 per minute (``faults_total``), safe-command ticks, periods the container's
 cycle caught up late, the CPU of all processes of the run (cores), and the
 machine's own stalls over the run (``bench.observer``: a SCHED_FIFO 60 thread
-that only sleeps to 10 ms boundaries, beside the stack; its worst wake-up and how many were
-later than 10 ms).
+that only sleeps to 10 ms boundaries, beside the stack; its worst wake-up and
+how many were later than 10 ms).
 Per variant: median and worst over the rounds.
 
 ``--lockstep``: the lockstep loop's throughput, composed and separate

@@ -51,7 +51,7 @@ def observe(seconds: float, out: Path | None, period_ms: float = PERIOD_MS) -> t
         while boundary < end and not stopped:
             now = time.monotonic_ns()
             if now < boundary:
-                time.sleep((now - boundary) * -1e-9)
+                time.sleep((boundary - now) * 1e-9)
             woke = time.monotonic_ns()
             late_ms = (woke - boundary) * 1e-6
             wakes += 1
