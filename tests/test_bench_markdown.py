@@ -105,3 +105,50 @@ def test_markdown_run_writes_the_benchmark_output(tmp_path: Path, monkeypatch: p
 def test_markdown_file_must_exist(tmp_path: Path) -> None:
     with pytest.raises(SystemExit):
         bench.main(["--markdown", str(tmp_path / "absent.md"), "plant"])
+
+
+def test_one_benchmark_takes_its_own_options_after_its_name(monkeypatch: pytest.MonkeyPatch) -> None:
+    """`python -m eh_bringup.bench NAME --opt V` hands --opt V to NAME, as --options NAME='--opt V'."""
+    import sys
+    import types
+
+    seen: list[list[str]] = []
+    stub = types.ModuleType("eh_bringup.bench.stubbench")
+    stub.main = lambda: seen.append(list(sys.argv[1:]))  # type: ignore[attr-defined]
+    monkeypatch.setattr(sys, "argv", list(sys.argv))
+    monkeypatch.setitem(sys.modules, "eh_bringup.bench.stubbench", stub)
+    monkeypatch.setitem(bench.BENCHMARKS, "stubbench", "a stub")
+    assert bench.main(["stubbench", "--kills", "30", "--roles", "simulator"]) == 0
+    assert seen == [["--kills", "30", "--roles", "simulator"]]
+    with pytest.raises(SystemExit) as err:  # two benchmarks: whose options would these be?
+        bench.main(["stubbench", "plant", "--kills", "30"])
+    assert err.value.code == 2
+
+
+def test_benchmark_help_is_the_benchmarks_own(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`python -m eh_bringup.bench faults --help` lists the faults benchmark's options."""
+    import sys
+
+    monkeypatch.setattr(sys, "argv", list(sys.argv))
+    with pytest.raises(SystemExit) as err:  # argparse exits 0 after printing the help
+        bench.main(["faults", "--help"])
+    assert err.value.code == 0
+    assert "--kills" in capsys.readouterr().out
+
+
+def test_split_argv_keeps_the_dispatchers_options_wherever_they_stand() -> None:
+    own, extra = bench.split_argv(["faults", "--kills", "30", "--markdown", "docs/performance.md"])
+    assert own == ["faults", "--markdown", "docs/performance.md"]
+    assert extra == ["--kills", "30"]
+    assert bench.split_argv(["--markdown=F", "plant", "reference"]) == (
+        ["--markdown=F", "plant", "reference"],
+        [],
+    )
+    # A name after the first option is the benchmark's word, not a second benchmark.
+    assert bench.split_argv(["loop", "--variants", "default", "plant"])[1] == [
+        "--variants",
+        "default",
+        "plant",
+    ]

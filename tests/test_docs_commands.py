@@ -200,9 +200,15 @@ def check_python_module(module_name: str, argv: list[str], monkeypatch: pytest.M
         return
     namespace = parse_with_main(main, argv, monkeypatch)
     if dispatcher:
-        unknown = [n for n in getattr(namespace, "names", []) if n not in module.BENCHMARKS]
+        names = getattr(namespace, "names", [])
+        unknown = [n for n in names if n not in module.BENCHMARKS]
         if unknown:
             raise DocCommandError(f"unknown benchmark {unknown[0]!r}")
+        _, extra = module.split_argv(argv)
+        if extra:  # `python -m eh_bringup.bench NAME OPTIONS`: NAME's own parser takes OPTIONS
+            if len(names) != 1:
+                raise DocCommandError(f"options {extra} after {len(names)} benchmark names")
+            check_python_module(f"eh_bringup.bench.{names[0]}", extra, monkeypatch)
 
 
 def check_ros2(argv: list[str], monkeypatch: pytest.MonkeyPatch) -> None:
@@ -305,6 +311,8 @@ def test_documented_command_parses(command: Command, monkeypatch: pytest.MonkeyP
         "python -m eh_bringup.bench no_such_bench",
         "python -m eh_bringup.bench.no_such_module",
         "python -m eh_bringup.bench.realtime --no-such-flag 1",
+        "python -m eh_bringup.bench faults --no-such-flag 1",
+        "python -m eh_bringup.bench faults plant --kills 3",
         "python -m eh_bringup.bench.reference --duration 5",
         "ros2 run eh_controller no_such_node",
         "ros2 run eh_bringup container --no-such-container-flag --ros-args -r __ns:=/eh",
@@ -327,6 +335,7 @@ def test_a_good_command_passes_and_is_not_run(monkeypatch: pytest.MonkeyPatch, t
     assert not bag.exists()
     markdown = ["python", "-m", "eh_bringup.bench", "--markdown", "docs/performance.md", "plant"]
     assert check_command(markdown, monkeypatch)
+    assert check_command(["python", "-m", "eh_bringup.bench", "faults", "--kills", "3"], monkeypatch)
     assert not check_command(["systemctl", "status", "eh-loop"], monkeypatch)
 
 

@@ -105,6 +105,29 @@ class _Tee(io.TextIOBase):
         self._out.flush()
 
 
+def split_argv(argv: list[str]) -> tuple[list[str], list[str]]:
+    """The dispatcher's arguments and a benchmark's own: ``faults --kills 30 --markdown F`` gives
+    ``(['faults', '--markdown', 'F'], ['--kills', '30'])``. The benchmark names come first; from the
+    first other word on, everything but ``--markdown FILE`` and ``--options NAME=ARGS`` (the
+    dispatcher's, wherever they stand) is the benchmark's."""
+    own: list[str] = []
+    extra: list[str] = []
+    words = iter(argv)
+    for word in words:
+        if word in ("--markdown", "--options"):
+            own += [word, next(words, "")]
+        elif word.startswith(("--markdown=", "--options=")) or (not extra and _dispatchers(word, own)):
+            own.append(word)
+        else:
+            extra.append(word)
+    return own, extra
+
+
+def _dispatchers(word: str, own: list[str]) -> bool:
+    """A leading word the dispatcher takes: a benchmark name, or -h before any name."""
+    return word in BENCHMARKS or (word in ("-h", "--help") and not any(w in BENCHMARKS for w in own))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the named benchmarks (all by default) one after the other."""
     parser = argparse.ArgumentParser(
@@ -113,7 +136,13 @@ def main(argv: list[str] | None = None) -> int:
         epilog="\n".join(f"  {name:12s} {text}" for name, text in BENCHMARKS.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("names", nargs="*", metavar="NAME", help="benchmarks to run (default: all)")
+    parser.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help="benchmarks to run (default: all); one NAME may be followed by its own options, "
+        "e.g. faults --kills 30 (python -m eh_bringup.bench NAME --help lists them)",
+    )
     parser.add_argument(
         "--markdown",
         type=Path,
@@ -127,7 +156,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME=ARGS",
         help="options for one benchmark instead of its defaults, e.g. loop='--duration 30 --rounds 2'",
     )
-    args = parser.parse_args(argv)
+    own, extra = split_argv(sys.argv[1:] if argv is None else list(argv))
+    if extra and own and own[0] in BENCHMARKS and any(a in ("-h", "--help") for a in extra):
+        # `python -m eh_bringup.bench faults --help`: the benchmark's own options, not the dispatcher's.
+        sys.argv = [f"python -m eh_bringup.bench {own[0]}", "--help"]
+        importlib.import_module(f"eh_bringup.bench.{own[0]}").main()
+        return 0
+    args = parser.parse_args(own)
     options: dict[str, list[str]] = {}
     for item in args.options:
         name, sep, text = item.partition("=")
@@ -137,6 +172,15 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [name for name in args.names if name not in BENCHMARKS]
     if unknown:
         parser.error(f"unknown benchmark {unknown[0]!r}; choose from {', '.join(BENCHMARKS)}")
+    if extra:
+        # One benchmark named: what follows its name is its own options
+        # (`python -m eh_bringup.bench faults --kills 30`), as --options faults='--kills 30'.
+        if len(args.names) != 1 or args.names[0] in options:
+            parser.error(
+                f"unrecognized arguments: {' '.join(extra)} (a benchmark's own options follow its name "
+                "when it is the only one named; for several use --options NAME=ARGS)"
+            )
+        options[args.names[0]] = extra
     if args.markdown is not None and not args.markdown.is_file():
         parser.error(f"--markdown: no such file {str(args.markdown)!r}")
     failed: list[str] = []
