@@ -36,7 +36,8 @@ def test_unit_sections_and_keys() -> None:
     service = unit["Service"]
     assert service["KillSignal"] == "SIGTERM"
     assert float(service["TimeoutStopSec"]) > 0
-    assert service["Restart"] == "on-failure"
+    # always: the launch file shuts the loop down when one process dies and ros2 launch exits 0 then.
+    assert service["Restart"] == "always"
     assert int(service["LimitRTPRIO"]) >= 50  # the cycle and executor threads ask for SCHED_FIFO 50
     assert unit["Install"]["WantedBy"] == "multi-user.target"
     command = service["ExecStart"]
@@ -93,3 +94,17 @@ def test_systemd_analyze_rejects_a_broken_unit(tmp_path: Path) -> None:
         [analyze, "verify", str(broken)], check=False, capture_output=True, text=True, timeout=60
     )
     assert "KillSignl" in result.stdout + result.stderr
+
+
+def test_a_dead_process_ends_the_launch_so_the_unit_restarts_the_loop() -> None:
+    """Each launched node ends the launch when it exits (on_exit="shutdown", launch's only supported
+    value), and the unit restarts whatever the exit status: ros2 launch exits 0 after that shutdown,
+    which Restart=on-failure would leave stopped."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(ROOT / "src" / "eh_bringup" / "launch" / "eh_loop.launch.xml").getroot()
+    nodes = list(root.iter("node"))
+    assert nodes
+    for node in nodes:
+        assert node.get("on_exit") == "shutdown", f"{node.get('exec')} does not end the launch when it dies"
+    assert parse_unit(UNIT)["Service"]["Restart"] == "always"

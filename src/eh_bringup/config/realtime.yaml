@@ -53,7 +53,7 @@
     gc_mode: freeze
     fifo_priority: 50                # SCHED_FIFO priority of the executor thread if permitted (0: off); a
                                      # refusal only warns. It waits for messages, so it cannot starve the host
-    cpus: ""                         # e.g. "1": a CPU of its own (the others elsewhere), see README
+    cpus: ""                         # e.g. "1": a CPU of its own (the others elsewhere), docs/deployment.md
 /**/recorder_node:
   ros__parameters:
     record_clock: false

@@ -14,6 +14,10 @@
   Parameters come from eh_bringup/config/<mode>.yaml (one ROS params file, a section per node);
   pass params_file:=... to use another. `eh-bringup run` starts the same processes and nodes
   (tests/test_launch_files.py checks it). Lockstep needs the simulator: it owns time.
+  Every node has on_exit="shutdown": when one process of the loop ends (a crash, a SIGKILL), the
+  launch stops the others and ends too, as eh-bringup does, and a supervisor (the systemd unit,
+  Restart=always) starts the whole loop again; a loop running on with a dead container or recorder
+  would look alive and do nothing. ros2 launch exits 0 after such a shutdown (ros2/launch#780).
 -->
 <launch>
   <arg name="mode" default="realtime" description="time mode: realtime or lockstep"/>
@@ -38,21 +42,21 @@
   <let name="driver_params" value="$(eval '\'$(find-pkg-share eh_bringup)/config/driver.yaml\' if $(var plant_elsewhere) else \'$(var params_file)\'')"/>
   <let name="container_nodes" value="$(eval '\',\'.join(kind for kind, on in ((\'recorder\', $(var recorder_inside)), (\'controller\', True), (\'reference\', True), (\'simulator\', \'$(var use_sim)\' == \'true\')) if on)')"/>
 
-  <node namespace="$(var namespace)" pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)" output="screen" if="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)" output="screen" on_exit="shutdown" if="$(var composed)">
     <param from="$(var params_file)"/>
     <param from="$(var driver_params)"/>
   </node>
-  <node namespace="$(var namespace)" pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" if="$(eval '\'$(var record)\' == \'true\' and not $(var recorder_inside)')">
+  <node namespace="$(var namespace)" pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" on_exit="shutdown" if="$(eval '\'$(var record)\' == \'true\' and not $(var recorder_inside)')">
     <param from="$(var params_file)"/>
   </node>
-  <node namespace="$(var namespace)" pkg="eh_controller" exec="controller_node" name="controller_node" output="screen" unless="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_controller" exec="controller_node" name="controller_node" output="screen" on_exit="shutdown" unless="$(var composed)">
     <param from="$(var params_file)"/>
     <param from="$(var driver_params)"/>
   </node>
-  <node namespace="$(var namespace)" pkg="eh_reference" exec="reference_node" name="reference_node" output="screen" unless="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_reference" exec="reference_node" name="reference_node" output="screen" on_exit="shutdown" unless="$(var composed)">
     <param from="$(var params_file)"/>
   </node>
-  <node namespace="$(var namespace)" pkg="eh_plant_sim" exec="plant_sim_node" name="plant_sim_node" output="screen" if="$(eval '\'$(var use_sim)\' == \'true\' and not $(var composed)')">
+  <node namespace="$(var namespace)" pkg="eh_plant_sim" exec="plant_sim_node" name="plant_sim_node" output="screen" on_exit="shutdown" if="$(eval '\'$(var use_sim)\' == \'true\' and not $(var composed)')">
     <param from="$(var params_file)"/>
   </node>
 </launch>
