@@ -615,7 +615,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--overrides", default="", help="controller overrides, a YAML mapping: '{u_max: 0.008}'"
         )
-        p.add_argument("--reference", help="reference profile (chen, hold, step, sine, multisine)")
+        p.add_argument(
+            "--reference",
+            help="reference profile (chen, hold, step, sine, multisine, excitation: the identification run "
+            "of docs/identification.md)",
+        )
         p.add_argument("--params-file", type=Path, help="ROS params file replacing config/<mode>.yaml")
         p.add_argument("--run-dir", type=Path, help="folder for logs (default out/runs/<date-time>)")
         p.add_argument("--bag", type=Path, help="bag folder (default bags/<date-time>; must not exist)")

@@ -23,7 +23,8 @@ step_rise_time: 0.05    # [s]
 multisine_frequencies: [0.5, 1.3, 2.9]     # [Hz]
 multisine_amplitudes: [0.01, 0.005, 0.002] # [m]
 multisine_phases: [0.0, 0.0, 0.0]          # [rad]
-# excitation (identification runs, eh-bag identify): 1/f multisine of harmonics, Schroeder phases,
+# excitation (identification runs, eh-bag identify): multisine of harmonics with amplitudes 1/sqrt(f),
+# Schroeder phases,
 # scaled to the tightest of the three bounds below
 excitation_amplitude: 0.035         # [m] bound on |r - offset|
 excitation_max_velocity: 0.3        # [m/s] bound on |r'| (valve flow)
