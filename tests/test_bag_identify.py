@@ -22,7 +22,7 @@ from rosbags.typesys import Stores, get_typestore
 from eh_bag import cli
 from eh_bag.identify import Identification, RunArrays, identify_arrays, identify_bag, load_base
 from eh_bag.storage import BagWriter, TopicInfo, message_definition
-from eh_bringup.bringup import SIMULATOR, RunOptions, run_stack
+from eh_bringup.bringup import CONTROLLER, SIMULATOR, RunOptions, run_stack
 from eh_controller.core.closed_loop import run
 from eh_controller.core.registry import make_controller
 from eh_msgs_py import topics as contract
@@ -523,3 +523,51 @@ def test_replay_design_from_a_missing_file_is_one_line(
     code, _, err = _eh_bag(["replay", str(bag), "--design-from", str(tmp_path / "nope.yaml")], capsys)
     assert code == 2
     assert "nope.yaml: no such plant file (--design-from)" in err
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_controller_node_design_from_runs_the_design_for_the_plant_file(
+    tmp_path: Path, ros_domain: int
+) -> None:
+    """The controller node's design_from parameter: in lockstep on the changed plant, the node's commands
+    are those of the offline loop with the design for that file, not the paper's design's."""
+
+    duration = 2.0
+    config = changed_config()
+    d = config.disturbance
+    # The simulator node's friction_scale parameter (1 in the preset) wins over the file's.
+    levels = {
+        "static_friction": d.static_friction * d.friction_scale,
+        "coulomb_friction": d.coulomb_friction * d.friction_scale,
+    }
+    config = replace(config, disturbance=replace(d, friction_scale=1.0, **levels))
+    plant_file = tmp_path / "changed_plant.yaml"
+    save_yaml(config, plant_file)
+    result = run_stack(
+        RunOptions(
+            mode="lockstep",
+            duration=duration,
+            record=False,
+            controller="bcsm-hinf",
+            run_dir=tmp_path / "run",
+            progress=False,
+            domain_id=ros_domain,
+            node_params={
+                SIMULATOR.name: {"config_file": str(plant_file)},
+                CONTROLLER.name: {"design_from": str(plant_file)},
+            },
+        )
+    )
+    assert result.completed, f"lockstep run did not complete; logs in {tmp_path / 'run'}"
+    log = np.genfromtxt(result.controller_log, delimiter=",", names=True)
+    assert len(log) == round(duration / 1e-3)
+    reference_config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
+    traces = {}
+    for name, design in (("designed", plant_file), ("paper", None)):
+        controller = make_controller("bcsm-hinf", design_from=design)
+        reference = make_reference(reference_config, 0.0, 0.0)
+        traces[name] = run(SimulationPlant(config), reference, controller, duration, False)
+    np.testing.assert_allclose(log["u"], traces["designed"].u, rtol=0, atol=1e-9)
+    # The paper's design commands differently on this plant: the parameter changed the law.
+    assert np.max(np.abs(traces["paper"].u - traces["designed"].u)) > 1e-5
