@@ -6,11 +6,15 @@ with lifecycle_msgs ChangeState / GetState and checks the commands on the
 wire: none while unconfigured or inactive, commands (the law engaged) while
 active, the safe command once on deactivate and nothing after it, again
 after a second activation, back to unconfigured on cleanup, finalized on
-shutdown.
+shutdown. Shutdown from active too: the controller's last command is the
+safe one and nothing follows; the simulator stops publishing. The
+simulator centres the valve on deactivate, seen on its spool topic after a
+reactivation without commands.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -23,8 +27,10 @@ from sensor_msgs.msg import JointState
 
 from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, build_params
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
+from eh_msgs_py import conversions as conv
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS
+from eh_msgs_py.samples import Command
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -181,3 +187,105 @@ def test_a_deactivated_simulator_centres_the_valve(ros_domain: int) -> None:
     finally:
         node.destroy_node()
         rclpy.utilities.try_shutdown()
+
+
+def _start(
+    ros_processes: ProcessGroup, tmp_path: Path, nodes: tuple[Any, ...], node_params: dict[str, Any]
+) -> None:
+    """Start ``nodes`` (real time, no recorder) with ``node_params`` over the bringup's parameters."""
+    params = build_params(RunOptions(mode="realtime", record=False, node_params=node_params), tmp_path, None)
+    path = write_params_file(tmp_path / "params.yaml", params)
+    for node in nodes:
+        ros_processes.start(node.name, ros_argv(node.executable, [path]))
+
+
+def test_controller_shutdown_from_active_ends_on_the_safe_command(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    controller = {"autostart": False, "fifo_priority": 0, "stale_timeout_s": 0.05}
+    _start(ros_processes, tmp_path, (CONTROLLER, REFERENCE, SIMULATOR), {CONTROLLER.name: controller})
+    lifecycle = Lifecycle(ros_probe, NODE)
+    assert lifecycle.change(Transition.TRANSITION_CONFIGURE)
+    assert lifecycle.change(Transition.TRANSITION_ACTIVATE)
+    assert lifecycle.state() == State.PRIMARY_STATE_ACTIVE
+    # The law engaged and still commanding (the newest command non-zero) when the shutdown comes.
+    assert wait_until(lambda: any(u != 0.0 for u in _efforts(commands, 0.0)), 30.0)
+    assert wait_until(lambda: _efforts(commands, 0.0)[-1] != 0.0, 5.0)
+
+    requested = time.monotonic()
+    assert lifecycle.change(Transition.TRANSITION_ACTIVE_SHUTDOWN)
+    shut = time.monotonic()
+    assert lifecycle.state() == State.PRIMARY_STATE_FINALIZED
+    time.sleep(0.5)
+    assert not commands.since(shut + 0.2), "a finalized controller must not command"
+    tail = _efforts(commands, requested)
+    print(
+        f"{len(_efforts(commands, 0.0))} commands, {len(tail)} after the shutdown request, last {tail[-1:]}"
+    )
+    # The last word is the safe command (the law's last command was not 0).
+    assert tail, "no command at all after the shutdown request (not even the safe one)"
+    assert tail[-1] == 0.0
+
+
+def test_simulator_centres_the_valve_on_deactivate_and_shuts_down_from_active_over_the_services(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    """The test's node commands an open valve; after deactivate and a reactivation with no command the
+    spool goes back to the centre. command_timeout_s is long, so the simulator's own timeout cannot
+    centre the valve in the test's time: only the deactivation does (a simulator that kept u, or took
+    the commands sent while it was inactive, keeps the spool open)."""
+    u_open, spool_open = 0.004, 0.0038  # the plant's spool position for u = 0.004 [m] (valve gain 0.947)
+    spool = ros_probe.subscribe(JointState, topics.SPOOL.resolve(), CONTROL_QOS)
+    command = ros_probe.publisher(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    simulator = {"autostart": False, "fifo_priority": 0, "command_timeout_s": 30.0}
+    _start(ros_processes, tmp_path, (SIMULATOR,), {SIMULATOR.name: simulator})
+    lifecycle = Lifecycle(ros_probe, f"{topics.DEFAULT_NAMESPACE}/{SIMULATOR.name}")
+    assert lifecycle.change(Transition.TRANSITION_CONFIGURE)
+    assert lifecycle.change(Transition.TRANSITION_ACTIVATE)
+
+    sending = threading.Event()
+    sending.set()
+    stop = threading.Event()
+
+    def send() -> None:
+        while not stop.is_set():
+            if sending.is_set():
+                command.publish(conv.command_msg(Command(time.time(), u_open)))
+            time.sleep(0.002)
+
+    def positions(since: float) -> list[float]:
+        return [float(m.position[0]) for m in spool.since(since)]
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+    try:
+        # Active: the commands open the valve.
+        assert wait_until(lambda: any(abs(x - spool_open) < 1e-4 for x in positions(0.0)[-1:]), 20.0)
+        assert lifecycle.change(Transition.TRANSITION_DEACTIVATE)
+        assert lifecycle.state() == State.PRIMARY_STATE_INACTIVE
+        opened = positions(0.0)[-1]
+        # Inactive: the commands keep coming (and are ignored); then none.
+        time.sleep(0.3)
+        sending.clear()
+        time.sleep(0.3)
+        reactivated = time.monotonic()
+        assert lifecycle.change(Transition.TRANSITION_ACTIVATE)
+        assert lifecycle.state() == State.PRIMARY_STATE_ACTIVE
+        assert wait_until(lambda: len(positions(reactivated)) > 200, 20.0)
+        after = positions(reactivated)
+        print(
+            f"spool {opened:.6f} m before deactivate; reactivated: first {after[0]:.6f}, last {after[-1]:.3g}"
+        )
+        assert abs(opened - spool_open) < 1e-4, "the commands did not open the valve"
+        assert abs(after[-1]) < 1e-5, f"spool {after[-1]} m after reactivation: the valve was not centred"
+
+        # Shutdown from active: finalized, no sample after it.
+        assert lifecycle.change(Transition.TRANSITION_ACTIVE_SHUTDOWN)
+        shut = time.monotonic()
+        assert lifecycle.state() == State.PRIMARY_STATE_FINALIZED
+        time.sleep(0.5)
+        assert not spool.since(shut + 0.2), "a finalized simulator must not publish"
+    finally:
+        stop.set()
+        sender.join(timeout=5.0)
