@@ -151,7 +151,15 @@ def node_specs() -> ParamSpecs:
     namespace is the node's own, from ``__ns`` or the launch file)."""
     modes = topics.TIME_MODES
     return {
-        "mode": (modes[0], descriptor("time mode", choices=modes, read_only=True)),
+        "mode": (
+            "",
+            descriptor(
+                "time mode: lockstep (steps on the simulator's samples, sim time) or realtime (steady-clock "
+                "deadlines, ROS-time stamps); empty: lockstep when use_sim_time is true, else realtime",
+                choices=("", *modes),
+                read_only=True,
+            ),
+        ),
         "autostart": (
             True,
             descriptor(
@@ -188,10 +196,39 @@ def lockstep_start_specs() -> ParamSpecs:
     }
 
 
+def resolve_time_mode(mode: str, use_sim_time: bool, *, owns_time: bool = False) -> str:
+    """The node's time mode from its ``mode`` parameter and ``use_sim_time``, the ROS convention.
+
+    A follower (controller, reference) with ``mode`` empty runs lockstep when ``use_sim_time`` is
+    true (its clock is rclpy's TimeSource on /clock), real time otherwise; ``realtime`` with
+    ``use_sim_time`` is refused (real time stamps with the system clock and times with the steady
+    one; a sim-time clock without a /clock publisher stays at 0). The simulator (``owns_time``)
+    publishes /clock in lockstep and never follows it: ``use_sim_time`` is refused, empty is
+    realtime. ParameterError with the reason.
+    """
+    if mode not in ("", *topics.TIME_MODES):
+        raise ParameterError(f"mode: {mode!r} is not one of {', '.join(topics.TIME_MODES)} (or empty)")
+    if owns_time:
+        if use_sim_time:
+            raise ParameterError(
+                "use_sim_time: the simulator owns time (in lockstep it publishes /clock) and cannot "
+                "follow it; set mode: lockstep instead"
+            )
+        return mode or "realtime"
+    if mode == "realtime" and use_sim_time:
+        raise ParameterError(
+            "mode: realtime with use_sim_time: true (real time runs on the system and steady clocks); "
+            "drop use_sim_time, or set mode: lockstep"
+        )
+    return mode or ("lockstep" if use_sim_time else "realtime")
+
+
 def check_node_values(values: dict[str, Any]) -> None:
-    """ParameterError with the reason unless ``mode`` is a time mode and ``cpus`` parses."""
-    if values["mode"] not in topics.TIME_MODES:
-        raise ParameterError(f"mode: {values['mode']!r} is not one of {', '.join(topics.TIME_MODES)}")
+    """ParameterError with the reason unless ``mode`` is a time mode (or empty: see
+    :func:`resolve_time_mode`) and ``cpus`` parses."""
+    if values["mode"] not in ("", *topics.TIME_MODES):
+        modes = ", ".join(topics.TIME_MODES)
+        raise ParameterError(f"mode: {values['mode']!r} is not one of {modes} (or empty)")
     try:
         parse_cpus(values["cpus"])
     except ValueError as err:
@@ -207,5 +244,6 @@ __all__ = [
     "descriptor",
     "lockstep_start_specs",
     "node_specs",
+    "resolve_time_mode",
     "spec_descriptor",
 ]
