@@ -176,7 +176,9 @@ def test_bringup_stops_every_node_on_sigint_sigterm_sighup(
     assert proc.returncode == 128 + sig, output
     assert f"{sig.name}: every node stopped" in output
     assert not [pid for pid in children if _alive(pid)], "a node outlived eh-bringup"
-    assert _commands_in(bag) > 500, "the bag was not closed with the run's commands"
+    # A closed bag (bag_info refuses an unclosed one) holding the commands of the second the loop ran;
+    # 386 of about 1000 were recorded in one run beside two other test sessions, so the bound is loose.
+    assert _commands_in(bag) > 100, "the bag was not closed with the run's commands"
 
 
 def test_nodes_of_a_killed_bringup_stop_cleanly(
@@ -203,7 +205,9 @@ def test_nodes_of_a_killed_bringup_stop_cleanly(
     received = commands.since(killed - 1.0)
     assert received, "no command seen around the kill"
     assert received[-1].effort[0] == 0.0, "the controller's last command must be the safe command"
-    assert _commands_in(bag) > 500, "the bag was not closed with the run's commands"
+    # A closed bag (bag_info refuses an unclosed one) holding the commands of the second the loop ran;
+    # 386 of about 1000 were recorded in one run beside two other test sessions, so the bound is loose.
+    assert _commands_in(bag) > 100, "the bag was not closed with the run's commands"
 
 
 def test_a_reference_published_at_100_hz_still_feeds_the_controller_every_period(
