@@ -84,17 +84,19 @@ def test_use_sim_time_alone_sets_a_followers_mode(use_sim_time: bool, mode: str,
     """``-p use_sim_time:=true`` alone makes the controller and the reference lockstep followers."""
     import rclpy
     import rclpy.utilities
+    from rclpy.clock import ROSClock
 
     from eh_controller.node import ControllerNode
     from eh_reference.node import ReferenceNode
 
     rclpy.init(args=["--ros-args", "-p", f"use_sim_time:={str(use_sim_time).lower()}"], domain_id=ros_domain)
-    nodes = []
+    nodes: list[ControllerNode | ReferenceNode] = []
     try:
         nodes = [ControllerNode(), ReferenceNode()]
         assert [n.mode for n in nodes] == [mode, mode]
         # Lockstep on sim time: the clock is rclpy's TimeSource's, at 0 until a /clock arrives.
-        assert all(n.get_clock().ros_time_is_active is use_sim_time for n in nodes)
+        clocks = [n.get_clock() for n in nodes]
+        assert all(isinstance(c, ROSClock) and c.ros_time_is_active is use_sim_time for c in clocks)
     finally:
         for n in nodes:
             n.destroy_node()
