@@ -1,9 +1,11 @@
-"""QoS of the controller's sensor subscriptions (issue 14, item 8).
+"""QoS of the controller's and the recorder's sensor subscriptions (issue 14, item 8).
 
 In real time the controller subscribes to the sensor topics best effort, so
 a driver publishing them with SensorDataQoS (best effort) is heard: the
-controller tracks on its samples and answers them with their stamps. In
-lockstep the subscriptions stay reliable (checked on the graph).
+controller tracks on its samples and answers them with their stamps. The
+recorder follows the same rule: in real time it records a SensorDataQoS
+driver's sensor topics. In lockstep the subscriptions of both stay reliable
+(checked on the graph).
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ import pytest
 from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosReliability
 from sensor_msgs.msg import FluidPressure, JointState
 
-from eh_bringup.bringup import CONTROLLER, REFERENCE, RunOptions, build_params
+from eh_bringup.bringup import CONTROLLER, RECORDER, REFERENCE, RunOptions, build_params
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
@@ -114,4 +118,68 @@ def test_lockstep_controller_subscribes_reliable(
     _start(ros_processes, tmp_path, "lockstep", (CONTROLLER,))
     for topic in (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL, topics.REFERENCE):
         policies = _reliability(ros_probe, topic.resolve(), "controller_node")
+        assert policies == [ReliabilityPolicy.RELIABLE], (topic.name, policies)
+
+
+def _start_recorder(group: ProcessGroup, tmp_path: Path, mode: str, bag: Path) -> Any:
+    """The recorder with the parameters eh-bringup gives it in ``mode`` (use_sim_time, record_clock)."""
+    params = build_params(RunOptions(mode=mode), tmp_path, bag)
+    assert params[RECORDER.name]["use_sim_time"] is (mode == "lockstep")
+    path = write_params_file(tmp_path / "params.yaml", {RECORDER.name: params[RECORDER.name]})
+    return group.start(RECORDER.name, ros_argv(RECORDER.executable, [path]))
+
+
+def test_realtime_recorder_records_a_best_effort_driver(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    bag = tmp_path / "bag"
+    recorder = _start_recorder(ros_processes, tmp_path, "realtime", bag)
+    sensors = (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL)
+    for topic in sensors:
+        policies = _reliability(ros_probe, topic.resolve(), RECORDER.name)
+        assert policies == [ReliabilityPolicy.BEST_EFFORT], (topic.name, policies)
+    piston = ros_probe.publisher(JointState, topics.JOINT_STATES.resolve(), qos_profile_sensor_data)
+    pressure = ros_probe.publisher(FluidPressure, topics.LOAD_PRESSURE.resolve(), qos_profile_sensor_data)
+    spool = ros_probe.publisher(JointState, topics.SPOOL.resolve(), qos_profile_sensor_data)
+    # A best-effort writer matches only a best-effort reader: matched means the recorder hears it.
+    publishers = (piston, pressure, spool)
+    assert wait_until(lambda: all(p.get_subscription_count() >= 1 for p in publishers), 30.0)
+    sent: list[float] = []
+    end = time.monotonic() + 1.5
+    while time.monotonic() < end:
+        stamp = time.time_ns() * 1e-9
+        piston.publish(conv.piston_msg(conv.PistonSample(stamp, 0.001, 0.0)))
+        pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, 1.0e5)))
+        spool.publish(conv.spool_msg(conv.SpoolSample(stamp, 0.0, 0.0)))
+        sent.append(stamp)
+        time.sleep(0.005)
+    time.sleep(0.3)  # the last samples reach the recorder before SIGINT
+    assert recorder.stop() == 0, recorder.log_text()
+
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        offered = {
+            c.topic: [q.reliability for q in c.ext.offered_qos_profiles]  # type: ignore[union-attr]
+            for c in reader.connections
+        }
+        decoded: list[Any] = [
+            reader.deserialize(data, c.msgtype)
+            for c, _, data in reader.messages()
+            if c.topic == topics.JOINT_STATES.resolve()
+        ]
+    recorded = [conv.stamp_to_seconds(m.header.stamp) for m in decoded]
+    print(f"best-effort driver: {len(sent)} samples sent in 1.5 s, recorded {counts}")
+    for topic in sensors:
+        assert counts.get(topic.resolve(), 0) > 0.9 * len(sent), (topic.name, counts)
+        assert offered[topic.resolve()] == [QosReliability.BEST_EFFORT], offered
+    # The driver's samples, each with its stamp (float seconds near 1.8e9 s: to the microsecond).
+    assert all(min(abs(r - s) for s in sent) < 1e-6 for r in recorded)
+
+
+def test_lockstep_recorder_subscribes_reliable(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    _start_recorder(ros_processes, tmp_path, "lockstep", tmp_path / "bag")
+    for topic in (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL, topics.SERVOVALVE_COMMAND):
+        policies = _reliability(ros_probe, topic.resolve(), RECORDER.name)
         assert policies == [ReliabilityPolicy.RELIABLE], (topic.name, policies)

@@ -27,6 +27,8 @@ The contract topics are recorded under the node's namespace (``--ros-args
 - ``output`` (str, default ``bags/<YYYYmmdd-HHMMSS>``): bag folder; must not
   exist (the recorder never overwrites a bag and exits with an error).
 - ``record_clock`` (bool, default false): also record /clock (lockstep mode).
+- ``use_sim_time`` (bool, default false; ROS's standard parameter): true, like
+  ``record_clock`` true, means a lockstep run (sensor subscriptions reliable).
 - ``split_duration_s`` (float [s], default 0 = never): start a new part after this long.
 - ``split_size_bytes`` (int [B], default 0 = never): start a new part at this size.
 - ``compression`` (str, default ``zstd``): chunk compression, none, zstd or lz4.
@@ -34,6 +36,12 @@ The contract topics are recorded under the node's namespace (``--ros-args
   the recorder when permitted, so that a loaded machine does not starve it.
 - ``flush_period_s`` (float [s], default 0.5, at most 0.6): with the 0.4 s the writer may hold
   a topic's first messages for their QoS, the most a SIGKILL loses.
+
+QoS (:func:`contract_qos_for`): the sensor topics (joint_states, load_pressure,
+spool) follow the controller's rule, best effort in real time (a driver
+publishing them with SensorDataQoS is recorded, a reliable one too), reliable
+in lockstep (``use_sim_time`` or ``record_clock`` true: every step in the bag);
+the other topics as the contract offers them, reliable.
 
 SIGINT or SIGTERM finish the bag cleanly (summaries, metadata.yaml); after
 SIGKILL run ``eh-bag recover BAG``.
@@ -90,12 +98,21 @@ def default_output(now: datetime | None = None) -> str:
     return str(Path("bags") / (now or datetime.now()).strftime("%Y%m%d-%H%M%S"))
 
 
-def contract_qos_for(topic: contract.Topic) -> QoSProfile:
-    """The contract's QoS for ``topic`` with a deep history, so the recorder drops nothing."""
-    base = {
-        contract.DIAGNOSTICS.name: contract_qos.DIAGNOSTICS_QOS,
-        contract.CLOCK.name: contract_qos.CLOCK_QOS,
-    }.get(topic.name, contract_qos.CONTROL_QOS)
+def contract_qos_for(topic: contract.Topic, mode: str) -> QoSProfile:
+    """The contract's QoS for ``topic`` in ``mode`` (lockstep or realtime) with a deep history.
+
+    The sensor topics follow the controller's rule (:func:`eh_msgs_py.qos.sensor_subscription_qos`):
+    best effort in real time, so a driver publishing them with SensorDataQoS is recorded too (a
+    best-effort reader matches reliable and best-effort writers), reliable in lockstep, where the bag
+    must not lose a step. Every other topic is subscribed as the contract offers it.
+    """
+    if topic in contract.SENSOR_TOPICS:
+        base = contract_qos.sensor_subscription_qos(mode)
+    else:
+        base = {
+            contract.DIAGNOSTICS.name: contract_qos.DIAGNOSTICS_QOS,
+            contract.CLOCK.name: contract_qos.CLOCK_QOS,
+        }.get(topic.name, contract_qos.CONTROL_QOS)
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=RECORDER_DEPTH,
@@ -179,6 +196,9 @@ class Recorder(Node):
             for t in contract.ALL_TOPICS
             if t is not contract.CLOCK or self.get_parameter("record_clock").value
         ]
+        # Lockstep when the recorder follows sim time or records /clock (only lockstep has a /clock):
+        # eh-bringup, lockstep.yaml and the launch file's params set both for a lockstep run.
+        self.mode = "lockstep" if self._lockstep() else "realtime"
         self.writer = BagWriter(output, options)
         self.topic_names = [t.resolve(namespace) for t in wanted]
         for topic, name in zip(wanted, self.topic_names, strict=True):
@@ -195,13 +215,21 @@ class Recorder(Node):
                 message_class(topic.type_name),
                 self.topic_names[index],
                 _never_called,
-                contract_qos_for(topic),
+                contract_qos_for(topic, self.mode),
                 raw=True,
             )
             for index, topic in enumerate(wanted)
         ]
         note = fifo_all_threads(int(self.get_parameter("fifo_priority").value))
-        self.get_logger().info(f"recording {len(wanted)} topics into {self.writer.folder}{note}")
+        self.get_logger().info(
+            f"recording {len(wanted)} topics into {self.writer.folder} ({self.mode}: sensors "
+            f"{'reliable' if self.mode == 'lockstep' else 'best effort'}){note}"
+        )
+
+    def _lockstep(self) -> bool:
+        return bool(self.get_parameter("use_sim_time").value) or bool(
+            self.get_parameter("record_clock").value
+        )
 
     def drain(self) -> int:
         """Take every message waiting in the subscriptions (raw CDR) and queue it; returns how many."""
