@@ -7,6 +7,7 @@ serialized by rosbags, as the recorder would write what the nodes publish.
 from __future__ import annotations
 
 import math
+import re
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,6 +41,8 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
 PERIOD_NS = 1_000_000
 EPOCH_NS = 1_700_000_000 * 1_000_000_000
+ROS_TIME_NS = 1_797_345_669 * 1_000_000_000 + 123_456_789
+"""An epoch-like header stamp, as a real-time bag's ROS-time stamps are."""
 
 
 def _header(stamp_ns: int) -> Any:
@@ -113,15 +116,22 @@ def write_run(
     spool_velocity: bool = True,
     gap_at: int | None = None,
     options: WriterOptions | None = None,
+    mode: str = "lockstep",
+    stamp_offset_ns: int = 0,
 ) -> Path:
-    """A lockstep run: rows (t, r, r_d1..r_d4, x1..x5, u) as the nodes publish them, stamped t."""
+    """A run: rows (t, r, r_d1..r_d4, x1..x5, u) as the nodes publish them, stamped t.
+
+    ``mode`` is what the controller's /diagnostics say; ``stamp_offset_ns`` is added to every header
+    stamp (not to the receive times): a real-time bag's ROS-time stamps are epoch-like (1.8e9 s).
+    """
     rec = Recording(path, options)
     gap_ns = 0
     for k, row in enumerate(rows):
         t, r, d1, d2, d3, d4, x1, x2, x3, x4, x5, u = row
         if k == gap_at:
             gap_ns = 500 * PERIOD_NS
-        ns = round(t * 1e9)
+        log_ns = round(t * 1e9)
+        ns = log_ns + stamp_offset_ns
         messages = {
             contract.JOINT_STATES: _joint(ns, [contract.PISTON_JOINT], [x1], [x2]),
             contract.LOAD_PRESSURE: _pressure(ns, x3),
@@ -131,10 +141,10 @@ def write_run(
         }
         for topic, data in messages.items():
             if topic not in skip:
-                rec.put(topic, ns, data, gap_ns)
+                rec.put(topic, log_ns, data, gap_ns)
         if contract.DIAGNOSTICS not in skip and k % 100 == 0:
             values = {
-                diag.KEY_MODE: "lockstep",
+                diag.KEY_MODE: mode,
                 "controller": controller,
                 "u_max": "0.02",
                 diag.KEY_PERIOD_MEAN: repr(1e-3),
@@ -145,7 +155,7 @@ def write_run(
             level, message = (
                 (diag.ERROR, "safe command: joint_states stale") if k == 200 else (diag.OK, "tracking")
             )
-            rec.put(contract.DIAGNOSTICS, ns, _diagnostics(ns, level, message, values), gap_ns)
+            rec.put(contract.DIAGNOSTICS, log_ns, _diagnostics(ns, level, message, values), gap_ns)
     rec.close()
     return path
 
@@ -411,6 +421,83 @@ def test_wrong_type_on_a_contract_topic_is_reported(
     code, out, _ = eh_bag(["report", str(tmp_path / "run"), "--no-files"], capsys)
     assert code == 0
     assert "/eh/joint_states: type sensor_msgs/msg/FluidPressure, expected sensor_msgs/msg/JointState" in out
+
+
+def _near_zero_and_epoch_outputs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], commands: Sequence[Sequence[str]]
+) -> dict[str, list[str]]:
+    """The printed lines of each eh-bag command (BAG and OUT for the paths) on the same real-time run
+    stamped from 0 and from an epoch-like ROS time (1.8e9 s, as real-time bags are since the stamps
+    are ROS time), by "near_zero" and "epoch"."""
+    rows = closed_loop_rows(2.5)
+    printed: dict[str, list[str]] = {}
+    for name, offset in (("near_zero", 0), ("epoch", ROS_TIME_NS)):
+        bag = write_run(tmp_path / name, rows, mode="realtime", stamp_offset_ns=offset)
+        out_dir = tmp_path / f"{name}_out"
+        lines: list[str] = []
+        for command in commands:
+            args = [a.replace("BAG", str(bag)).replace("OUT", str(out_dir)) for a in command]
+            code, out, err = eh_bag(args, capsys)
+            assert code == 0, (name, args, out, err)
+            lines += out.replace(str(out_dir), "OUT").replace(str(bag), "BAG").splitlines()
+        printed[name] = lines
+    return printed
+
+
+def test_report_of_epoch_stamps_times_the_run_from_its_start(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    printed = _near_zero_and_epoch_outputs(tmp_path, capsys, [["report", "BAG", "--out", "OUT"]])
+    near, epoch = printed["near_zero"], printed["epoch"]
+    assert "mode: realtime" in near[0]
+    # Watchdog events from the run's start (the first command), not at t=1797345669.323 s.
+    events_at = near.index("watchdog (controller level changes):") + 1
+    assert near[events_at : events_at + 3] == [
+        "  t=0.000 s OK: tracking",
+        "  t=0.200 s ERROR: safe command: joint_states stale",
+        "  t=0.300 s OK: tracking",
+    ]
+    # Every line alike, the tracking window (t >= 2 s: 500 samples either way) and its errors too; only
+    # the control variation (per control period) may differ, see the next test.
+    variation = re.compile(r"control variation \S+ 1/s")
+    assert [variation.sub("control variation V 1/s", line) for line in epoch] == [
+        variation.sub("control variation V 1/s", line) for line in near
+    ]
+    assert any(line.startswith("tracking (t >= 2 s, 500 samples): rms error") for line in near)
+    documents = {
+        name: yaml.safe_load((tmp_path / f"{name}_out" / "report.json").read_text()) for name in printed
+    }
+    metrics = {name: doc["metrics"] for name, doc in documents.items()}
+    variations = {name: m.pop("control_variation") for name, m in metrics.items()}
+    assert variations["epoch"] == pytest.approx(variations["near_zero"], rel=1e-4)
+    assert metrics["epoch"] == pytest.approx(metrics["near_zero"], rel=1e-9)
+    events = {name: doc["watchdog_events"] for name, doc in documents.items()}
+    assert [e["t_s"] for e in events["epoch"]] == pytest.approx([0.0, 0.2, 0.3], abs=1e-6)
+    assert [e["t_s"] for e in events["near_zero"]] == pytest.approx([0.0, 0.2, 0.3], abs=1e-9)
+    assert events["epoch"][1]["stamp_s"] == pytest.approx(ROS_TIME_NS * 1e-9 + 0.2, abs=1e-6)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="float64 seconds near 1.8e9 s (epoch-like ROS time) resolve 2.4e-7 s: eh_bag.align.control_period "
+    "(median stamp step) gives 0.99993 ms for 1 ms, so replay's law has another sample time (no command "
+    "agrees) and report's control variation differs in the 4th digit; eh_bag.replay's 1e-7 s "
+    "STAMP_TOLERANCE_S is below that resolution (RecordedReference takes the reference a period late in "
+    "the prediction); 'first at stamp' prints the absolute stamp",
+)
+def test_report_and_replay_of_epoch_stamps_equal_those_of_stamps_near_zero(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    commands = [
+        ["report", "BAG", "--no-files"],
+        ["replay", "BAG", "--check"],
+        ["replay", "BAG", "--preset", "paper"],
+    ]
+    printed = _near_zero_and_epoch_outputs(tmp_path, capsys, commands)
+    near, epoch = printed["near_zero"], printed["epoch"]
+    assert "=> the recomputed commands reproduce the recorded ones" in near
+    assert any("predicted rms error change with bcsm-hinf/paper" in line for line in near)
+    assert epoch == near
 
 
 # --- replay -------------------------------------------------------------------

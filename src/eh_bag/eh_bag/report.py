@@ -6,8 +6,9 @@ definition ``eh-sim --json`` uses, over the aligned trace of
 watchdog come from the controller's /diagnostics statuses: per-window
 figures are summarised by their median and worst window, running totals by
 their last value; every change of the controller's level (OK / WARN /
-ERROR) is a watchdog event. A missing topic is named and whatever does not
-need it is still computed.
+ERROR) is a watchdog event, timed like the trace (sim time in lockstep, since
+the first command in real time: :func:`time_origin`). A missing topic is
+named and whatever does not need it is still computed.
 """
 
 from __future__ import annotations
@@ -107,8 +108,21 @@ def loop_timing(run: RunData) -> tuple[dict[str, dict[str, float]], dict[str, fl
     return timing, totals
 
 
-def watchdog_events(run: RunData) -> list[dict[str, Any]]:
-    """Every change of the controller's reported level, with its stamp [s], level name and message."""
+def time_origin(run: RunData, trace: dict[str, FloatArray]) -> float:
+    """The stamp [s] the report's times count from: the trace's own (``t = stamp - origin``, see
+    :func:`eh_bag.align.align`: 0 in lockstep, the first command's stamp in real time); without
+    commands 0 in lockstep and the controller's first status stamp in real time."""
+    if trace["t"].size:
+        return float(trace["stamp"][0] - trace["t"][0])
+    statuses = run.controller_status()
+    if run_mode(run) == "lockstep" or not statuses:
+        return 0.0
+    return min(r.stamp for r in statuses)
+
+
+def watchdog_events(run: RunData, origin: float = 0.0) -> list[dict[str, Any]]:
+    """Every change of the controller's reported level: its time ``t_s`` [s] since ``origin`` (the
+    run's start, :func:`time_origin`), header stamp ``stamp_s`` [s], level name and message."""
     events: list[dict[str, Any]] = []
     previous: int | None = None
     for record in run.controller_status():
@@ -116,6 +130,7 @@ def watchdog_events(run: RunData) -> list[dict[str, Any]]:
         if level != previous:
             events.append(
                 {
+                    "t_s": record.stamp - origin,
                     "stamp_s": record.stamp,
                     "level": diag.LEVEL_NAMES.get(level, str(level)),
                     "message": record.report.message,
@@ -178,7 +193,7 @@ def make_report(bag: Path | str, out: Path | None, t_start: float = 2.0, progres
         metrics_note=note,
         loop_timing=timing,
         totals=totals,
-        watchdog=watchdog_events(run),
+        watchdog=watchdog_events(run, time_origin(run, trace)),
     )
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -230,7 +245,7 @@ def format_report(report: Report) -> str:
         lines.append("totals: " + ", ".join(f"{k} {v:g}" for k, v in report.totals.items()))
     if report.watchdog:
         lines.append("watchdog (controller level changes):")
-        lines.extend(f"  t={e['stamp_s']:.3f} s {e['level']}: {e['message']}" for e in report.watchdog)
+        lines.extend(f"  t={e['t_s']:.3f} s {e['level']}: {e['message']}" for e in report.watchdog)
     for path in report.files:
         lines.append(f"wrote {path}")
     return "\n".join(lines)
