@@ -7,7 +7,6 @@ serialized by rosbags, as the recorder would write what the nodes publish.
 from __future__ import annotations
 
 import math
-import re
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
@@ -457,19 +456,15 @@ def test_report_of_epoch_stamps_times_the_run_from_its_start(
         "  t=0.200 s ERROR: safe command: joint_states stale",
         "  t=0.300 s OK: tracking",
     ]
-    # Every line alike, the tracking window (t >= 2 s: 500 samples either way) and its errors too; only
-    # the control variation (per control period) may differ, see the next test.
-    variation = re.compile(r"control variation \S+ 1/s")
-    assert [variation.sub("control variation V 1/s", line) for line in epoch] == [
-        variation.sub("control variation V 1/s", line) for line in near
-    ]
+    # Every line alike, the tracking window (t >= 2 s: 500 samples either way), its errors and the
+    # control variation (per control period: float seconds near 1.8e9 s gave 0.99993 ms for 1 ms
+    # before the bag counted its stamps from a whole second, eh_bag.bagread.RunData.stamp_origin_ns).
+    assert epoch == near
     assert any(line.startswith("tracking (t >= 2 s, 500 samples): rms error") for line in near)
     documents = {
         name: yaml.safe_load((tmp_path / f"{name}_out" / "report.json").read_text()) for name in printed
     }
     metrics = {name: doc["metrics"] for name, doc in documents.items()}
-    variations = {name: m.pop("control_variation") for name, m in metrics.items()}
-    assert variations["epoch"] == pytest.approx(variations["near_zero"], rel=1e-4)
     assert metrics["epoch"] == pytest.approx(metrics["near_zero"], rel=1e-9)
     events = {name: doc["watchdog_events"] for name, doc in documents.items()}
     assert [e["t_s"] for e in events["epoch"]] == pytest.approx([0.0, 0.2, 0.3], abs=1e-6)
@@ -477,14 +472,6 @@ def test_report_of_epoch_stamps_times_the_run_from_its_start(
     assert events["epoch"][1]["stamp_s"] == pytest.approx(ROS_TIME_NS * 1e-9 + 0.2, abs=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="float64 seconds near 1.8e9 s (epoch-like ROS time) resolve 2.4e-7 s: eh_bag.align.control_period "
-    "(median stamp step) gives 0.99993 ms for 1 ms, so replay's law has another sample time (no command "
-    "agrees) and report's control variation differs in the 4th digit; eh_bag.replay's 1e-7 s "
-    "STAMP_TOLERANCE_S is below that resolution (RecordedReference takes the reference a period late in "
-    "the prediction); 'first at stamp' prints the absolute stamp",
-)
 def test_report_and_replay_of_epoch_stamps_equal_those_of_stamps_near_zero(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -52,15 +52,16 @@ def test_two_loops_in_two_namespaces_run_side_by_side(tmp_path: Path, ros_env: d
         control = [t for t in run.topic_counts if t not in (topics.DIAGNOSTICS.name, topics.CLOCK.name)]
         assert control, run.topic_counts
         assert all(t.startswith(ns + "/") for t in control), control
+        # Integer nanoseconds of ROS time (each bag counts its stamps from its own origin).
         stamps[ns] = {
-            topic: run.series[topic].stamp
+            topic: np.round(run.series[topic].stamp * 1e9).astype(np.int64) + run.stamp_origin_ns
             for topic in (topics.JOINT_STATES.name, topics.SERVOVALVE_COMMAND.name)
         }
     a, b = NAMESPACES
     for own, other in ((a, b), (b, a)):
         commands = stamps[own][topics.SERVOVALVE_COMMAND.name]
-        mine = np.isin(np.round(commands * 1e6), np.round(stamps[own][topics.JOINT_STATES.name] * 1e6))
-        theirs = np.isin(np.round(commands * 1e6), np.round(stamps[other][topics.JOINT_STATES.name] * 1e6))
+        mine = np.isin(commands // 1000, stamps[own][topics.JOINT_STATES.name] // 1000)  # to the microsecond
+        theirs = np.isin(commands // 1000, stamps[other][topics.JOINT_STATES.name] // 1000)
         print(
             f"{own}: {commands.size} commands, {mine.mean():.1%} answer its samples, {theirs.sum()} other's"
         )

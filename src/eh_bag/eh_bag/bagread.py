@@ -114,7 +114,8 @@ def progress_bar(total: int, description: str) -> Any:
 
 @dataclass
 class Series:
-    """One decoded topic: header stamps [s], receive (log) times [ns], and named value columns."""
+    """One decoded topic: header stamps [s] since the run's :attr:`RunData.stamp_origin_ns`, receive
+    (log) times [ns], and named value columns."""
 
     stamp: FloatArray
     log_ns: npt.NDArray[np.int64]
@@ -126,7 +127,8 @@ class Series:
 
 @dataclass
 class DiagnosticsRecord:
-    """One status of one /diagnostics message, with its header stamp [s] and receive time [ns]."""
+    """One status of one /diagnostics message, with its header stamp [s] (since the run's
+    :attr:`RunData.stamp_origin_ns`, as the series' stamps) and receive time [ns]."""
 
     stamp: float
     log_ns: int
@@ -145,6 +147,11 @@ class RunData:
     missing: list[str] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     rejected: dict[str, dict[str, int]] = field(default_factory=dict)
+    stamp_origin_ns: int = 0
+    """What every stamp of the run counts from [ns of ROS time]: 0 for sim time (a lockstep bag),
+    the whole second before the first sample for ROS (system) time. Stamps near 1.8e9 s resolve
+    only 2.4e-7 s as float seconds, too coarse for 1 ms periods (the replayed law got a sample time
+    of 0.99993 ms); counted from the origin they keep their integer nanoseconds."""
 
     def controller_status(self) -> list[DiagnosticsRecord]:
         """The controller's own /diagnostics statuses, in receive order."""
@@ -234,7 +241,9 @@ def load_run(
                 wanted[name] = topic
                 connections.extend(good)
         rows: dict[str, list[tuple[float, ...]]] = {name: [] for name in wanted}
+        stamps: dict[str, list[int]] = {name: [] for name in wanted}
         logs: dict[str, list[int]] = {name: [] for name in wanted}
+        diagnostics: list[tuple[int, int, diag.StatusReport]] = []
         total = sum(c.msgcount for c in connections)
         bar = progress_bar(total if progress else 0, f"reading {folder.name}")
         for connection, log_ns, raw in reader.messages(connections=connections):
@@ -245,29 +254,42 @@ def load_run(
             except Exception as err:  # rosbags raises assorted errors on bytes that do not decode
                 _count(run, connection.topic, f"undecodable ({type(err).__name__})")
                 continue
+            stamp_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
             if topic is contract.DIAGNOSTICS:
-                stamp = conv.stamp_to_seconds(msg.header.stamp)
-                run.diagnostics.extend(
-                    DiagnosticsRecord(stamp, log_ns, r) for r in diag.parse_diagnostics(msg)
-                )
+                diagnostics.extend((stamp_ns, log_ns, r) for r in diag.parse_diagnostics(msg))
                 continue
             parsed = _parse(topic, msg, limits)
             if isinstance(parsed, str):
                 _count(run, connection.topic, parsed)
                 continue
-            rows[connection.topic].append((parsed[0], *parsed[1]))
+            rows[connection.topic].append(parsed[1])
+            stamps[connection.topic].append(stamp_ns)
             logs[connection.topic].append(log_ns)
         bar.close()
+    run.stamp_origin_ns = stamp_origin_ns([min(stamps[name]) for name in wanted if stamps[name]])
+    origin = run.stamp_origin_ns
+    run.diagnostics = [DiagnosticsRecord((ns - origin) * 1e-9, log, r) for ns, log, r in diagnostics]
     for name, topic in wanted.items():
         if topic is contract.DIAGNOSTICS:
             continue
-        table = np.asarray(rows[name], dtype=float).reshape(-1, 1 + len(_columns(topic)))
+        table = np.asarray(rows[name], dtype=float).reshape(-1, len(_columns(topic)))
         run.series[topic.name] = Series(
-            table[:, 0].copy(),
+            ((np.asarray(stamps[name], dtype=np.int64) - origin) * 1e-9).astype(np.float64),
             np.asarray(logs[name], dtype=np.int64),
-            {col: table[:, i + 1].copy() for i, col in enumerate(_columns(topic))},
+            {col: table[:, i].copy() for i, col in enumerate(_columns(topic))},
         )
     return run
+
+
+SIM_TIME_LIMIT_NS = 10**15
+"""Stamps below this (11.6 days) are sim time and count from 0; above it, ROS (system) time."""
+
+
+def stamp_origin_ns(first_stamps_ns: Sequence[int]) -> int:
+    """:attr:`RunData.stamp_origin_ns` for the first stamps of the run's topics [ns]."""
+    if not first_stamps_ns or min(first_stamps_ns) < SIM_TIME_LIMIT_NS:
+        return 0
+    return min(first_stamps_ns) // 1_000_000_000 * 1_000_000_000
 
 
 def _count(run: RunData, topic: str, reason: str) -> None:

@@ -7,7 +7,12 @@ samples stamped exactly t_k (the node's own trigger), in real time the
 newest ones stamped at or before t_k. A tick without complete data is a
 hold (integrators frozen, safe command), as in the node. The recomputed
 commands are compared with the recorded ones: on a lockstep bag replayed
-with the recorded controller they agree to :data:`RTOL` / :data:`ATOL`.
+with the recorded controller they agree to :data:`RTOL` / :data:`ATOL`; on
+a real-time bag only approximately (a 5 s composed run, 2026-12-15: rms du
+6.3e-5 against a mean |u| of 2.1e-3), as the bag does not hold what the
+node had at each tick exactly (arrival times, the reference evaluated at
+the sample's stamp). Times are printed from the run's start (0 in
+lockstep, the first command in real time), as ``eh-bag report`` does.
 
 Replayed with another controller, preset or parameter (``--preset``,
 ``--set``) it reports how the commands differ on the recorded data, and
@@ -308,12 +313,16 @@ def replay(
     period = control_period(ticks)
     law = make_law(choice, period)
     u_replayed, stepped, held = recompute(run, law, progress)
+    result_mode = run_mode(run)
     result = ReplayResult(
         Path(bag),
-        run_mode(run),
+        result_mode,
         recorded,
         choice,
-        compare(ticks, u_replayed, u_recorded, stepped, held),
+        # Times from the run's start, as the report's (0 in lockstep, the first command in real time).
+        compare(
+            ticks - (0.0 if result_mode == "lockstep" else ticks[0]), u_replayed, u_recorded, stepped, held
+        ),
         u_replayed,
         u_recorded,
     )
@@ -359,7 +368,7 @@ def format_replay(result: ReplayResult) -> str:
     if c.agree:
         lines.append("=> the recomputed commands reproduce the recorded ones")
     else:
-        lines.append(f"=> the commands differ (first at stamp {c.first_disagreement_s:.4f} s)")
+        lines.append(f"=> the commands differ (first at t = {c.first_disagreement_s:.4f} s)")
         lines.append(
             f"   mean |u|: recorded {np.mean(np.abs(result.u_recorded)):.4g}, "
             f"replayed {np.mean(np.abs(result.u_replayed)):.4g}; "

@@ -131,7 +131,7 @@ def watchdog_events(run: RunData, origin: float = 0.0) -> list[dict[str, Any]]:
             events.append(
                 {
                     "t_s": record.stamp - origin,
-                    "stamp_s": record.stamp,
+                    "stamp_s": record.stamp + run.stamp_origin_ns * 1e-9,  # the header stamp, ROS time
                     "level": diag.LEVEL_NAMES.get(level, str(level)),
                     "message": record.report.message,
                 }
