@@ -162,18 +162,19 @@ def test_realtime_bag_stamps_are_ros_time(tmp_path: Path, ros_domain: int) -> No
     assert wanted <= set(run.series)
     for name, series in run.series.items():
         assert len(series) > 100, name
-        gap = series.stamp - series.log_ns * 1e-9
+        # The bag counts stamps from its origin (whole seconds of ROS time), the receive times from 0.
+        gap = series.stamp + run.stamp_origin_ns * 1e-9 - series.log_ns * 1e-9
         print(f"{name}: {len(series)} messages, stamp - receive time {gap.min():+.4f} .. {gap.max():+.4f} s")
         assert np.all(np.abs(gap) < 1.0), (name, gap.min(), gap.max())
     assert run.diagnostics
-    gaps = [r.stamp - r.log_ns * 1e-9 for r in run.diagnostics]
+    gaps = [r.stamp + run.stamp_origin_ns * 1e-9 - r.log_ns * 1e-9 for r in run.diagnostics]
     print(f"/diagnostics: stamp - receive time {min(gaps):+.4f} .. {max(gaps):+.4f} s")
     assert all(abs(g) < 1.0 for g in gaps), (min(gaps), max(gaps))
 
 
-# Separate processes: in the composed container the followers' clocks stayed at 0 in some runs (their
-# TimeSources got no /clock before the run ended; not understood yet).
-@pytest.mark.parametrize("layout", ["processes"])
+# Both layouts: in the container the followers' TimeSources take /clock when the cycle thread polls the
+# executor (every few periods), and each node's last report at its end is stamped with its clock then.
+@pytest.mark.parametrize("layout", ["processes", "composed"])
 def test_lockstep_followers_run_on_sim_time(tmp_path: Path, ros_domain: int, layout: str) -> None:
     # eh-bringup sets use_sim_time on every follower in lockstep (never on the simulator, which owns time).
     params = build_params(RunOptions(mode="lockstep"), tmp_path, tmp_path / "bag")
