@@ -14,13 +14,25 @@ from eh_bringup.bench.loop import Variant, parse_variant
         ("driver-hog", Variant("driver-hog", "driver", None, True)),
         ("default-ref100", Variant("default-ref100", "composed", None, False, 100.0)),
         ("driver-tuned-ref100-hog", Variant("driver-tuned-ref100-hog", "driver", "tuned", True, 100.0)),
+        ("default-nolat", Variant("default-nolat", "composed", None, False, None, hold_latency=False)),
+        ("driver-nolat-hog", Variant("driver-nolat-hog", "driver", None, True, None, hold_latency=False)),
     ],
 )
 def test_variant_names(name: str, expected: Variant) -> None:
     assert parse_variant(name) == expected
 
 
-@pytest.mark.parametrize("name", ["composed", "default-ref100-tuned", "default-fast", "driver-hog-tuned"])
+@pytest.mark.parametrize(
+    "name", ["composed", "default-ref100-tuned", "default-fast", "driver-hog-tuned", "default-hog-nolat"]
+)
 def test_bad_variant_names_are_refused(name: str) -> None:
     with pytest.raises(ValueError, match="variant"):
         parse_variant(name)
+
+
+def test_nolat_turns_the_cpu_latency_request_off_on_controller_and_simulator() -> None:
+    from eh_bringup.bench.loop import node_params
+
+    assert node_params(parse_variant("default")) == {}
+    params = node_params(parse_variant("driver-nolat"))
+    assert params == {"controller_node": {"cpu_latency_us": -1}, "plant_sim_node": {"cpu_latency_us": -1}}

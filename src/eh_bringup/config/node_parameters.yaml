@@ -10,6 +10,7 @@ controller_node:
 - controller_kind
 - controller_overrides
 - controller_preset
+- cpu_latency_us
 - cpus
 - design_from
 - diagnostics_period_s
@@ -56,6 +57,7 @@ plant_sim_node:
 - command_timeout_s
 - command_timing
 - config_file
+- cpu_latency_us
 - cpus
 - diagnostics_period_s
 - duration_s

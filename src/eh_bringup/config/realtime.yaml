@@ -9,6 +9,8 @@
     config_file: ""                  # empty: eh_plant_sim/config/plant.yaml
     fifo_priority: 50                # SCHED_FIFO of its executor thread if permitted: the stand-in for a
                                      # hardware driver in its own process runs as a driver's cycle would
+    cpu_latency_us: 0                # [us] CPU wake-up latency held while it runs in its own process
+                                     # (/dev/cpu_dma_latency; 0: idle CPUs poll; -1: the system's)
     command_timeout_s: 0.1           # [s] valve centred (u = 0) after this long without command
     diagnostics_period_s: 0.1        # [s]
     publish_spool_velocity: true
@@ -53,6 +55,9 @@
     gc_mode: freeze
     fifo_priority: 50                # SCHED_FIFO priority of the executor thread if permitted (0: off); a
                                      # refusal only warns. It waits for messages, so it cannot starve the host
+    cpu_latency_us: 0                # [us] CPU wake-up latency held while the loop runs (/dev/cpu_dma_latency,
+                                     # as cyclictest; 0: idle CPUs poll instead of halting, the late periods
+                                     # of an idle VM's wake-ups gone; -1: the system's); a refusal only warns
     cpus: ""                         # e.g. "1": a CPU of its own (the others elsewhere), docs/deployment.md
 /**/recorder_node:
   ros__parameters:

@@ -127,6 +127,7 @@ from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
     check_node_values,
+    cpu_latency_specs,
     dataclass_from_parameters,
     declare_dataclass,
     descriptor,
@@ -390,7 +391,8 @@ class ControllerNode(LifecycleNode):
             entities.append(self.create_timer(self.period, self._sensor_watchdog, clock=clock))
         self._entities = entities
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        notes = apply_process_tuning(p["gc_mode"], p["fifo_priority"])
+        latency = int(p["cpu_latency_us"]) if self.mode == "realtime" else -1
+        notes = apply_process_tuning(p["gc_mode"], p["fifo_priority"], latency)
         if affinity := set_cpu_affinity(p["cpus"]):
             notes.append(affinity)
         self.get_logger().info(
@@ -526,6 +528,7 @@ class ControllerNode(LifecycleNode):
                     "SCHED_FIFO priority if permitted (0: off)", low=0, high=99, integer=True, read_only=True
                 ),
             ),
+            **cpu_latency_specs(),
         }
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())

@@ -12,7 +12,11 @@ node offers as parameters:
 - ``fifo_priority``: SCHED_FIFO priority (0 = leave the scheduler alone);
   applied only when the process is permitted, otherwise logged and skipped;
 - ``cpus``: CPU affinity of every thread of the process, e.g. ``"1"`` or
-  ``"0,2-3"`` (empty: leave it alone); see :func:`set_cpu_affinity`.
+  ``"0,2-3"`` (empty: leave it alone); see :func:`set_cpu_affinity`;
+- ``cpu_latency_us``: the CPUs' wake-up latency the kernel may allow while
+  the process lives (Linux PM QoS, ``/dev/cpu_dma_latency``, as cyclictest
+  holds it); 0 keeps idle CPUs polling instead of halting, -1 leaves the
+  system's; see :func:`hold_cpu_latency`.
 """
 
 from __future__ import annotations
@@ -220,8 +224,40 @@ def make_executor(kind: str) -> Executor:
     raise ValueError(f"executor: {kind!r} is not one of {', '.join(EXECUTORS)}")
 
 
-def apply_process_tuning(gc_mode: str, fifo_priority: int) -> list[str]:
-    """Apply the GC mode and the SCHED_FIFO priority; return what was done (for the log)."""
+CPU_LATENCY_DEVICE = Path("/dev/cpu_dma_latency")
+_CPU_LATENCY_REQUEST: list[int] = []
+"""The open file of this process's PM QoS request, if any (the kernel drops it when the process ends)."""
+
+
+def hold_cpu_latency(microseconds: int, device: Path = CPU_LATENCY_DEVICE) -> str:
+    """Ask the kernel to keep every CPU's wake-up latency at or below ``microseconds`` while this
+    process lives (negative: leave the system alone); a note for the log. A refusal only warns.
+
+    Linux's PM QoS CPU latency request: the file stays open and holds the value (32-bit), as
+    cyclictest and most real-time setups do. With 0 the idle CPUs poll instead of halting. Why:
+    on this project's 2-core VM (cpuidle haltpoll, guest polling off) a SCHED_FIFO thread woken
+    every 1 ms was p99 0.19-0.21 ms and p99.9 1.1-1.6 ms late from an idle CPU, and p99
+    0.03-0.09 ms, p99.9 0.14-0.31 ms with the request held (15 s x 3 rounds alternating); the loop's
+    late periods come from such wake-ups. The price is power: idle CPUs spin. On the rig use a
+    value the controller's timing tolerates (docs/deployment.md); the request needs write access to
+    the device (root, or a udev rule for the service's user). A second call replaces the value.
+    """
+    if microseconds < 0:
+        return ""
+    try:
+        fd = os.open(device, os.O_WRONLY)
+        os.write(fd, int(microseconds).to_bytes(4, sys.byteorder, signed=True))
+    except OSError as err:
+        return f"CPU latency {microseconds} us not permitted ({err.strerror or err}), the system's kept"
+    while _CPU_LATENCY_REQUEST:
+        os.close(_CPU_LATENCY_REQUEST.pop())
+    _CPU_LATENCY_REQUEST.append(fd)
+    return f"CPU latency held at {microseconds} us"
+
+
+def apply_process_tuning(gc_mode: str, fifo_priority: int, cpu_latency_us: int = -1) -> list[str]:
+    """Apply the GC mode, the SCHED_FIFO priority and the CPU latency request (:func:`hold_cpu_latency`;
+    negative: none); return what was done (for the log)."""
     notes: list[str] = []
     if gc_mode == "freeze":
         gc.collect()
@@ -235,6 +271,8 @@ def apply_process_tuning(gc_mode: str, fifo_priority: int) -> list[str]:
         raise ValueError(f"gc_mode: {gc_mode!r} is not one of {', '.join(GC_MODES)}")
     if fifo_priority > 0:
         notes.append(fifo_priorities(fifo_priority, max(fifo_priority - HELPER_PRIORITY_BELOW, 1)))
+    if latency := hold_cpu_latency(cpu_latency_us):
+        notes.append(latency)
     return notes
 
 
@@ -328,6 +366,7 @@ __all__ = [
     "apply_process_tuning",
     "bring_up",
     "check_parameter_overrides",
+    "hold_cpu_latency",
     "install_shutdown_signals",
     "make_executor",
     "parse_cpus",

@@ -178,6 +178,24 @@ def node_specs() -> ParamSpecs:
     }
 
 
+def cpu_latency_specs() -> ParamSpecs:
+    """``cpu_latency_us`` of the real-time nodes (controller, simulator; eh_msgs_py.executors)."""
+    return {
+        "cpu_latency_us": (
+            0,
+            descriptor(
+                "real time: hold the CPUs' wake-up latency at this many us while the node runs (Linux "
+                "/dev/cpu_dma_latency, as cyclictest; 0: idle CPUs poll instead of halting, -1: leave the "
+                "system's); a refusal (no write access) only warns",
+                low=-1,
+                high=100000,
+                integer=True,
+                read_only=True,
+            ),
+        ),
+    }
+
+
 def lockstep_start_specs() -> ParamSpecs:
     """The lockstep start gate and exit flush of the publishing nodes (simulator, reference)."""
     return {
@@ -239,6 +257,7 @@ __all__ = [
     "ParamSpecs",
     "RejectionCounter",
     "check_node_values",
+    "cpu_latency_specs",
     "dataclass_from_parameters",
     "declare_dataclass",
     "descriptor",

@@ -94,6 +94,7 @@ from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
     check_node_values,
+    cpu_latency_specs,
     declare_dataclass,
     descriptor,
     lockstep_start_specs,
@@ -231,7 +232,8 @@ class PlantSimNode(LifecycleNode):
         affinity = set_cpu_affinity(p["cpus"])
         if not cycle and self.mode == "realtime":
             # (In the container the cycle thread has its own priority: eh_bringup.container.)
-            affinity = " ".join([affinity, *apply_process_tuning("default", int(p["fifo_priority"]))])
+            tuning = apply_process_tuning("default", int(p["fifo_priority"]), int(p["cpu_latency_us"]))
+            affinity = " ".join([affinity, *tuning])
         self.get_logger().info(
             f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
             f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled} "
@@ -305,6 +307,7 @@ class PlantSimNode(LifecycleNode):
                     read_only=True,
                 ),
             ),
+            **cpu_latency_specs(),
             "command_timing": (
                 "arrival",
                 descriptor(

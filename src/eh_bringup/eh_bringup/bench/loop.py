@@ -21,6 +21,9 @@ seconds per round, the rounds alternating the variants:
   (the controller still gets the reference every period: in the container
   it samples the reference node directly; only the recorder and other
   listeners get fewer messages);
+- ``...-nolat``: without the CPU latency request of the preset
+  (``cpu_latency_us: -1`` on controller and simulator: the idle CPUs halt,
+  and a wake-up from a halted vCPU of this VM is late by up to a few ms);
 - ``...-hog``: the variant while the bench keeps one core busy (a CPU hog
   process it starts before and stops after the run).
 
@@ -55,8 +58,9 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from eh_bringup.bringup import REFERENCE, RunOptions, RunResult, log_metrics, run_stack
+from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, RunResult, log_metrics, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py.rosenv import lease_domain
 
@@ -75,26 +79,31 @@ class Variant:
     hog: bool
     reference_hz: float | None = None
     """``-ref<N>``: the reference topic published at N Hz (``reference_node.rate_hz``)."""
+    hold_latency: bool = True
+    """``-nolat``: no CPU latency request (``cpu_latency_us: -1``), the idle CPUs halt as the system says."""
 
 
 def parse_variant(name: str) -> Variant:
-    """``default``, ``driver-hog``, ``default-tuned-hog``, ``default-ref100``, ...; ValueError naming a
-    bad one. After the layout: an optional preset, an optional ``ref<N>``, an optional ``hog``."""
+    """``default``, ``driver-hog``, ``default-tuned-hog``, ``default-ref100``, ``default-nolat``, ...;
+    ValueError naming a bad one. After the layout: an optional preset, an optional ``ref<N>``, an
+    optional ``nolat``, an optional ``hog``."""
     parts = name.split("-")
     base, rest = parts[0], parts[1:]
     if base not in LAYOUT_OF:
         raise ValueError(f"variant {name!r}: starts with one of {', '.join(LAYOUT_OF)}")
     hog = bool(rest) and rest[-1] == "hog"
     rest = rest[:-1] if hog else rest
+    nolat = bool(rest) and rest[-1] == "nolat"
+    rest = rest[:-1] if nolat else rest
     reference_hz = None
     if rest and re.fullmatch(r"ref[0-9]+", rest[-1]):
         reference_hz = float(rest.pop()[3:])
     preset = rest[0] if rest else None
     if len(rest) > 1 or (preset is not None and preset not in PRESETS):
         raise ValueError(
-            f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then 'ref<Hz>', then 'hog'"
+            f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then 'ref<Hz>', 'nolat', 'hog'"
         )
-    return Variant(name, LAYOUT_OF[base], preset, hog, reference_hz)
+    return Variant(name, LAYOUT_OF[base], preset, hog, reference_hz, not nolat)
 
 
 def _hog() -> subprocess.Popen[bytes]:
@@ -122,6 +131,17 @@ def _observed(observer: subprocess.Popen[str]) -> dict[str, float]:
     return {"stall_max_ms": float(found.group(1)), "stalls_10ms": float(found.group(2))}
 
 
+def node_params(variant: Variant) -> dict[str, dict[str, Any]]:
+    """The run's parameters beyond the preset: the reference rate, the CPU latency request."""
+    params: dict[str, dict[str, Any]] = {}
+    if variant.reference_hz:
+        params[REFERENCE.name] = {"rate_hz": variant.reference_hz}
+    if not variant.hold_latency:
+        for node in (CONTROLLER, SIMULATOR):
+            params[node.name] = {"cpu_latency_us": -1}
+    return params
+
+
 def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, float]:
     """One real-time run of ``variant``; its figures, with the observer's over the run."""
     with tempfile.TemporaryDirectory(prefix=f"bench-loop-{variant.name}-") as tmp:
@@ -141,9 +161,7 @@ def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, flo
                     domain_id=domain,
                     layout=variant.layout,
                     preset=variant.preset,
-                    node_params=(
-                        {REFERENCE.name: {"rate_hz": variant.reference_hz}} if variant.reference_hz else {}
-                    ),
+                    node_params=node_params(variant),
                 )
             )
         finally:
