@@ -79,6 +79,7 @@ from eh_msgs_py import topics as contract
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
+from eh_msgs_py.validation import time_mode_of
 
 RECORDER_DEPTH = 5000
 """Subscription history depth: the DDS reader cache holds 5 s at 1 kHz while the recorder is starved."""
@@ -196,9 +197,9 @@ class Recorder(Node):
             for t in contract.ALL_TOPICS
             if t is not contract.CLOCK or self.get_parameter("record_clock").value
         ]
-        # Lockstep when the recorder follows sim time or records /clock (only lockstep has a /clock):
-        # eh-bringup, lockstep.yaml and the launch file's params set both for a lockstep run.
-        self.mode = "lockstep" if self._lockstep() else "realtime"
+        # Lockstep when the recorder follows sim time (the nodes' rule, time_mode_of) or records /clock
+        # (only lockstep has a /clock): eh-bringup, lockstep.yaml and the launch file's params set both.
+        self.mode = time_mode_of(self, "lockstep" if self.get_parameter("record_clock").value else "")
         self.writer = BagWriter(output, options)
         self.topic_names = [t.resolve(namespace) for t in wanted]
         for topic, name in zip(wanted, self.topic_names, strict=True):
@@ -224,11 +225,6 @@ class Recorder(Node):
         self.get_logger().info(
             f"recording {len(wanted)} topics into {self.writer.folder} ({self.mode}: sensors "
             f"{'reliable' if self.mode == 'lockstep' else 'best effort'}){note}"
-        )
-
-    def _lockstep(self) -> bool:
-        return bool(self.get_parameter("use_sim_time").value) or bool(
-            self.get_parameter("record_clock").value
         )
 
     def drain(self) -> int:

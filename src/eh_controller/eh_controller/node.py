@@ -132,7 +132,7 @@ from eh_msgs_py.validation import (
     declare_dataclass,
     descriptor,
     node_specs,
-    resolve_time_mode,
+    time_mode_of,
 )
 
 TIMINGS = ("timer", "loop", "sensor")
@@ -211,8 +211,7 @@ class ControllerNode(LifecycleNode):
         self._lock = threading.Lock()
         p = self._declare()
         self._names = list(p)
-        use_sim_time = bool(self.get_parameter("use_sim_time").value)
-        self.mode: str = resolve_time_mode(p["mode"], use_sim_time)
+        self.mode: str = time_mode_of(self, p["mode"])
         self.timing: str = p["timing"]
         self.period = 1.0 / float(p["control_rate_hz"])
         self.autostart: bool = p["autostart"]

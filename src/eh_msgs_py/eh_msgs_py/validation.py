@@ -156,7 +156,7 @@ def node_specs() -> ParamSpecs:
             descriptor(
                 "time mode: lockstep (steps on the simulator's samples, sim time) or realtime (steady-clock "
                 "deadlines, ROS-time stamps); empty: lockstep when use_sim_time is true, else realtime",
-                choices=("", *modes),
+                choices=modes,
                 read_only=True,
             ),
         ),
@@ -224,8 +224,7 @@ def resolve_time_mode(mode: str, use_sim_time: bool, *, owns_time: bool = False)
     publishes /clock in lockstep and never follows it: ``use_sim_time`` is refused, empty is
     realtime. ParameterError with the reason.
     """
-    if mode not in ("", *topics.TIME_MODES):
-        raise ParameterError(f"mode: {mode!r} is not one of {', '.join(topics.TIME_MODES)} (or empty)")
+    _check_mode(mode)
     if owns_time:
         if use_sim_time:
             raise ParameterError(
@@ -241,12 +240,20 @@ def resolve_time_mode(mode: str, use_sim_time: bool, *, owns_time: bool = False)
     return mode or ("lockstep" if use_sim_time else "realtime")
 
 
+def time_mode_of(node: Any, mode: str, *, owns_time: bool = False) -> str:
+    """:func:`resolve_time_mode` with ``node``'s own ``use_sim_time`` (ROS's standard parameter)."""
+    return resolve_time_mode(mode, bool(node.get_parameter("use_sim_time").value), owns_time=owns_time)
+
+
+def _check_mode(mode: str) -> None:
+    if mode not in ("", *topics.TIME_MODES):
+        raise ParameterError(f"mode: {mode!r} is not one of {', '.join(topics.TIME_MODES)} (or empty)")
+
+
 def check_node_values(values: dict[str, Any]) -> None:
     """ParameterError with the reason unless ``mode`` is a time mode (or empty: see
     :func:`resolve_time_mode`) and ``cpus`` parses."""
-    if values["mode"] not in ("", *topics.TIME_MODES):
-        modes = ", ".join(topics.TIME_MODES)
-        raise ParameterError(f"mode: {values['mode']!r} is not one of {modes} (or empty)")
+    _check_mode(values["mode"])
     try:
         parse_cpus(values["cpus"])
     except ValueError as err:
@@ -265,4 +272,5 @@ __all__ = [
     "node_specs",
     "resolve_time_mode",
     "spec_descriptor",
+    "time_mode_of",
 ]

@@ -99,7 +99,7 @@ from eh_msgs_py.validation import (
     descriptor,
     lockstep_start_specs,
     node_specs,
-    resolve_time_mode,
+    time_mode_of,
 )
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
 from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
@@ -117,8 +117,7 @@ class PlantSimNode(LifecycleNode):
         self._cycle = cycle
         self._active = False
         p = self._declare()
-        use_sim_time = bool(self.get_parameter("use_sim_time").value)
-        self.mode: str = resolve_time_mode(p["mode"], use_sim_time, owns_time=True)
+        self.mode: str = time_mode_of(self, p["mode"], owns_time=True)
         self.autostart: bool = p["autostart"]
         config = load_simulation_config(p["config_file"] or None)
         config = replace(

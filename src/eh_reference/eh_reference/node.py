@@ -83,7 +83,7 @@ from eh_msgs_py.validation import (
     descriptor,
     lockstep_start_specs,
     node_specs,
-    resolve_time_mode,
+    time_mode_of,
 )
 from eh_reference.core import KINDS, ReferenceConfig, ReferenceGenerator, make_reference
 
@@ -96,8 +96,7 @@ class ReferenceNode(LifecycleNode):
         self._cycle = cycle
         self._active = False
         p = self._declare()
-        use_sim_time = bool(self.get_parameter("use_sim_time").value)
-        self.mode: str = resolve_time_mode(p["mode"], use_sim_time)
+        self.mode: str = time_mode_of(self, p["mode"])
         self.autostart: bool = p["autostart"]
         path = p["config_file"] or config_file("eh_reference", "reference.yaml")
         config = load_yaml(ReferenceConfig, path)
