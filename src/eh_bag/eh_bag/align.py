@@ -67,10 +67,16 @@ def command_ticks(run: RunData) -> tuple[FloatArray, FloatArray]:
     return stamps, command.values["u"][first]
 
 
+def stamp_origin(run: RunData, stamps: FloatArray) -> float:
+    """The stamp [s] the run's times ``t`` count from, for its command ``stamps``: 0 in lockstep (sim
+    time), the first command's in real time."""
+    return 0.0 if run_mode(run) == "lockstep" or not stamps.size else float(stamps[0])
+
+
 def align(run: RunData) -> dict[str, FloatArray]:
     """The aligned trace: :data:`CSV_COLUMNS` plus ``stamp`` (the commands' stamps [s])."""
     stamps, u = command_ticks(run)
-    origin = 0.0 if run_mode(run) == "lockstep" or not stamps.size else float(stamps[0])
+    origin = stamp_origin(run, stamps)
     columns: dict[str, FloatArray] = {"stamp": stamps, "t": stamps - origin, "u": u}
     for topic, names in _SOURCES.items():
         series = run.series.get(topic)

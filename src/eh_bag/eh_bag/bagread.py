@@ -175,34 +175,33 @@ def _columns(topic: contract.Topic) -> tuple[str, ...]:
     }[topic.name]
 
 
-def _parse(
-    topic: contract.Topic, msg: Any, limits: conv.SensorLimits
-) -> tuple[float, tuple[float, ...]] | str:
-    """(stamp, values) of a control-topic message, or the rejection reason."""
+def _parse(topic: contract.Topic, msg: Any, limits: conv.SensorLimits) -> tuple[float, ...] | str:
+    """The values of a control-topic message (its stamp is read from the header as integer
+    nanoseconds by :func:`load_run`), or the rejection reason."""
     if topic is contract.JOINT_STATES:
         piston = conv.parse_piston(msg, limits)
         if isinstance(piston, conv.Rejection):
             return piston.reason
-        return piston.stamp, (piston.position, math.nan if piston.velocity is None else piston.velocity)
+        return piston.position, math.nan if piston.velocity is None else piston.velocity
     if topic is contract.LOAD_PRESSURE:
         pressure = conv.parse_load_pressure(msg, limits)
         if isinstance(pressure, conv.Rejection):
             return pressure.reason
-        return pressure.stamp, (pressure.load_pressure,)
+        return (pressure.load_pressure,)
     if topic is contract.SPOOL:
         spool = conv.parse_spool(msg, limits)
         if isinstance(spool, conv.Rejection):
             return spool.reason
-        return spool.stamp, (spool.position, math.nan if spool.velocity is None else spool.velocity)
+        return spool.position, math.nan if spool.velocity is None else spool.velocity
     if topic is contract.SERVOVALVE_COMMAND:
         command = conv.parse_command(msg, limits)
         if isinstance(command, conv.Rejection):
             return command.reason
-        return command.stamp, (command.u,)
+        return (command.u,)
     reference = conv.parse_reference(msg, limits)
     if isinstance(reference, conv.Rejection):
         return reference.reason
-    return reference.stamp, (reference.r, reference.r_d1, reference.r_d2, reference.r_d3, reference.r_d4)
+    return reference.r, reference.r_d1, reference.r_d2, reference.r_d3, reference.r_d4
 
 
 def load_run(
@@ -262,7 +261,7 @@ def load_run(
             if isinstance(parsed, str):
                 _count(run, connection.topic, parsed)
                 continue
-            rows[connection.topic].append(parsed[1])
+            rows[connection.topic].append(parsed)
             stamps[connection.topic].append(stamp_ns)
             logs[connection.topic].append(log_ns)
         bar.close()
@@ -287,9 +286,8 @@ SIM_TIME_LIMIT_NS = 10**15
 
 def stamp_origin_ns(first_stamps_ns: Sequence[int]) -> int:
     """:attr:`RunData.stamp_origin_ns` for the first stamps of the run's topics [ns]."""
-    if not first_stamps_ns or min(first_stamps_ns) < SIM_TIME_LIMIT_NS:
-        return 0
-    return min(first_stamps_ns) // 1_000_000_000 * 1_000_000_000
+    first = min(first_stamps_ns, default=0)
+    return 0 if first < SIM_TIME_LIMIT_NS else first // 1_000_000_000 * 1_000_000_000
 
 
 def _count(run: RunData, topic: str, reason: str) -> None:

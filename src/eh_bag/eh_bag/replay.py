@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from eh_bag.align import align, command_ticks, control_period, latest_at, run_mode
+from eh_bag.align import align, command_ticks, control_period, latest_at, run_mode, stamp_origin
 from eh_bag.bagread import FloatArray, RunData, Series, load_run, progress_bar
 from eh_bag.metrics import tracking_metrics
 from eh_bag.storage import BagError
@@ -313,16 +313,13 @@ def replay(
     period = control_period(ticks)
     law = make_law(choice, period)
     u_replayed, stepped, held = recompute(run, law, progress)
-    result_mode = run_mode(run)
     result = ReplayResult(
         Path(bag),
-        result_mode,
+        run_mode(run),
         recorded,
         choice,
         # Times from the run's start, as the report's (0 in lockstep, the first command in real time).
-        compare(
-            ticks - (0.0 if result_mode == "lockstep" else ticks[0]), u_replayed, u_recorded, stepped, held
-        ),
+        compare(ticks - stamp_origin(run, ticks), u_replayed, u_recorded, stepped, held),
         u_replayed,
         u_recorded,
     )

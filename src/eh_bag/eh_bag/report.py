@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from eh_bag.align import CSV_COLUMNS, align, control_period, run_mode
+from eh_bag.align import CSV_COLUMNS, align, control_period, run_mode, stamp_origin
 from eh_bag.bagread import FloatArray, RunData, load_run
 from eh_bag.metrics import tracking_metrics
 from eh_msgs_py import diagnostics as diag
@@ -112,8 +112,8 @@ def time_origin(run: RunData, trace: dict[str, FloatArray]) -> float:
     """The stamp [s] the report's times count from: the trace's own (``t = stamp - origin``, see
     :func:`eh_bag.align.align`: 0 in lockstep, the first command's stamp in real time); without
     commands 0 in lockstep and the controller's first status stamp in real time."""
-    if trace["t"].size:
-        return float(trace["stamp"][0] - trace["t"][0])
+    if trace["stamp"].size:
+        return stamp_origin(run, trace["stamp"])
     statuses = run.controller_status()
     if run_mode(run) == "lockstep" or not statuses:
         return 0.0
