@@ -89,22 +89,11 @@ def test_realtime_controller_hears_a_best_effort_driver(
         recent = _statuses(status, time.monotonic() - 0.5)
         return bool(recent) and recent[-1].level == diag.OK
 
-    def drive(seconds: float, until: Any = None) -> list[float]:
-        sent: list[float] = []
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and not (until is not None and until()):
-            stamp = time.time_ns() * 1e-9
-            piston.publish(conv.piston_msg(conv.PistonSample(stamp, 0.0, 0.0)))
-            pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, 1.0e5)))
-            spool.publish(conv.spool_msg(conv.SpoolSample(stamp, 0.0, 0.0)))
-            sent.append(stamp)
-            time.sleep(0.005)
-        return sent
-
-    drive(60.0, tracking)
+    publishers = (piston, pressure, spool)
+    _drive(publishers, 60.0, 0.0, tracking)
     assert tracking(), [s.message for s in _statuses(status)[-5:]]
     start = time.monotonic()
-    sent = drive(1.5)
+    sent = _drive(publishers, 1.5, 0.0)
     assert tracking(), [s.message for s in _statuses(status)[-5:]]
     answered = {round(conv.stamp_to_seconds(m.header.stamp) * 1e6) for m in commands.since(start)}
     matched = answered & {round(s * 1e6) for s in sent}
@@ -119,6 +108,24 @@ def test_lockstep_controller_subscribes_reliable(
     for topic in (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL, topics.REFERENCE):
         policies = _reliability(ros_probe, topic.resolve(), "controller_node")
         assert policies == [ReliabilityPolicy.RELIABLE], (topic.name, policies)
+
+
+def _drive(
+    publishers: tuple[Any, Any, Any], seconds: float, position: float, until: Any = None
+) -> list[float]:
+    """A stand-in driver at about 200 Hz on (piston, pressure, spool) publishers, the piston at
+    ``position`` [m], for ``seconds`` or until ``until()``; the stamps sent [s] (system time)."""
+    piston, pressure, spool = publishers
+    sent: list[float] = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not (until is not None and until()):
+        stamp = time.time_ns() * 1e-9
+        piston.publish(conv.piston_msg(conv.PistonSample(stamp, position, 0.0)))
+        pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, 1.0e5)))
+        spool.publish(conv.spool_msg(conv.SpoolSample(stamp, 0.0, 0.0)))
+        sent.append(stamp)
+        time.sleep(0.005)
+    return sent
 
 
 def _start_recorder(group: ProcessGroup, tmp_path: Path, mode: str, bag: Path) -> Any:
@@ -144,15 +151,7 @@ def test_realtime_recorder_records_a_best_effort_driver(
     # A best-effort writer matches only a best-effort reader: matched means the recorder hears it.
     publishers = (piston, pressure, spool)
     assert wait_until(lambda: all(p.get_subscription_count() >= 1 for p in publishers), 30.0)
-    sent: list[float] = []
-    end = time.monotonic() + 1.5
-    while time.monotonic() < end:
-        stamp = time.time_ns() * 1e-9
-        piston.publish(conv.piston_msg(conv.PistonSample(stamp, 0.001, 0.0)))
-        pressure.publish(conv.load_pressure_msg(conv.PressureSample(stamp, 1.0e5)))
-        spool.publish(conv.spool_msg(conv.SpoolSample(stamp, 0.0, 0.0)))
-        sent.append(stamp)
-        time.sleep(0.005)
+    sent = _drive(publishers, 1.5, 0.001)
     time.sleep(0.3)  # the last samples reach the recorder before SIGINT
     assert recorder.stop() == 0, recorder.log_text()
 
