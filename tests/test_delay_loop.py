@@ -112,8 +112,9 @@ def test_realtime_bringup_picks_the_law_for_where_the_plant_is_unless_another_is
         values = build_params(RunOptions(**options), tmp_path, None)[controller]  # type: ignore[arg-type]
         return values["controller_kind"], values["controller_preset"]
 
-    # The simulator in the container's cycle: the lockstep law; the plant in another process: 'driver'.
-    assert preset(mode="realtime") == ("bcsm-hinf", "tuned")
+    # Real time: 'driver' wherever the plant is (in the container's cycle the command lands 0.2-0.3 ms
+    # into its period, where 'tuned' chatters); lockstep: the kind's default ('tuned').
+    assert preset(mode="realtime") == ("bcsm-hinf", "driver")
     assert preset(mode="realtime", layout="driver") == ("bcsm-hinf", "driver")
     assert preset(mode="realtime", layout="processes") == ("bcsm-hinf", "driver")
     assert preset(mode="realtime", simulator=False) == ("bcsm-hinf", "driver")
@@ -122,4 +123,4 @@ def test_realtime_bringup_picks_the_law_for_where_the_plant_is_unless_another_is
     assert preset(mode="realtime", layout="driver", controller="pid") == ("pid", "")
     assert preset(mode="realtime", controller="bcsm-hinf", preset="paper") == ("bcsm-hinf", "paper")
     assert preset(mode="realtime", layout="driver", preset="realtime") == ("bcsm-hinf", "realtime")
-    assert preset(mode="realtime", controller="bcsm-hinf") == ("bcsm-hinf", "tuned")
+    assert preset(mode="realtime", controller="bcsm-hinf") == ("bcsm-hinf", "driver")

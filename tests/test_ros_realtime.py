@@ -91,9 +91,7 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
     assert engaged.size > 1000
     assert np.mean(engaged <= 0) < 0.5, f"{np.mean(engaged <= 0):.1%} of the ticks on the safe command"
     log = "controller_node.log" if layout == "processes" else "container.log"
-    expected_law = f"law={controller or 'bcsm-hinf'}/" + (
-        "driver" if layout == "driver" else "tuned" if not controller else ""
-    )
+    expected_law = f"law={controller or 'bcsm-hinf'}/" + ("" if controller else "driver")
     assert expected_law in (tmp_path / log).read_text(encoding="utf-8")
     # The simulator counts, per period, how stale the command it applied was.
     plant = result.statuses[diag.PLANT_STATUS]

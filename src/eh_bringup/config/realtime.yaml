@@ -34,14 +34,19 @@
   ros__parameters:
     mode: realtime
     controller_kind: bcsm-hinf
-    # The container's cycle applies each command within the period it answers (lockstep's timing), so the
-    # lockstep law: bench.loop, 20 s x 2 rounds, RMS median 0.157 mm (tuned), 1.28 (realtime), 0.41 (driver).
-    # With the plant in another process eh-bringup and the launch file load config/driver.yaml over this.
-    controller_preset: tuned
+    # The law that tolerates where its command lands: in the container's cycle the command reaches the
+    # plant 0.2-0.3 ms into the period it answers (sub-step 3 of 10 in 91 % of the periods, measured), and
+    # 'tuned' chatters from 0.3 ms on (offline: command variation 11x at 3 sub-steps, 32x at 5), while
+    # 'driver' (designed for a full period) is the same from 0 to 10 sub-steps (0.055-0.061 mm RMS).
+    # docs/performance.md, "The composed law". With the plant in another process eh-bringup and the launch
+    # file load config/driver.yaml over this (the same law).
+    controller_preset: driver
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
     control_rate_hz: 1000.0          # [Hz]
     stale_timeout_s: 0.01            # [s] watchdog: 10 control periods (3-5 on a dedicated machine)
     stale_recheck: true              # confirm a sample turned stale at the next check (+<= 1 period)
+    own_stall_after_s: 0.002         # [s] the controller's own stalls beyond 2 periods do not age the sensors:
+                                     # a stall of the machine that froze it and the driver is no sensor fault
     reset_after_s: 0.2               # [s] longer faults reset the law; shorter ones resume with it held
     recovery_ticks: 20               # good ticks before re-engaging after a long fault
     align_reference: true            # evaluate the reference at the measurement's stamp (Taylor shift)

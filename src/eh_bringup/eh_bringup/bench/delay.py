@@ -22,6 +22,13 @@ measurement. The second table feeds the law a reference sampled a random
 0..``--reference-lag`` before the measurement, used as sampled or moved to
 the measurement's instant (:meth:`ReferenceSample.at`, the controller's
 ``align_reference``), with 0 and 1 period of command delay.
+
+Two more tables for the composed container's cycle (issue 12), where the simulator applies each
+command from the sub-step it was ready in: the command landing ``s`` of the plant's 10 sub-steps into
+the period it answers (the cycle measured sub-step 3 in 91 % of the periods, 4 in 8 %), and the whole
+loop stalled for N ms every 0.2-0.25 s (the command held, as when the machine stalls the process:
+``late_periods``), with the largest error at the stall's end and over the 0.2 s after it. Printed:
+RMS, max and the RMS command change per period (``du``), which shows the chatter.
 """
 
 from __future__ import annotations
@@ -125,6 +132,70 @@ def jitter_errors(
     return result
 
 
+def cycle_errors(preset: str, switch: int, stall_periods: int, duration_s: float) -> dict[str, float]:
+    """Offline loop of bcsm-hinf/``preset``, each command landing ``switch`` sub-steps into its period,
+    and, with ``stall_periods`` > 0, the loop stalled (no step, the command held) for that many periods
+    every 200-250 periods from 2 s on (seeded). Figures [m, -]: rms, max, du (RMS command change per
+    period), stall_end and after (largest error at the stalls' ends and within 0.2 s after them)."""
+    plant = SimulationPlant(SimulationConfig())
+    reference = make_reference(ReferenceConfig(), start_position=float(plant.state[0]))
+    law = make_controller("bcsm-hinf", preset)
+    periods = round(duration_s / CONTROL_PERIOD_S)
+    start = round(METRICS_START_S / CONTROL_PERIOD_S)
+    rng = np.random.default_rng(1)
+    stalls: list[int] = []
+    while stall_periods and (stalls[-1] if stalls else start) < periods - 400:
+        stalls.append((stalls[-1] if stalls else start) + int(rng.integers(200, 250)))
+    stalled = np.zeros(periods, dtype=bool)
+    for first in stalls:
+        stalled[first : first + stall_periods] = True
+    errors, commands = np.empty(periods), np.empty(periods)
+    u = 0.0
+    for k in range(periods):
+        t = k * CONTROL_PERIOD_S
+        x = plant.state
+        sample = reference.sample(t)
+        errors[k] = float(x[0]) - sample.r
+        new = u
+        if not stalled[k]:
+            out = law.step(Measurement(t, x[0], x[1], x[2], x[3]), sample)
+            new = out.u if out.ok else 0.0
+        plant.step_switching(u, new, switch)
+        commands[k] = u = new
+    tail = np.abs(errors[start:])
+    ends = [float(np.max(np.abs(errors[s : s + stall_periods + 1]))) for s in stalls] or [0.0]
+    after = [float(np.max(np.abs(errors[s : s + stall_periods + 200]))) for s in stalls] or [0.0]
+    return {
+        "rms": float(np.sqrt(np.mean(tail**2))),
+        "max": float(np.max(tail)),
+        "du": float(np.sqrt(np.mean(np.diff(commands[start:]) ** 2))),
+        "stall_end": max(ends),
+        "after": max(after),
+    }
+
+
+def print_cycle_tables(duration_s: float, presets: tuple[str, ...] = ("tuned", "driver", "realtime")) -> None:
+    """The two tables of the container's cycle (module docstring)."""
+    print(f"command landing s of 10 sub-steps into its period (bcsm-hinf, {duration_s:g} s, t >= 2 s)")
+    print(f"{'preset':10s} {'s':>3s} {'rms mm':>8s} {'max mm':>8s} {'du 1e-5':>8s}")
+    for preset in presets:
+        for switch in (0, 1, 2, 3, 4, 5, 10):
+            res = cycle_errors(preset, switch, 0, duration_s)
+            print(
+                f"{preset:10s} {switch:3d} {res['rms'] * 1e3:8.3f} {res['max'] * 1e3:8.3f} "
+                f"{res['du'] * 1e5:8.1f}"
+            )
+    print("loop stalled N ms every 0.2-0.25 s, the command held (command at sub-step 3)")
+    print(f"{'preset':10s} {'N ms':>5s} {'rms mm':>8s} {'max mm':>8s} {'end mm':>8s} {'after mm':>9s}")
+    for preset in presets[:2]:
+        for stall in (5, 10, 20, 30):
+            res = cycle_errors(preset, 3, stall, duration_s)
+            print(
+                f"{preset:10s} {stall:5d} {res['rms'] * 1e3:8.3f} {res['max'] * 1e3:8.3f} "
+                f"{res['stall_end'] * 1e3:8.3f} {res['after'] * 1e3:9.3f}"
+            )
+
+
 def main(argv: list[str] | None = None) -> None:
     """Print RMS and max error per controller and delay."""
     parser = argparse.ArgumentParser(prog="python -m eh_bringup.bench.delay", description=__doc__)
@@ -166,6 +237,7 @@ def main(argv: list[str] | None = None) -> None:
         for label, align in (("as sampled", False), ("aligned", True)):
             rms, peak = delayed_errors("bcsm-hinf", delay, args.duration, args.reference_lag, align)
             print(f"{label:12s} {delay * CONTROL_PERIOD_S * 1e3:8.0f} {rms * 1e3:8.3f} {peak * 1e3:8.3f}")
+    print_cycle_tables(args.duration)
 
 
 if __name__ == "__main__":
