@@ -16,6 +16,11 @@ from eh_bringup.bench.loop import Variant, parse_variant
         ("driver-tuned-ref100-hog", Variant("driver-tuned-ref100-hog", "driver", "tuned", True, 100.0)),
         ("default-nolat", Variant("default-nolat", "composed", None, False, None, hold_latency=False)),
         ("driver-nolat-hog", Variant("driver-nolat-hog", "driver", None, True, None, hold_latency=False)),
+        ("driver-nostall", Variant("driver-nostall", "driver", None, False, None, own_stalls=False)),
+        (
+            "default-tuned-nostall-nolat-hog",
+            Variant("default-tuned-nostall-nolat-hog", "composed", "tuned", True, None, False, False),
+        ),
     ],
 )
 def test_variant_names(name: str, expected: Variant) -> None:
@@ -23,7 +28,15 @@ def test_variant_names(name: str, expected: Variant) -> None:
 
 
 @pytest.mark.parametrize(
-    "name", ["composed", "default-ref100-tuned", "default-fast", "driver-hog-tuned", "default-hog-nolat"]
+    "name",
+    [
+        "composed",
+        "default-ref100-tuned",
+        "default-fast",
+        "driver-hog-tuned",
+        "default-hog-nolat",
+        "driver-nolat-nostall",
+    ],
 )
 def test_bad_variant_names_are_refused(name: str) -> None:
     with pytest.raises(ValueError, match="variant"):
@@ -36,3 +49,13 @@ def test_nolat_turns_the_cpu_latency_request_off_on_controller_and_simulator() -
     assert node_params(parse_variant("default")) == {}
     params = node_params(parse_variant("driver-nolat"))
     assert params == {"controller_node": {"cpu_latency_us": -1}, "plant_sim_node": {"cpu_latency_us": -1}}
+
+
+def test_nostall_sets_own_stall_after_s_0_on_the_controller() -> None:
+    from eh_bringup.bench.loop import node_params
+
+    assert node_params(parse_variant("driver-nostall")) == {"controller_node": {"own_stall_after_s": 0.0}}
+    assert node_params(parse_variant("driver-nostall-nolat"))["controller_node"] == {
+        "cpu_latency_us": -1,
+        "own_stall_after_s": 0.0,
+    }

@@ -163,3 +163,26 @@ def test_an_error_in_the_step_goes_to_the_safe_command(
     assert len(sent) == 1
     assert list(sent[0].effort) == [0.0]
     assert node._last_command.u == 0.0
+
+
+def test_own_stall_after_s_keeps_a_stall_of_the_controller_itself_from_ageing_the_samples(
+    node: Any, clock: FakeSteady, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    result = node.set_parameters([Parameter("own_stall_after_s", Parameter.Type.DOUBLE, 0.002)])
+    assert result[0].successful
+    t0 = clock.now
+    _feed(node, clock, t0)
+    node.control_step(t0 + 0.0005)
+    # The node itself held up for 29.5 ms: 27.5 ms of it not counted, the sample 2 ms old.
+    node.control_step(t0 + 0.030)
+    assert _counts(node, monkeypatch) == ("running", 0, 0, 0, 0)
+    assert _status(node, monkeypatch).number("own_stall_total_s") == pytest.approx(0.0275)
+    # Off (the node's default): the same stall is a stale sample.
+    result = node.set_parameters([Parameter("own_stall_after_s", Parameter.Type.DOUBLE, 0.0)])
+    assert result[0].successful
+    t1 = t0 + 0.031
+    _feed(node, clock, t1)
+    node.control_step(t1 + 0.0005)
+    node.control_step(t1 + 0.030)
+    assert _counts(node, monkeypatch)[3] == 1  # deferred by the recheck: stale
+    assert _status(node, monkeypatch).number("own_stall_total_s") == pytest.approx(0.0275)

@@ -406,7 +406,13 @@ def test_reconfigure_applies_from_the_next_tick_and_keeps_the_state() -> None:
 
 @pytest.mark.parametrize(
     "changes",
-    [{"stale_timeout_s": 0.0}, {"recovery_ticks": -1}, {"reset_after_s": -0.1}, {"recovery_ticks": 2.5}],
+    [
+        {"stale_timeout_s": 0.0},
+        {"recovery_ticks": -1},
+        {"reset_after_s": -0.1},
+        {"recovery_ticks": 2.5},
+        {"own_stall_after_s": -0.001},
+    ],
 )
 def test_an_invalid_config_is_refused_naming_the_field(changes: dict[str, object]) -> None:
     (name,) = changes
@@ -439,3 +445,74 @@ def test_a_late_reference_is_extrapolated_until_its_own_timeout_not_the_sensors(
     assert gone.action is Action.SAFE
     # The sensors keep their own, shorter timeout.
     assert wd.check(2.0, stamps(2.0, spool=2.0 - 0.02), NO_REJECTIONS).startswith("spool stale")
+
+
+# --- the controller's own stalls (own_stall_after_s) ------------------------------------------------
+
+OWN = 0.002
+
+
+def ticking(wd: Watchdog, t0: float, t1: float, sample: float, step: float = 0.001) -> list[Decision]:
+    """Ticks every ``step`` from ``t0`` to ``t1`` (inclusive) with every input last stamped ``sample``."""
+    decisions = []
+    for k in range(round((t1 - t0) / step) + 1):
+        decisions.append(tick(wd, t0 + k * step, stamps(sample))[1])
+    return decisions
+
+
+def test_a_stall_of_the_controller_itself_does_not_age_the_samples() -> None:
+    wd = running(t=1.0, own_stall_after_s=OWN)
+    ticking(wd, 1.001, 1.005, 1.005)  # ticks on time, the last sample at 1.005
+    # The controller is held up for 25 ms (no tick): 25 - 2 ms do not count, the age is 2 ms.
+    _, final = tick(wd, 1.030, stamps(1.005))
+    assert final.action is Action.COMMAND
+    assert counts(wd) == ("running", 0, 0, 0, 0)
+    assert wd.own_stall_total_s == pytest.approx(0.023)
+    # Without the rule the same tick is the fault.
+    off = running(t=1.0)
+    ticking(off, 1.001, 1.005, 1.005)
+    _, final = tick(off, 1.030, stamps(1.005))
+    assert final.action is Action.SAFE
+    assert off.faults_total == 1
+    assert off.own_stall_total_s == 0.0
+
+
+def test_sensors_silent_while_the_controller_ticks_on_time_are_stale_after_the_timeout() -> None:
+    wd = running(t=1.0, own_stall_after_s=OWN)
+    decisions = ticking(wd, 1.001, 1.020, 1.0)
+    actions = [d.action for d in decisions]
+    # Fresh for stale_timeout_s (10 ticks), then the fault exactly as without the rule.
+    assert actions[:10] == [Action.COMMAND] * 10
+    assert actions[10:] == [Action.SAFE] * 10
+    assert wd.faults_total == 1
+    assert wd.own_stall_total_s == 0.0
+
+
+def test_after_a_stall_the_samples_age_again_from_the_resumption() -> None:
+    wd = running(t=1.0, own_stall_after_s=OWN)
+    ticking(wd, 1.001, 1.004, 1.004)
+    tick(wd, 1.0505, stamps(1.004))  # a 46.5 ms stall: 44.5 ms not counted, the sample 2 ms old
+    # No new sample after the stall: stale once the ticks on time add 8 ms more (age t - 1.0485).
+    decisions = ticking(wd, 1.051, 1.060, 1.004)
+    actions = [d.action for d in decisions]
+    assert actions[:8] == [Action.COMMAND] * 8
+    assert actions[8:] == [Action.SAFE] * 2
+    assert wd.fault_since == pytest.approx(1.059)
+
+
+def test_a_sample_that_arrived_after_a_stall_gets_no_credit_for_it() -> None:
+    wd = running(t=1.0, own_stall_after_s=OWN)
+    tick(wd, 1.030)  # a stall from 1.0 to 1.03, then a sample stamped 1.03
+    ticking(wd, 1.031, 1.040, 1.030)  # 10 ms on time since that sample: still good
+    _, final = tick(wd, 1.041, stamps(1.030))
+    assert final.action is Action.SAFE  # 11 ms old: the earlier stall does not count for it
+    assert "stale: 11.0 ms" in final.reason
+
+
+def test_a_tick_late_by_less_than_the_allowance_counts_in_full() -> None:
+    wd = running(t=1.0, own_stall_after_s=OWN)
+    for t in (1.0019, 1.0038, 1.0057, 1.0076, 1.0095):  # every gap just within the allowance
+        tick(wd, t, stamps(1.0))
+    _, final = tick(wd, 1.0105, stamps(1.0))
+    assert final.action is Action.SAFE
+    assert wd.own_stall_total_s == 0.0

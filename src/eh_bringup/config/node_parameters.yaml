@@ -29,6 +29,7 @@ controller_node:
 - max_stamp_age_s
 - max_stamp_lead_s
 - mode
+- own_stall_after_s
 - poll_period_s
 - recovery_ticks
 - reference_timeout_s

@@ -319,6 +319,8 @@ class ControllerNode(LifecycleNode):
                 reset_after_s=float(p["reset_after_s"]),
                 # The recheck is for samples queued behind a held-up process; lockstep has no such wait.
                 stale_recheck=bool(p["stale_recheck"]) and self.mode == "realtime",
+                # Lockstep's samples are stamped in sim time, which stalls with the loop: nothing to discount.
+                own_stall_after_s=float(p["own_stall_after_s"]) if self.mode == "realtime" else 0.0,
                 reference_timeout_s=float(p["reference_timeout_s"]),
             )
         )
@@ -490,6 +492,16 @@ class ControllerNode(LifecycleNode):
                     "the tick after this process was held up are handled first"
                 ),
             ),
+            "own_stall_after_s": (
+                0.0,
+                descriptor(
+                    "realtime: a gap between this controller's own ticks longer than this [s] is not counted "
+                    "in the sensors' age (a machine stall that held up the controller and its sensors "
+                    "together is not a sensor fault); 0: off",
+                    low=0.0,
+                    high=1.0,
+                ),
+            ),
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
             "timing": (
                 "timer",
@@ -558,6 +570,11 @@ class ControllerNode(LifecycleNode):
                 recovery_ticks=int(changes.get("recovery_ticks", current.recovery_ticks)),
                 reset_after_s=float(changes.get("reset_after_s", current.reset_after_s)),
                 stale_recheck=recheck and self.mode == "realtime",
+                own_stall_after_s=(
+                    float(changes.get("own_stall_after_s", self.get_parameter("own_stall_after_s").value))
+                    if self.mode == "realtime"
+                    else 0.0
+                ),
                 reference_timeout_s=float(changes.get("reference_timeout_s", current.reference_timeout_s)),
             )
             stale = watchdog.stale_timeout_s
@@ -951,6 +968,7 @@ class ControllerNode(LifecycleNode):
                 {
                     diag.KEY_STALE_RECHECKS_TOTAL: watchdog.stale_rechecks,
                     diag.KEY_STALE_CLEARED_TOTAL: watchdog.stale_cleared,
+                    "own_stall_total_s": watchdog.own_stall_total_s,
                 }
                 if self.mode == "realtime"
                 else {}

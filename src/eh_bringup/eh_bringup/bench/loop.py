@@ -24,6 +24,10 @@ seconds per round, the rounds alternating the variants:
 - ``...-nolat``: without the CPU latency request of the preset
   (``cpu_latency_us: -1`` on controller and simulator: the idle CPUs halt,
   and a wake-up from a halted vCPU of this VM is late by up to a few ms);
+- ``...-nostall``: the controller's watchdog counting its own stalls in the
+  sensors' age (``own_stall_after_s: 0``, as before 2026-12-15 evening): a
+  machine stall that froze the controller and the driver together is then a
+  stale-sample fault;
 - ``...-hog``: the variant while the bench keeps one core busy (a CPU hog
   process it starts before and stops after the run).
 
@@ -81,12 +85,14 @@ class Variant:
     """``-ref<N>``: the reference topic published at N Hz (``reference_node.rate_hz``)."""
     hold_latency: bool = True
     """``-nolat``: no CPU latency request (``cpu_latency_us: -1``), the idle CPUs halt as the system says."""
+    own_stalls: bool = True
+    """``-nostall``: False, the watchdog counts the controller's own stalls (``own_stall_after_s: 0``)."""
 
 
 def parse_variant(name: str) -> Variant:
     """``default``, ``driver-hog``, ``default-tuned-hog``, ``default-ref100``, ``default-nolat``, ...;
     ValueError naming a bad one. After the layout: an optional preset, an optional ``ref<N>``, an
-    optional ``nolat``, an optional ``hog``."""
+    optional ``nostall``, an optional ``nolat``, an optional ``hog``."""
     parts = name.split("-")
     base, rest = parts[0], parts[1:]
     if base not in LAYOUT_OF:
@@ -95,15 +101,18 @@ def parse_variant(name: str) -> Variant:
     rest = rest[:-1] if hog else rest
     nolat = bool(rest) and rest[-1] == "nolat"
     rest = rest[:-1] if nolat else rest
+    nostall = bool(rest) and rest[-1] == "nostall"
+    rest = rest[:-1] if nostall else rest
     reference_hz = None
     if rest and re.fullmatch(r"ref[0-9]+", rest[-1]):
         reference_hz = float(rest.pop()[3:])
     preset = rest[0] if rest else None
     if len(rest) > 1 or (preset is not None and preset not in PRESETS):
         raise ValueError(
-            f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then 'ref<Hz>', 'nolat', 'hog'"
+            f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then 'ref<Hz>', 'nostall', "
+            "'nolat', 'hog'"
         )
-    return Variant(name, LAYOUT_OF[base], preset, hog, reference_hz, not nolat)
+    return Variant(name, LAYOUT_OF[base], preset, hog, reference_hz, not nolat, not nostall)
 
 
 def _hog() -> subprocess.Popen[bytes]:
@@ -139,6 +148,8 @@ def node_params(variant: Variant) -> dict[str, dict[str, Any]]:
     if not variant.hold_latency:
         for node in (CONTROLLER, SIMULATOR):
             params[node.name] = {"cpu_latency_us": -1}
+    if not variant.own_stalls:
+        params.setdefault(CONTROLLER.name, {})["own_stall_after_s"] = 0.0
     return params
 
 

@@ -24,6 +24,18 @@ States (:class:`State`) and what a tick does in each:
   the trips was stamped before the trip). That tick publishes nothing:
   the plant holds the last command for at most one more period. A second
   stale check in a row, or any other fault, is the fault.
+- own stalls (``own_stall_after_s`` > 0, real time): a sample's age does not
+  count the time by which a gap between two of the watchdog's own ticks
+  exceeded ``own_stall_after_s`` (a gap measured from the tick or the
+  sample arrival before it, whichever is later). When the machine stalls the controller's
+  process (seen on a VM: 10-90 ms with nothing else running), the driver
+  and its sensors are usually held up with it, and their samples are old
+  on resumption only because nobody ran; that is not a sensor fault, and
+  the safe command it used to bring cost more than the stall (a 20 ms gap:
+  7.3 against 2.8 mm, ``bench gaps``). Sensors that fall silent while the
+  controller ticks on time are stale after ``stale_timeout_s`` as before;
+  the safe command then comes at most the controller's own stall time
+  later, a time in which it could not have published one anyway.
 - ``fault``: the safe command while the data is bad. When it is good
   again: within ``reset_after_s`` of the fault's start (a scheduling
   glitch of a few periods) the law resumes at once with the integrators it
@@ -46,6 +58,7 @@ at run time (the node's parameter callback) without touching the state.
 from __future__ import annotations
 
 import enum
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -71,6 +84,13 @@ class WatchdogConfig:
     )
     stale_recheck: bool = spec(
         False, description="confirm a sample that just turned stale at the next check before the fault"
+    )
+    own_stall_after_s: float = spec(
+        0.0,
+        unit="s",
+        low=0.0,
+        description="a gap between the watchdog's own ticks longer than this is not counted in a sample's "
+        "age (a stall that held up the controller and its sensors together is not a sensor fault); 0: off",
     )
     reference_timeout_s: float = spec(
         0.05,
@@ -141,6 +161,9 @@ class Decision:
     note: str = ""
 
 
+_STALL_MARKS = 64
+"""Own stalls remembered for the sample ages (older samples are stale long since)."""
+
 # The decisions of the steady states, made once (the node asks at 1 kHz).
 _STEP = Decision(Action.STEP, data_good=True)
 _COMMAND = Decision(Action.COMMAND, data_good=True)
@@ -167,6 +190,10 @@ class Watchdog:
         self._safe_ticks = 0
         self._stale_rechecks = 0
         self._stale_cleared = 0
+        self._last_tick: float | None = None
+        self._own_stall_total = 0.0
+        self._stall_marks: deque[tuple[float, float]] = deque(maxlen=_STALL_MARKS)
+        """(tick time, own stall total before that tick's gap) of the recent ticks that ended a stall."""
 
     # --- configuration and state --------------------------------------------------------------
 
@@ -220,6 +247,11 @@ class Watchdog:
         return self._stale_rechecks
 
     @property
+    def own_stall_total_s(self) -> float:
+        """Time not counted in the samples' ages so far [s] (``own_stall_after_s``)."""
+        return self._own_stall_total
+
+    @property
     def stale_cleared(self) -> int:
         """Of those, the ones the next check found fresh again (no fault)."""
         return self._stale_cleared
@@ -240,7 +272,7 @@ class Watchdog:
         for name, stamp in stamps.items():
             if stamp is None:
                 return f"no {name} yet"
-            age = now - stamp
+            age = now - stamp - self._stalled_since(stamp)
             timeout = (
                 self._config.reference_timeout_s if name == "reference" else self._config.stale_timeout_s
             )
@@ -254,6 +286,7 @@ class Watchdog:
         ``STEP`` (good data; the node then calls :meth:`law_result`),
         ``SAFE`` (bad data, or recovering) or ``DEFER`` (a stale recheck).
         """
+        self._count_own_stall(now, stamps)
         fault = self.check(now, stamps, invalid)
         if self._defer_stale(fault):
             return _DEFER
@@ -272,6 +305,29 @@ class Watchdog:
             self._state, self._reason, self._good_streak = State.RUNNING, "", 0
             return _COMMAND
         return self._enter_fault(f"law fell back: {reason or 'non-finite command'}", now, stepped=True)
+
+    def _count_own_stall(self, now: float, stamps: Mapping[str, float | None]) -> None:
+        """Add the part of the gap since this process last did anything (its last tick, or the newest
+        sample it took in) beyond ``own_stall_after_s`` to the stall total."""
+        allowance = self._config.own_stall_after_s
+        last, self._last_tick = self._last_tick, now
+        if allowance <= 0.0 or last is None:
+            return
+        last = max([last, *(stamp for stamp in stamps.values() if stamp is not None and stamp <= now)])
+        if now - last <= allowance:
+            return
+        self._stall_marks.append((last, self._own_stall_total))
+        self._own_stall_total += now - last - allowance
+
+    def _stalled_since(self, stamp: float) -> float:
+        """Own stall time [s] in the gaps that began at or after ``stamp`` (0 when off)."""
+        stalled = 0.0
+        total = self._own_stall_total
+        for began, before in reversed(self._stall_marks):
+            if began < stamp:
+                break
+            stalled = total - before
+        return stalled
 
     def _defer_stale(self, fault: str) -> bool:
         """True when this check only found a sample turned stale and the next check confirms it first."""
