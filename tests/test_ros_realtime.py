@@ -15,6 +15,7 @@ controller are tests/test_ros_faults.py's.
 from __future__ import annotations
 
 import math
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -101,6 +102,15 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
     if layout == "driver":
         # A read-update-write driver applies no command in the period it was sent for.
         assert (delays[0] or 0.0) < 0.05 * sum(d or 0.0 for d in delays), delays
+    if layout == "composed":
+        # The cycle counts the sub-step each command started acting from (0..10 of the period).
+        found = re.search(
+            r"commands acting from sub-step \(of 10 per period\): (.*)", (tmp_path / log).read_text()
+        )
+        assert found, "no sub-step histogram in container.log"
+        landed = {int(k): int(v) for k, v in (item.split(": ") for item in found.group(1).split(", "))}
+        assert sum(landed.values()) > 2500, landed
+        assert all(0 <= k <= 10 for k in landed), landed
     metrics = log_metrics(result.controller_log, last.number("u_max") or math.inf)
     print(f"real-time tracking ({layout}): {metrics}, command delays 0/1/2/3+: {delays}")
     assert metrics["rms_error_m"] < bound

@@ -36,10 +36,11 @@
     controller_kind: bcsm-hinf
     # The law that tolerates where its command lands: in the container's cycle the command reaches the
     # plant 0.2-0.3 ms into the period it answers (sub-step 3 of 10 in 91 % of the periods, measured), and
-    # 'tuned' chatters from 0.3 ms on (offline: command variation 11x at 3 sub-steps, 32x at 5), while
-    # 'driver' (designed for a full period) is the same from 0 to 10 sub-steps (0.055-0.061 mm RMS).
-    # docs/performance.md, "The composed law". With the plant in another process eh-bringup and the launch
-    # file load config/driver.yaml over this (the same law).
+    # 'tuned' chatters from 0.3 ms on (offline, `python -m eh_bringup.bench delay`: command variation 12x at
+    # 3 sub-steps, and 2.1 mm max error with 5 ms stalls against 0.46 mm), while 'driver' (designed for a
+    # full period) is the same from 0 to 10 sub-steps (0.055-0.061 mm RMS). docs/performance.md, "The
+    # composed law". With the plant in another process eh-bringup and the launch file load
+    # config/driver.yaml over this (the same law).
     controller_preset: driver
     controller_overrides: ""         # YAML mapping of dotted paths, e.g. "{u_max: 0.008}"
     control_rate_hz: 1000.0          # [Hz]

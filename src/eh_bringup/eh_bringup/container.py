@@ -116,6 +116,9 @@ class CycleStats:
     bursts: list[tuple[int, int]] = field(default_factory=list)
     """(period index, periods missed) of the first late wake-ups, for the log."""
     worst_wake_late_s: float = 0.0
+    landed: dict[int, int] = field(default_factory=dict)
+    """Real time: periods per sub-step their command started acting at (0: from the boundary; the
+    number of sub-steps: not within its period)."""
     wall_s: float = 0.0
     """Steady time from the first period to the last [s] (the cycle's speed: periods x period / wall)."""
     error: BaseException | None = None
@@ -227,6 +230,10 @@ def run_cycle(
             # sub-step boundary after it was ready, as a rig would apply it.
             switch = -(-(time.monotonic_ns() - boundary) // substep_ns) if realtime else 0
             sim.cycle_write(u, switch)
+            if realtime and u is not None:
+                # A command ready after the period ended acts from the next one: counted as all sub-steps.
+                landed = min(switch, int(sim.substeps))
+                stats.landed[landed] = stats.landed.get(landed, 0) + 1
             stats.periods += 1
             stats.wall_s = time.monotonic() - begin
             if stats.periods % POLL_EVERY_PERIODS == 0:
@@ -390,6 +397,12 @@ def _spin(
         if stats.bursts:
             shown = ", ".join(f"{missed} at period {index}" for index, missed in stats.bursts)
             print(f"{PROG}: late wake-ups (periods missed): {shown}", file=sys.stderr)
+        if stats.landed:
+            shown = ", ".join(f"{step}: {count}" for step, count in sorted(stats.landed.items()))
+            print(
+                f"{PROG}: commands acting from sub-step (of {sim.substeps} per period): {shown}",
+                file=sys.stderr,
+            )
     return code
 
 
