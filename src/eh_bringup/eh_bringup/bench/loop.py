@@ -1,7 +1,7 @@
 """What a user gets from ``eh-bringup run``: tracking, faults and CPU per layout (printed only).
 
     python -m eh_bringup.bench.loop [--duration 60] [--rounds 3] [--variants default,default-hog,...]
-    python -m eh_bringup.bench.loop --lockstep [--duration 10]
+    python -m eh_bringup.bench.loop --lockstep-only
 
 Real time, side by side in one run, each variant for ``--duration`` wall
 seconds per round, the rounds alternating the variants:
@@ -40,7 +40,7 @@ that only sleeps to 10 ms boundaries, beside the stack; its worst wake-up and
 how many were later than 10 ms).
 Per variant: median and worst over the rounds.
 
-``--lockstep``: the lockstep loop's throughput, composed and separate
+``--lockstep`` (default; ``--no-lockstep`` skips it): the lockstep loop's throughput, composed and separate
 processes, the simulator's own count since its first step (steady state)
 and the run's wall time with start-up.
 
@@ -290,7 +290,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--variants", default=DEFAULT_VARIANTS, help=f"comma-separated (default {DEFAULT_VARIANTS})"
     )
-    parser.add_argument("--lockstep", action="store_true", help="also the lockstep throughput (10 s runs)")
+    parser.add_argument(
+        "--lockstep",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also the lockstep throughput (10 s runs; default on, so that `make bench` prints it)",
+    )
     parser.add_argument("--lockstep-only", action="store_true", help="only the lockstep throughput")
     args = parser.parse_args(argv)
     try:
