@@ -94,13 +94,18 @@ THREAD_PRIORITY = CYCLE_PRIORITY - HELPER_PRIORITY_BELOW
 """SCHED_FIFO priority of the container's other threads (DDS) in real time: above ordinary processes,
 below the cycle (eh_msgs_py.executors.fifo_priorities)."""
 SWITCH_INTERVAL_S = 5e-4
-POLL_EVERY_PERIODS = 4
-"""With the cycle, the executor is polled (``spin_once(0)``, one event) by the cycle thread every this
-many periods instead of spun by the main thread: a spinning EventsExecutor held the interpreter lock
-for over 1 ms at times (measured: 381-511 late periods in 9-11 s with the executor in the main thread,
-the cycle thread under SCHED_FIFO, where a bare SCHED_FIFO sleep loop had none)."""
 """Interpreter-lock switch interval in real time: a waking cycle thread waits at most this long for the
 lock (Python's default 5 ms would be five control periods)."""
+POLL_EVERY_PERIODS = 4
+"""With the cycle, the executor is polled (``spin_once(0)``, one event) by the cycle thread every this
+many periods in real time instead of spun by the main thread: a spinning EventsExecutor held the
+interpreter lock for over 1 ms at times (measured: 381-511 late periods in 9-11 s with the executor in
+the main thread, the cycle thread under SCHED_FIFO, where a bare SCHED_FIFO sleep loop had none)."""
+POLL_EVERY_PERIODS_LOCKSTEP = 16
+"""The same in lockstep, where the followers' /clock subscriptions give the executor work every period:
+polled every 4 periods the composed lockstep run spent about a fifth of its time there and ran 2.47-2.87x
+real time, every 16 periods 4.58-4.97x (three alternating 10 s runs each, 2026-12-15; every 64: the
+same as 16). The diagnostics timers (10 Hz of sim time) still fire every 100 periods."""
 
 
 @dataclass
@@ -185,14 +190,16 @@ def run_cycle(
     u_k from the sub-step it was ready in, the held command before it). In
     real time the thread first sleeps to t_k; periods it woke too late for
     are integrated with the held command (late, counted) before the sample
-    is taken at the newest boundary. Every :data:`POLL_EVERY_PERIODS` periods,
-    right after the write, ``poll`` does the executor's other work (timers,
-    services) on this same thread, in the slack before the next boundary.
+    is taken at the newest boundary. Every :data:`POLL_EVERY_PERIODS` periods
+    (lockstep: :data:`POLL_EVERY_PERIODS_LOCKSTEP`), right after the write,
+    ``poll`` does the executor's other work (timers, services) on this same
+    thread, in the slack before the next boundary.
     """
     stats = CycleStats()
     commands: list[Any] = []
     controller.command_sink = commands.append
     realtime = sim.mode == "realtime"
+    poll_every = POLL_EVERY_PERIODS if realtime else POLL_EVERY_PERIODS_LOCKSTEP
     period_ns = int(sim.period_ns)
     substep_ns = max(period_ns // int(sim.substeps), 1)
     try:
@@ -236,7 +243,7 @@ def run_cycle(
                 stats.landed[landed] = stats.landed.get(landed, 0) + 1
             stats.periods += 1
             stats.wall_s = time.monotonic() - begin
-            if stats.periods % POLL_EVERY_PERIODS == 0:
+            if stats.periods % poll_every == 0:
                 poll()
     except BaseException as err:
         stats.error = err
