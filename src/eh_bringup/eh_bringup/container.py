@@ -201,7 +201,8 @@ def run_cycle(
     realtime = sim.mode == "realtime"
     poll_every = POLL_EVERY_PERIODS if realtime else POLL_EVERY_PERIODS_LOCKSTEP
     period_ns = int(sim.period_ns)
-    substep_ns = max(period_ns // int(sim.substeps), 1)
+    substeps = int(sim.substeps)
+    substep_ns = max(period_ns // substeps, 1)
     try:
         while not (sim.started and reference.started):
             if stop.is_set() or sim.done:
@@ -239,7 +240,7 @@ def run_cycle(
             sim.cycle_write(u, switch)
             if realtime and u is not None:
                 # A command ready after the period ended acts from the next one: counted as all sub-steps.
-                landed = min(switch, int(sim.substeps))
+                landed = min(switch, substeps)
                 stats.landed[landed] = stats.landed.get(landed, 0) + 1
             stats.periods += 1
             stats.wall_s = time.monotonic() - begin

@@ -312,18 +312,7 @@ class ControllerNode(LifecycleNode):
         self._law, self._u_max = build_law(
             self._kind, self._preset, p["controller_overrides"], self.period, self._design_from
         )
-        self._watchdog = Watchdog(
-            WatchdogConfig(
-                stale_timeout_s=float(p["stale_timeout_s"]),
-                recovery_ticks=int(p["recovery_ticks"]),
-                reset_after_s=float(p["reset_after_s"]),
-                # The recheck is for samples queued behind a held-up process; lockstep has no such wait.
-                stale_recheck=bool(p["stale_recheck"]) and self.mode == "realtime",
-                # Lockstep's samples are stamped in sim time, which stalls with the loop: nothing to discount.
-                own_stall_after_s=float(p["own_stall_after_s"]) if self.mode == "realtime" else 0.0,
-                reference_timeout_s=float(p["reference_timeout_s"]),
-            )
-        )
+        self._watchdog = Watchdog(self._watchdog_config(p.__getitem__))
         self._max_lead: float = p["max_stamp_lead_s"]
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
@@ -558,25 +547,26 @@ class ControllerNode(LifecycleNode):
         if values["stale_timeout_s"] >= values["max_stamp_age_s"]:
             raise ParameterError("stale_timeout_s: must be below max_stamp_age_s")
 
+    def _watchdog_config(self, value: Callable[[str], Any]) -> WatchdogConfig:
+        """The watchdog's settings from the parameters as ``value(name)`` gives them."""
+        realtime = self.mode == "realtime"
+        return WatchdogConfig(
+            stale_timeout_s=float(value("stale_timeout_s")),
+            recovery_ticks=int(value("recovery_ticks")),
+            reset_after_s=float(value("reset_after_s")),
+            # The recheck is for samples queued behind a held-up process; lockstep has no such wait.
+            stale_recheck=bool(value("stale_recheck")) and realtime,
+            # Lockstep's samples are stamped in sim time, which stalls with the loop: nothing to discount.
+            own_stall_after_s=float(value("own_stall_after_s")) if realtime else 0.0,
+            reference_timeout_s=float(value("reference_timeout_s")),
+        )
+
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate a run-time change as a whole; apply it only if every part is accepted."""
         changes = {param.name: param.value for param in params}
         try:
             limits = dataclass_from_parameters(conv.SensorLimits, "limits.", self._limits, changes)
-            current = self._watchdog.config
-            recheck = bool(changes.get("stale_recheck", self.get_parameter("stale_recheck").value))
-            watchdog = WatchdogConfig(
-                stale_timeout_s=float(changes.get("stale_timeout_s", current.stale_timeout_s)),
-                recovery_ticks=int(changes.get("recovery_ticks", current.recovery_ticks)),
-                reset_after_s=float(changes.get("reset_after_s", current.reset_after_s)),
-                stale_recheck=recheck and self.mode == "realtime",
-                own_stall_after_s=(
-                    float(changes.get("own_stall_after_s", self.get_parameter("own_stall_after_s").value))
-                    if self.mode == "realtime"
-                    else 0.0
-                ),
-                reference_timeout_s=float(changes.get("reference_timeout_s", current.reference_timeout_s)),
-            )
+            watchdog = self._watchdog_config(lambda name: changes.get(name, self.get_parameter(name).value))
             stale = watchdog.stale_timeout_s
             age = float(changes.get("max_stamp_age_s", self._max_age))
             if stale >= age:

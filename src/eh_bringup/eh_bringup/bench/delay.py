@@ -144,8 +144,10 @@ def cycle_errors(preset: str, switch: int, stall_periods: int, duration_s: float
     start = round(METRICS_START_S / CONTROL_PERIOD_S)
     rng = np.random.default_rng(1)
     stalls: list[int] = []
-    while stall_periods and (stalls[-1] if stalls else start) < periods - 400:
-        stalls.append((stalls[-1] if stalls else start) + int(rng.integers(200, 250)))
+    first = start
+    while stall_periods and first < periods - 400:
+        first += int(rng.integers(200, 250))
+        stalls.append(first)
     stalled = np.zeros(periods, dtype=bool)
     for first in stalls:
         stalled[first : first + stall_periods] = True

@@ -97,12 +97,10 @@ def parse_variant(name: str) -> Variant:
     base, rest = parts[0], parts[1:]
     if base not in LAYOUT_OF:
         raise ValueError(f"variant {name!r}: starts with one of {', '.join(LAYOUT_OF)}")
-    hog = bool(rest) and rest[-1] == "hog"
-    rest = rest[:-1] if hog else rest
-    nolat = bool(rest) and rest[-1] == "nolat"
-    rest = rest[:-1] if nolat else rest
-    nostall = bool(rest) and rest[-1] == "nostall"
-    rest = rest[:-1] if nostall else rest
+    flags: dict[str, bool] = {}
+    for suffix in ("hog", "nolat", "nostall"):  # from the end of the name
+        flags[suffix] = bool(rest) and rest[-1] == suffix
+        rest = rest[:-1] if flags[suffix] else rest
     reference_hz = None
     if rest and re.fullmatch(r"ref[0-9]+", rest[-1]):
         reference_hz = float(rest.pop()[3:])
@@ -112,7 +110,9 @@ def parse_variant(name: str) -> Variant:
             f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then 'ref<Hz>', 'nostall', "
             "'nolat', 'hog'"
         )
-    return Variant(name, LAYOUT_OF[base], preset, hog, reference_hz, not nolat, not nostall)
+    return Variant(
+        name, LAYOUT_OF[base], preset, flags["hog"], reference_hz, not flags["nolat"], not flags["nostall"]
+    )
 
 
 def _hog() -> subprocess.Popen[bytes]:
@@ -141,13 +141,14 @@ def _observed(observer: subprocess.Popen[str]) -> dict[str, float]:
 
 
 def node_params(variant: Variant) -> dict[str, dict[str, Any]]:
-    """The run's parameters beyond the preset: the reference rate, the CPU latency request."""
+    """The run's parameters beyond the preset: the reference rate, the CPU latency request, the
+    watchdog's own-stall rule."""
     params: dict[str, dict[str, Any]] = {}
     if variant.reference_hz:
         params[REFERENCE.name] = {"rate_hz": variant.reference_hz}
     if not variant.hold_latency:
         for node in (CONTROLLER, SIMULATOR):
-            params[node.name] = {"cpu_latency_us": -1}
+            params.setdefault(node.name, {})["cpu_latency_us"] = -1
     if not variant.own_stalls:
         params.setdefault(CONTROLLER.name, {})["own_stall_after_s"] = 0.0
     return params

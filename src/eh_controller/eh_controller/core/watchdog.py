@@ -27,8 +27,8 @@ States (:class:`State`) and what a tick does in each:
 - own stalls (``own_stall_after_s`` > 0, real time): a sample's age does not
   count the time by which a gap between two of the watchdog's own ticks
   exceeded ``own_stall_after_s`` (a gap measured from the tick or the
-  sample arrival before it, whichever is later). When the machine stalls the controller's
-  process (seen on a VM: 10-90 ms with nothing else running), the driver
+  sample arrival before it, whichever is later). When the machine stalls
+  the controller's process (seen on a VM: 10-90 ms with nothing else running), the driver
   and its sensors are usually held up with it, and their samples are old
   on resumption only because nobody ran; that is not a sensor fault, and
   the safe command it used to bring cost more than the stall (a 20 ms gap:
@@ -311,7 +311,8 @@ class Watchdog:
         sample it took in) beyond ``own_stall_after_s`` to the stall total."""
         allowance = self._config.own_stall_after_s
         last, self._last_tick = self._last_tick, now
-        if allowance <= 0.0 or last is None:
+        # A sample taken in since the last tick only shortens the gap: look at them for a long one only.
+        if allowance <= 0.0 or last is None or now - last <= allowance:
             return
         last = max([last, *(stamp for stamp in stamps.values() if stamp is not None and stamp <= now)])
         if now - last <= allowance:
