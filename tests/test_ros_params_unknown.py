@@ -124,6 +124,54 @@ def test_eh_bringup_refuses_unknown_parameters_before_starting_anything(
     assert not bag.exists()
 
 
+@pytest.mark.parametrize(
+    ("known", "given", "expected"),
+    [
+        ("", 0, "0"),  # cpus=0: the CPU list "0", not the integer
+        (0.01, 1, 1.0),  # stale_timeout_s=1: one second
+        (0.01, 0.5, 0.5),
+        (50, 45, 45),
+        ("events", "single", "single"),
+        (True, False, False),
+        ("", True, True),  # a bool stays a bool (rclpy then names the type error)
+        (None, 3, 3),  # a parameter no preset lists: as given
+    ],
+)
+def test_param_values_take_the_presets_type(known: Any, given: Any, expected: Any) -> None:
+    value = bringup._like(known, given)
+    assert value == expected
+    assert type(value) is type(expected)
+
+
+def test_param_values_in_the_other_modes_type_reach_the_node(tmp_path: Path) -> None:
+    """``cpus`` is only in realtime.yaml and ``stale_timeout_s`` is a float: a lockstep run with
+    ``--param controller_node.cpus=0 --param controller_node.stale_timeout_s=1`` starts, and the
+    controller has both (without the conversion rclpy refused the int and the container exited)."""
+    run_dir, bag = tmp_path / "run", tmp_path / "bag"
+    args = ["run", "--mode", "lockstep", "--duration", "1", "--run-dir", str(run_dir), "--bag", str(bag)]
+    args += ["--quiet", "--param", "controller_node.cpus=0", "--param", "controller_node.stale_timeout_s=1"]
+    proc = _eh_bringup(args, tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    log = (run_dir / "container.log").read_text(encoding="utf-8")
+    assert "stale_timeout=1 s" in log
+    assert "all threads on CPU 0" in log
+    assert "stale_timeout_s: 1.0" in (run_dir / "params.yaml").read_text(encoding="utf-8")
+
+
+def test_a_node_that_fails_at_start_is_named_with_its_error(tmp_path: Path) -> None:
+    """A value rclpy refuses (out of the declared range) ends the container at start: eh-bringup fails,
+    names it and shows its error, and does not report the lockstep run as completed."""
+    run_dir, bag = tmp_path / "run", tmp_path / "bag"
+    args = ["run", "--mode", "lockstep", "--duration", "1", "--run-dir", str(run_dir), "--bag", str(bag)]
+    args += ["--quiet", "--param", "controller_node.fifo_priority=150"]
+    proc = _eh_bringup(args, tmp_path)
+    assert proc.returncode == 1, proc.stderr
+    assert f"container exited early; see {run_dir}" in proc.stderr
+    assert "container: container: " in proc.stderr
+    assert "fifo_priority out of range" in proc.stderr
+    assert "exit codes: container=2" in proc.stdout + proc.stderr
+
+
 # --- the nodes, started as `ros2 run PKG EXE --ros-args --params-file F` -------------------------------
 
 

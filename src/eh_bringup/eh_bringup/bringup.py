@@ -296,9 +296,38 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
         reference["min_subscribers"] = (
             int(reference.get("min_subscribers", 0)) + own.get("reference", 0) + recorder
         )
+    # What the presets of both modes give each parameter: the type a --param value is meant in.
+    presets = [params, *(load_params_file(preset_file(m)) for m in MODES)] if options.node_params else []
     for name, extra in options.node_params.items():
-        params.setdefault(name, {}).update(extra)
+        section = params.setdefault(name, {})
+        for key, value in extra.items():
+            known = next((p[name][key] for p in presets if key in p.get(name, {})), None)
+            section[key] = _like(known, value)
     return params
+
+
+def _like(current: Any, value: Any) -> Any:
+    """``value`` (a ``--param`` value, parsed as YAML) in the type of the parameter's ``current`` value
+    in the params file or the other mode's preset, where the YAML reading differs only in form:
+    ``cpus=0`` is the string "0", ``stale_timeout_s=1`` the float 1.0 (rclpy refuses a value of
+    another type than the declared one, and the node would exit at start). Anything else is passed
+    as given."""
+    if isinstance(value, bool) or value is None:
+        return value
+    if isinstance(current, str) and isinstance(value, (int, float)):
+        return str(value)
+    if isinstance(current, float) and isinstance(value, int):
+        return float(value)
+    return value
+
+
+LOG_TAIL_LINES = 3
+"""How many of its last log lines eh-bringup shows for a node that exited early."""
+
+
+def _log_tail(text: str, lines: int = LOG_TAIL_LINES) -> list[str]:
+    """The last ``lines`` non-empty lines of a node's log (its error, when it failed at start)."""
+    return [line.rstrip() for line in text.splitlines() if line.strip()][-lines:]
 
 
 class _Monitor:
@@ -421,9 +450,14 @@ def run_stack(options: RunOptions) -> RunResult:
             monitor.spin_for(0.1)
             exited = [name for name in watched if not group[name].running()]
             if exited:
-                completed = options.mode == "lockstep" and exited == [timekeeper]
+                # A lockstep run ends with its timekeeper's clean exit; any other exit is a failure.
+                clean = group[exited[0]].popen.returncode == 0
+                completed = options.mode == "lockstep" and exited == [timekeeper] and clean
                 if not completed:
                     print(f"[{PROG}] {', '.join(exited)} exited early; see {run_dir}", file=sys.stderr)
+                    for name in exited:
+                        for line in _log_tail(group[name].log_text()):
+                            print(f"[{PROG}]   {name}: {line}", file=sys.stderr)
                 break
             if options.progress and elapsed - last_print >= 1.0:
                 last_print = elapsed
