@@ -186,3 +186,16 @@ def test_own_stall_after_s_keeps_a_stall_of_the_controller_itself_from_ageing_th
     node.control_step(t1 + 0.030)
     assert _counts(node, monkeypatch)[3] == 1  # deferred by the recheck: stale
     assert _status(node, monkeypatch).number("own_stall_total_s") == pytest.approx(0.0275)
+
+
+def test_a_diagnostics_event_after_shutdown_does_nothing(node: Any, clock: FakeSteady) -> None:
+    """A /diagnostics timer event queued before the shutdown transition destroyed the timer still runs:
+    it must publish nothing and raise nothing (it raised InvalidHandle and ended the process)."""
+    _feed(node, clock, clock.now)
+    node.publish_diagnostics()  # configured and active: a report goes out
+    publisher = node._pub_diag
+    assert node.trigger_shutdown() is not None
+    assert node._configured is False
+    node.publish_diagnostics()  # the late timer event
+    with pytest.raises(Exception, match="destruction was requested"):
+        publisher.publish(diag.make_array(0.0, []))  # the publisher it would have used is gone

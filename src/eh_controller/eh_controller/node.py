@@ -936,7 +936,15 @@ class ControllerNode(LifecycleNode):
             self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
-        """One /diagnostics report: watchdog state and the loop statistics of the window."""
+        """One /diagnostics report: watchdog state and the loop statistics of the window.
+
+        Nothing once the node is unconfigured or finalized: a timer event already queued when
+        ``_close`` destroyed the timer and the publisher still comes (the EventsExecutor runs it),
+        and publishing on the destroyed publisher raised ``InvalidHandle`` and ended the process
+        right after a shutdown transition (seen once in CI: the next GetState call went unanswered).
+        """
+        if not self._configured:
+            return
         recent, rejected = self._rejections.window()
         watchdog = self._watchdog
         if watchdog.state is State.FAULT:
