@@ -19,6 +19,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
+from rclpy.exceptions import InvalidHandle
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 
@@ -197,5 +198,5 @@ def test_a_diagnostics_event_after_shutdown_does_nothing(node: Any, clock: FakeS
     assert node.trigger_shutdown() is not None
     assert node._configured is False
     node.publish_diagnostics()  # the late timer event
-    with pytest.raises(Exception, match="destruction was requested"):
+    with pytest.raises(InvalidHandle, match="destruction was requested"):
         publisher.publish(diag.make_array(0.0, []))  # the publisher it would have used is gone
