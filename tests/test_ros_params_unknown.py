@@ -170,6 +170,51 @@ def test_a_node_that_fails_at_start_is_named_with_its_error(tmp_path: Path) -> N
     assert "container: container: " in proc.stderr
     assert "fifo_priority out of range" in proc.stderr
     assert "exit codes: container=2" in proc.stdout + proc.stderr
+    # The recorder, built before the controller refused, closed its bag (a footer, nothing to
+    # recover); it holds no messages, and eh-bag says so.
+    assert "recover" not in proc.stdout + proc.stderr
+    assert f"{bag}: holds no messages" in proc.stderr
+    info = subprocess.run(
+        [executable("eh-bag"), "info", str(bag)], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert info.returncode == 2, info.stderr
+    assert (
+        info.stderr.strip()
+        == f"eh-bag: error: {bag}: holds no messages (its recorder stopped before any arrived)"
+    )
+
+
+def test_an_existing_bag_folder_is_refused_before_starting_anything(tmp_path: Path) -> None:
+    run_dir, bag = tmp_path / "run", tmp_path / "bag"
+    bag.mkdir()
+    args = ["run", "--mode", "lockstep", "--duration", "1", "--run-dir", str(run_dir), "--bag", str(bag)]
+    proc = _eh_bringup(args, tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        f"eh-bringup: error: --bag {bag}: exists (a bag is never overwritten); choose a new folder"
+    ]
+    assert not run_dir.exists()
+    assert not any(bag.iterdir())
+
+
+def test_a_reused_run_folder_is_never_reported_from_the_earlier_run(tmp_path: Path) -> None:
+    """A second run into the same --run-dir whose controller never starts fails without metrics: the
+    first run's controller.csv, metrics.json and report are gone, not shown as this run's result."""
+    run_dir = tmp_path / "run"
+    first = ["run", "--mode", "lockstep", "--duration", "3", "--quiet", "--run-dir", str(run_dir)]
+    proc = _eh_bringup([*first, "--no-record"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (run_dir / "controller.csv").exists()
+    assert (run_dir / "metrics.json").exists()
+    proc = _eh_bringup([*first, "--no-record", "--param", "controller_node.fifo_priority=150"], tmp_path)
+    assert proc.returncode == 1, proc.stderr
+    assert (
+        f"run folder {run_dir} reused: the earlier run's controller.csv, metrics.json removed" in proc.stdout
+    )
+    assert "no metrics" in proc.stderr
+    assert "tracking (controller log" not in proc.stdout
+    assert not (run_dir / "controller.csv").exists()
+    assert not (run_dir / "metrics.json").exists()
 
 
 # --- the nodes, started as `ros2 run PKG EXE --ros-args --params-file F` -------------------------------

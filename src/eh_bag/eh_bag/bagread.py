@@ -76,6 +76,9 @@ def open_bag(path: Path | str) -> Iterator[AnyReader]:
     folder = Path(path)
     info = read_metadata(folder)
     check_parts(folder, info)
+    if info.get("message_count") == 0:
+        # rosbags refuses a bag without connections ("no type definitions"); say what it is.
+        raise BagError(f"{folder}: holds no messages (its recorder stopped before any arrived)")
     reader = AnyReader([folder])
     try:
         reader.open()

@@ -34,6 +34,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -242,6 +243,12 @@ def check_params(options: RunOptions) -> None:
     except ParameterError as err:
         raise ParameterError(f"{source}: {err}") from None
     check_run_parameters(options.node_params, nodes, known)
+    if options.record and options.bag_dir is not None and options.bag_dir.exists():
+        # The recorder never overwrites a bag: it would refuse at start, and the report would be the
+        # old bag's.
+        raise ParameterError(
+            f"--bag {options.bag_dir}: exists (a bag is never overwritten); choose a new folder"
+        )
 
 
 def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> dict[str, dict[str, Any]]:
@@ -405,6 +412,7 @@ def run_stack(options: RunOptions) -> RunResult:
     stamp = _timestamp()
     run_dir = options.run_dir or Path("out") / "runs" / stamp
     run_dir.mkdir(parents=True, exist_ok=True)
+    _clear_outputs(run_dir)
     bag_dir = (options.bag_dir or Path("bags") / stamp) if options.record else None
     params_path = write_params_file(run_dir / "params.yaml", build_params(options, run_dir, bag_dir))
     lease: DomainLease | None = None
@@ -501,6 +509,24 @@ def run_stack(options: RunOptions) -> RunResult:
     return RunResult(
         run_dir, bag_dir, run_dir / "controller.csv", codes, wall, statuses, completed, domain, history, cpu
     )
+
+
+RUN_OUTPUTS = ("controller.csv", "metrics.json", "report")
+"""What a run writes into its run folder besides the node logs and params.yaml (which it rewrites)."""
+
+
+def _clear_outputs(run_dir: Path) -> None:
+    """Remove an earlier run's outputs from a reused run folder: a run whose controller never started
+    must not be reported from the previous run's controller.csv."""
+    stale = [run_dir / name for name in RUN_OUTPUTS if (run_dir / name).exists()]
+    for path in stale:
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
+    if stale:
+        names = ", ".join(path.name for path in stale)
+        print(f"[{PROG}] run folder {run_dir} reused: the earlier run's {names} removed")
 
 
 def _tracking(statuses: dict[str, diag.StatusReport]) -> bool:

@@ -309,20 +309,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
     except (ParameterError, ParameterException, BagError, ValueError) as err:
         print(f"{PROG}: {err}", file=sys.stderr)
-        for node in nodes.values():
-            node.destroy_node()
-        rclpy.utilities.try_shutdown()
+        _abandon(nodes)
         return 2
     # Lifecycle nodes (the controller) are brought to active before the cycle starts.
     for kind, node in nodes.items():
         if hasattr(node, "trigger_configure") and not bring_up(node):
             print(f"{PROG}: {kind}: configure/activate failed", file=sys.stderr)
-            for started in nodes.values():
-                started.destroy_node()
-            rclpy.utilities.try_shutdown()
+            _abandon(nodes)
             return 1
     freeze_heap()
     return _spin(nodes, cycle, args.executor, args.cycle_priority, args.thread_priority)
+
+
+def _abandon(nodes: dict[str, Node]) -> None:
+    """A start that failed: close a recorder's bag (readable, with what it got: nothing to recover),
+    destroy the nodes built so far, shut rclpy down."""
+    recorder: Any = nodes.get("recorder")
+    if recorder is not None:
+        recorder.finish()
+        print(f"{PROG}: bag {recorder.writer.folder} closed (the start failed)", file=sys.stderr)
+    for node in nodes.values():
+        node.destroy_node()
+    rclpy.utilities.try_shutdown()
 
 
 def _spin(
