@@ -7,7 +7,7 @@
 
 For each role (simulator, controller, reference, recorder) the loop runs as
 separate processes (recorder, controller, reference, simulator, as
-``eh-bringup run`` starts them, real-time preset, no SCHED_FIFO); the role's
+``eh-bringup run --layout processes`` starts them, real-time preset); the role's
 process is SIGKILLed under the running loop, then restarted and the loop
 waited for to track again, N times. Each configuration (``profile``: the
 project's Fast DDS profile, user data over UDP; ``no-profile``: rmw's
@@ -287,9 +287,9 @@ def run_worker(
             for name in DDS_PROFILE_VARIABLES:
                 env.pop(name, None)
         bag_dir = run_dir / "bag"
-        # processes: as before the composition work, no SCHED_FIFO; driver: what eh-bringup starts.
-        tuning = {CONTROLLER.name: {"fifo_priority": 0}} if layout == "processes" else {}
-        options = RunOptions(mode="realtime", record=True, layout=layout, node_params=tuning)
+        # Either layout as `eh-bringup run --mode realtime --layout LAYOUT` starts it (the preset's
+        # SCHED_FIFO where permitted).
+        options = RunOptions(mode="realtime", record=True, layout=layout)
         params = build_params(options, run_dir, bag_dir)
         launches = process_set(record=True, layout=layout, mode="realtime")
         process_of = {node.name: launch for launch in launches for node in launch.nodes}
