@@ -129,9 +129,18 @@ def node_set(*, simulator: bool = True, record: bool = True) -> tuple[NodeLaunch
 
 
 def process_set(
-    *, simulator: bool = True, record: bool = True, layout: str = "composed", mode: str = "lockstep"
+    *,
+    simulator: bool = True,
+    record: bool = True,
+    layout: str = "composed",
+    mode: str = "lockstep",
+    recorder_process: bool = False,
 ) -> tuple[ProcessLaunch, ...]:
-    """The processes a run starts, in start order, and the nodes each hosts."""
+    """The processes a run starts, in start order, and the nodes each hosts.
+
+    ``recorder_process``: the recorder in a process of its own also where the container hosts it by
+    default (the composed simulation; the bench's comparison).
+    """
     if layout not in LAYOUTS:
         raise ParameterError(f"layout: {layout!r} is not one of {', '.join(LAYOUTS)}")
     nodes = node_set(simulator=simulator, record=record)
@@ -139,10 +148,17 @@ def process_set(
         raise ParameterError("layout driver: the simulator as a hardware driver runs in real time only")
     if layout == "processes":
         return tuple(ProcessLaunch(n.name, n.package, n.executable, (n,)) for n in nodes)
-    # Real time: the recorder beside the container (in it, it would hold the interpreter lock the cycle
-    # needs on time); lockstep: in it (it then receives inside the participant and misses no step).
+    # The recorder in the container whenever that hosts the simulator: it then receives inside the
+    # participant (lockstep: no step missed at several times real time; real time: the container's five
+    # publications per period go to no other process, 0.59-0.69 of a core for the run against 0.81-0.82
+    # with the recorder beside, docs/performance.md). Beside it when the plant is another process (a
+    # hardware driver): the recorder then does not share the controller's interpreter lock.
+    plant_elsewhere = layout == "driver" or not simulator
     beside = tuple(
-        n for n in nodes if (n is RECORDER and mode == "realtime") or (n is SIMULATOR and layout == "driver")
+        n
+        for n in nodes
+        if (n is RECORDER and (recorder_process or plant_elsewhere))
+        or (n is SIMULATOR and layout == "driver")
     )
     hosted = tuple(n for n in nodes if n not in beside)
     kinds = ",".join(CONTAINER_KINDS[n.name] for n in hosted)
@@ -183,6 +199,8 @@ class RunOptions:
     """ROS domain of the run (None: ``ROS_DOMAIN_ID`` of the environment, else a leased one)."""
     layout: str = "composed"
     """One of LAYOUTS."""
+    recorder_process: bool = False
+    """The recorder in a process of its own where the container would host it (the bench's comparison)."""
     namespace: str = topics.DEFAULT_NAMESPACE
     """Namespace of the loop's topics, pushed on every process (``-r __ns:=``); several loops in one
     ROS domain run side by side in namespaces of their own (/clock and /diagnostics stay global)."""
@@ -434,7 +452,11 @@ def run_stack(options: RunOptions) -> RunResult:
     try:
         monitor = _Monitor(domain)
         processes = process_set(
-            simulator=options.simulator, record=options.record, layout=options.layout, mode=options.mode
+            simulator=options.simulator,
+            record=options.record,
+            layout=options.layout,
+            mode=options.mode,
+            recorder_process=options.recorder_process,
         )
         # The process that owns time: its exit ends a lockstep run.
         timekeeper = next((p.name for p in processes if SIMULATOR in p.nodes), None)

@@ -32,10 +32,11 @@
   <set_env name="FASTDDS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
 
   <arg name="layout" default="composed" description="composed: the loop's nodes in one container process (with the simulator, a fixed read-update-write order each period); processes: one process per node"/>
-  <!-- The container hosts the loop's nodes; the recorder too in lockstep (so it misses no step of a loop
-       faster than real time), beside it in real time (eh_bringup.container, eh-bringup: the same split). -->
+  <!-- The container hosts the loop's nodes; the recorder too when it hosts the simulator (lockstep: no
+       step missed at several times real time; real time: the container publishes to no other process),
+       beside it when the plant is a driver elsewhere (eh_bringup.bringup.process_set: the same split). -->
   <let name="composed" value="$(eval '\'$(var layout)\' == \'composed\'')"/>
-  <let name="recorder_inside" value="$(eval '$(var composed) and \'$(var mode)\' == \'lockstep\' and \'$(var record)\' == \'true\'')"/>
+  <let name="recorder_inside" value="$(eval '$(var composed) and \'$(var use_sim)\' == \'true\' and \'$(var record)\' == \'true\'')"/>
   <!-- Real time with the plant in another process (use_sim:=false: a hardware driver; or layout:=processes):
        config/driver.yaml over the preset (the delay-compensating law); else the preset once more. -->
   <let name="plant_elsewhere" value="$(eval '\'$(var mode)\' == \'realtime\' and (\'$(var use_sim)\' != \'true\' or not $(var composed))')"/>

@@ -8,7 +8,7 @@ seconds per round, the rounds alternating the variants:
 
 - ``default``: ``eh-bringup run --mode realtime`` exactly as a new user runs
   it (recorded; reference, controller and simulator composed in the
-  container's ordered cycle, the recorder beside it);
+  container's ordered cycle, the recorder in the container too);
 - ``processes``: the same with ``--layout processes`` (every node a process
   of its own, today's layout before the container; the plant elsewhere, so
   the ``driver`` law);
@@ -28,6 +28,9 @@ seconds per round, the rounds alternating the variants:
   sensors' age (``own_stall_after_s: 0``, as before 2026-12-15 evening): a
   machine stall that froze the controller and the driver together is then a
   stale-sample fault;
+- ``...-recproc``: the recorder in a process of its own beside the
+  container, as before 2026-12-18 (the default hosts it in the container
+  when that runs the simulator);
 - ``...-hog``: the variant while the bench keeps one core busy (a CPU hog
   process it starts before and stops after the run).
 
@@ -87,18 +90,21 @@ class Variant:
     """``-nolat``: no CPU latency request (``cpu_latency_us: -1``), the idle CPUs halt as the system says."""
     own_stalls: bool = True
     """``-nostall``: False, the watchdog counts the controller's own stalls (``own_stall_after_s: 0``)."""
+    recorder_process: bool = False
+    """``-recproc``: the recorder in a process of its own beside the container (the default before
+    2026-12-18) instead of in it."""
 
 
 def parse_variant(name: str) -> Variant:
     """``default``, ``driver-hog``, ``default-tuned-hog``, ``default-ref100``, ``default-nolat``, ...;
     ValueError naming a bad one. After the layout: an optional preset, an optional ``ref<N>``, an
-    optional ``nostall``, an optional ``nolat``, an optional ``hog``."""
+    optional ``nostall``, an optional ``nolat``, an optional ``recproc``, an optional ``hog``."""
     parts = name.split("-")
     base, rest = parts[0], parts[1:]
     if base not in LAYOUT_OF:
         raise ValueError(f"variant {name!r}: starts with one of {', '.join(LAYOUT_OF)}")
     flags: dict[str, bool] = {}
-    for suffix in ("hog", "nolat", "nostall"):  # from the end of the name
+    for suffix in ("hog", "recproc", "nolat", "nostall"):  # from the end of the name
         flags[suffix] = bool(rest) and rest[-1] == suffix
         rest = rest[:-1] if flags[suffix] else rest
     reference_hz = None
@@ -108,10 +114,17 @@ def parse_variant(name: str) -> Variant:
     if len(rest) > 1 or (preset is not None and preset not in PRESETS):
         raise ValueError(
             f"variant {name!r}: optional preset one of {', '.join(PRESETS)}, then 'ref<Hz>', 'nostall', "
-            "'nolat', 'hog'"
+            "'nolat', 'recproc', 'hog'"
         )
     return Variant(
-        name, LAYOUT_OF[base], preset, flags["hog"], reference_hz, not flags["nolat"], not flags["nostall"]
+        name,
+        LAYOUT_OF[base],
+        preset,
+        flags["hog"],
+        reference_hz,
+        not flags["nolat"],
+        not flags["nostall"],
+        flags["recproc"],
     )
 
 
@@ -174,6 +187,7 @@ def run_variant(variant: Variant, duration: float, domain: int) -> dict[str, flo
                     layout=variant.layout,
                     preset=variant.preset,
                     node_params=node_params(variant),
+                    recorder_process=variant.recorder_process,
                 )
             )
         finally:
