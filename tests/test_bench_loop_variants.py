@@ -17,6 +17,11 @@ from eh_bringup.bench.loop import Variant, parse_variant
         ("default-nolat", Variant("default-nolat", "composed", None, False, None, hold_latency=False)),
         ("driver-nolat-hog", Variant("driver-nolat-hog", "driver", None, True, None, hold_latency=False)),
         ("driver-nostall", Variant("driver-nostall", "driver", None, False, None, own_stalls=False)),
+        ("default-recproc", Variant("default-recproc", "composed", None, False, recorder_process=True)),
+        (
+            "default-recproc-hog",
+            Variant("default-recproc-hog", "composed", None, True, recorder_process=True),
+        ),
         (
             "default-tuned-nostall-nolat-hog",
             Variant("default-tuned-nostall-nolat-hog", "composed", "tuned", True, None, False, False),
@@ -36,6 +41,7 @@ def test_variant_names(name: str, expected: Variant) -> None:
         "driver-hog-tuned",
         "default-hog-nolat",
         "driver-nolat-nostall",
+        "default-hog-recproc",
     ],
 )
 def test_bad_variant_names_are_refused(name: str) -> None:

@@ -174,3 +174,24 @@ def test_setup_installs_launch_and_config() -> None:
     setup = (SRC / "eh_bringup" / "setup.py").read_text(encoding="utf-8")
     assert "launch/*.launch.*" in setup
     assert "config/*.yaml" in setup
+
+
+@pytest.mark.parametrize(
+    ("simulator", "layout", "recorder_process", "recorder_in_container"),
+    [
+        (True, "composed", False, True),  # the simulation: the container publishes to no other process
+        (True, "composed", True, False),  # the bench's comparison (-recproc)
+        (False, "composed", False, False),  # a hardware driver elsewhere: beside the container
+        (True, "driver", False, False),
+        (True, "processes", False, False),
+    ],
+)
+def test_where_the_recorder_runs_in_real_time(
+    simulator: bool, layout: str, recorder_process: bool, recorder_in_container: bool
+) -> None:
+    processes = process_set(
+        simulator=simulator, layout=layout, mode="realtime", recorder_process=recorder_process
+    )
+    hosts = {n.name: p.executable for p in processes for n in p.nodes}
+    assert (hosts["recorder_node"] == "container") is recorder_in_container
+    assert hosts["controller_node"] == ("controller_node" if layout == "processes" else "container")

@@ -90,7 +90,8 @@ reference and controller; the others: controller; /clock: reference) and of ``re
 
 LAYOUTS = ("composed", "driver", "processes")
 """composed (the default): the loop's nodes in one container process (with the simulator, in the
-ordered cycle); the recorder in it for lockstep, beside it in real time (see eh_bringup.container).
+ordered cycle); the recorder in it too when it hosts the simulator, beside it when the plant is a
+driver elsewhere (see process_set).
 driver (real time): reference and controller in the container, the simulator in a process of its own
 as the stand-in for a hardware driver (read-update-write: each command acts from the next period
 boundary). processes: every node a process of its own."""
@@ -150,7 +151,7 @@ def process_set(
         return tuple(ProcessLaunch(n.name, n.package, n.executable, (n,)) for n in nodes)
     # The recorder in the container whenever that hosts the simulator: it then receives inside the
     # participant (lockstep: no step missed at several times real time; real time: the container's five
-    # publications per period go to no other process, 0.59-0.69 of a core for the run against 0.81-0.82
+    # publications per period go to no other process: 0.69 against 0.96 of a core median over 4 rounds
     # with the recorder beside, docs/performance.md). Beside it when the plant is another process (a
     # hardware driver): the recorder then does not share the controller's interpreter lock.
     plant_elsewhere = layout == "driver" or not simulator

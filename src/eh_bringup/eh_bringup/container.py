@@ -42,8 +42,12 @@ last, after the loop's nodes flushed their last samples to it. Hosted here,
 it receives inside the participant, so a lockstep cycle running at several
 times real time loses nothing to a full transport queue (measured: 4513 and
 4977 of 5000 commands in two 5 s runs with the recorder in its own process on
-a loaded host, all 5000 in the container). In real time it competes with the
-cycle for the interpreter lock, so eh-bringup runs it beside the container.
+a loaded host, all 5000 in the container). In real time eh-bringup hosts it
+here too when the container runs the simulator: the cycle's five publications
+per period then go to no other process (a quarter less CPU for the run; the
+cycle catches up more late periods, the recorder's thread holding the
+interpreter lock, with the same tracking: docs/performance.md, "The recorder
+in the container"). With a driver elsewhere it runs beside the container.
 """
 
 from __future__ import annotations
