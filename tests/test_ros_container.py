@@ -24,7 +24,7 @@ from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
 from sensor_msgs.msg import JointState
 
 from eh_bag.info import bag_info
-from eh_bringup.bringup import REFERENCE, RunOptions, run_stack
+from eh_bringup.bringup import REFERENCE, RunOptions, process_set, run_stack
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS
 
@@ -144,12 +144,25 @@ def _start_bringup(tmp_path: Path, env: dict[str, str], name: str) -> tuple[subp
         start_new_session=True,
     )
     assert proc.stdout is not None
-    end = time.monotonic() + 90.0
-    for line in proc.stdout:
-        if "controller OK" in line or time.monotonic() > end:
-            break
-    assert proc.poll() is None, "eh-bringup ended before the loop tracked"
-    assert len(_children(proc.pid)) == 2, "expected the container and the recorder"
+    try:
+        end = time.monotonic() + 90.0
+        for line in proc.stdout:
+            if "controller OK" in line or time.monotonic() > end:
+                break
+        assert proc.poll() is None, "eh-bringup ended before the loop tracked"
+        # The default real-time simulation: one container hosting every node, the recorder included.
+        expected = [p.executable for p in process_set(mode="realtime")]
+        assert expected == ["container"]
+        assert len(_children(proc.pid)) == len(expected), "expected the container alone"
+    except BaseException:
+        # A failed start must not leave a 120 s loop running into the next tests.
+        nodes = _children(proc.pid)
+        os.killpg(proc.pid, signal.SIGKILL)
+        for pid in nodes:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        proc.wait()
+        raise
     return proc, bag
 
 
