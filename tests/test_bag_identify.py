@@ -475,14 +475,21 @@ def test_identify_a_bag_recorded_through_the_nodes(
     identified = load_simulation_config(out)
     assert identified.plant.mass == pytest.approx(expected["m"], rel=tolerance["m"])
 
-    # The design for the identified model, predicted on the identified plant from the recorded run.
+    # The design for the identified model, predicted on the identified plant from the recorded run:
+    # that needs the whole run. On the slower AVX2 host of 2026-12-18 the recorder in the composed
+    # lockstep container lost up to a fifth of the samples in about half of the runs (6383 of 8000),
+    # and the prediction from the gaps was noise (+0.0 / +0.5 %); such a run skips this part.
+    from eh_bag.info import bag_info
+
+    counts = {t["name"]: int(t["count"]) for t in bag_info(bag, progress=False)["topics"]}
+    samples, periods = counts["/eh/joint_states"], round(ROS_DURATION * 1000)
+    if samples < 0.99 * periods:
+        pytest.skip(f"the recorder lost {periods - samples} of {periods} samples: no design comparison")
     code, text, err = _eh_bag(["replay", str(bag), "--design-from", str(out)], capsys)
     assert code == 0, err
     change = re.search(r"predicted rms error change with .*: ([-+][0-9.]+) %", text)
     assert change is not None, text
-    # Not worse. On the AVX2 host of 2026-12-18 the Chen run with rig noise gave "+0.0 %" in about half
-    # of the runs (the replayed design saturating from t = 0) and a gain in the others: not investigated.
-    assert float(change.group(1)) <= 0.0, text
+    assert float(change.group(1)) < 0.0, text
 
 
 # --- the design model from a plant file -----------------------------------------------------------------
