@@ -21,6 +21,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from eh_bag import cli
 from eh_bag.identify import Identification, RunArrays, identify_arrays, identify_bag, load_base
+from eh_bag.info import bag_info
 from eh_bag.storage import BagWriter, TopicInfo, message_definition
 from eh_bringup.bringup import CONTROLLER, SIMULATOR, RunOptions, run_stack
 from eh_controller.core.closed_loop import run
@@ -477,12 +478,11 @@ def test_identify_a_bag_recorded_through_the_nodes(
 
     # The design for the identified model, predicted on the identified plant from the recorded run:
     # that needs the whole run. On the slower AVX2 host of 2026-12-18 the recorder in the composed
-    # lockstep container lost up to a fifth of the samples in about half of the runs (6383 of 8000),
-    # and the prediction from the gaps was noise (+0.0 / +0.5 %); such a run skips this part.
-    from eh_bag.info import bag_info
-
+    # lockstep container lost samples (1617, 954, 2939 and 1119 of 8000 in the runs looked at), and
+    # the prediction from the gaps was noise (+0.0 / +0.5 %); such a run skips this part.
     counts = {t["name"]: int(t["count"]) for t in bag_info(bag, progress=False)["topics"]}
-    samples, periods = counts["/eh/joint_states"], round(ROS_DURATION * 1000)
+    samples = counts[contract.JOINT_STATES.resolve()]
+    periods = round(ROS_DURATION / contract.CONTROL_PERIOD_S)
     if samples < 0.99 * periods:
         pytest.skip(f"the recorder lost {periods - samples} of {periods} samples: no design comparison")
     code, text, err = _eh_bag(["replay", str(bag), "--design-from", str(out)], capsys)

@@ -279,7 +279,7 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
     # owns time and never follows it.
     for node in (REFERENCE, CONTROLLER, RECORDER):
         params.setdefault(node.name, {})["use_sim_time"] = options.mode == "lockstep"
-    params[CONTROLLER.name]["log_path"] = str(run_dir / "controller.csv")
+    params[CONTROLLER.name]["log_path"] = str(run_dir / CONTROLLER_LOG)
     if options.mode == "lockstep":
         params[SIMULATOR.name]["duration_s"] = float(options.duration)
     if (
@@ -530,11 +530,13 @@ def run_stack(options: RunOptions) -> RunResult:
         for sig, handler in held.items():
             signal.signal(sig, handler)
     return RunResult(
-        run_dir, bag_dir, run_dir / "controller.csv", codes, wall, statuses, completed, domain, history, cpu
+        run_dir, bag_dir, run_dir / CONTROLLER_LOG, codes, wall, statuses, completed, domain, history, cpu
     )
 
 
-RUN_OUTPUTS = ("controller.csv", "metrics.json", "report")
+CONTROLLER_LOG, METRICS_FILE, REPORT_DIR = "controller.csv", "metrics.json", "report"
+"""In the run folder: the controller's per-tick log, the metrics from it (no bag report), the report."""
+RUN_OUTPUTS = (CONTROLLER_LOG, METRICS_FILE, REPORT_DIR)
 """What a run writes into its run folder besides the node logs and params.yaml (which it rewrites)."""
 
 
@@ -643,7 +645,7 @@ def summarise(result: RunResult, duration: float, mode: str) -> int:
     reported = False
     if result.bag_dir is not None and result.bag_dir.exists():
         print(f"[{PROG}] bag {result.bag_dir}")
-        figures = result.run_dir / "report"
+        figures = result.run_dir / REPORT_DIR
         reported = _bag_report(result.bag_dir, figures)
         if reported:
             print(f"[{PROG}] report and figures in {figures}")
@@ -654,7 +656,7 @@ def summarise(result: RunResult, duration: float, mode: str) -> int:
             print(f"[{PROG}] no metrics: {err}", file=sys.stderr)
             return 1
         print(f"[{PROG}] tracking (controller log {result.controller_log}): {_format_metrics(metrics)}")
-        (result.run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+        (result.run_dir / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     return code
 
 
