@@ -250,3 +250,43 @@ def test_a_reference_published_at_100_hz_still_feeds_the_controller_every_period
     # The topic is thinned, not the controller's reference: the same commands either way.
     np.testing.assert_array_equal(logs[1000.0]["u"], logs[100.0]["u"])
     np.testing.assert_array_equal(logs[1000.0]["r"], logs[100.0]["r"])
+
+
+def test_the_cycle_takes_over_the_clocks_of_the_nodes_that_follow_sim_time(ros_domain: int) -> None:
+    """Lockstep in the container: a follower's /clock subscription goes, the cycle sets its clock."""
+    import rclpy
+    import rclpy.utilities
+    from rclpy.clock_type import ClockType
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.time import Time
+
+    from eh_bringup.container import take_over_clocks
+
+    rclpy.init(args=[], domain_id=ros_domain)
+    sim_time = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+    nodes = {
+        "reference": Node("follower_a", parameter_overrides=sim_time),
+        "controller": Node("follower_b", parameter_overrides=sim_time),
+        "recorder": Node("wall_clock_node"),
+        "simulator": Node("the_clock_source", parameter_overrides=sim_time),
+    }
+    try:
+
+        def clock_subscriptions(node: Node) -> int:
+            return sum(1 for s in node.subscriptions if s.topic_name == "/clock")
+
+        assert [clock_subscriptions(n) for n in nodes.values()] == [1, 1, 0, 1]
+        clocks = take_over_clocks(nodes)
+        assert clocks == [nodes["reference"].get_clock(), nodes["controller"].get_clock()]
+        # The followers no longer subscribe; the simulator (it publishes /clock) and a node on the system
+        # clock are left alone.
+        assert [clock_subscriptions(n) for n in nodes.values()] == [0, 0, 0, 1]
+        for clock in clocks:
+            clock.set_ros_time_override(Time(nanoseconds=1_234_000_000, clock_type=ClockType.ROS_TIME))
+        assert [n.get_clock().now().nanoseconds for n in list(nodes.values())[:2]] == [1_234_000_000] * 2
+        assert nodes["recorder"].get_clock().now().nanoseconds > 1_000_000_000 * 1_000_000_000
+    finally:
+        for node in nodes.values():
+            node.destroy_node()
+        rclpy.utilities.try_shutdown()

@@ -10,10 +10,12 @@ rclpy's SingleThreadedExecutor costs about 100 us of Python per message
 (85 % of a core at 7000 msg/s here) and the EventsExecutor fails on raw
 subscriptions (rclpy 7.1.6); instead :meth:`Recorder.run` takes every
 waiting message of each subscription in a batch (``take_message``, as the
-executor does) and sleeps 1 ms when none waits. The receive time logged is
-DDS's ``received_timestamp`` (ns since the epoch), so the batching costs no
-time accuracy. Messages go on a queue; one writer thread drains it into
-:class:`eh_bag.storage.BagWriter`, so a slow disk never blocks reception.
+executor does) and sleeps 1 ms when none waits (in the container, which
+hosts the loop's nodes: 10 ms, :data:`HOSTED_IDLE_SLEEP_S`). The receive time
+logged is DDS's ``received_timestamp`` (ns since the epoch), so the batching
+costs no time accuracy. Each take's messages go on a queue as one batch; one
+writer thread drains it into :class:`eh_bag.storage.BagWriter`, so a slow
+disk never blocks reception.
 The publishers' offered QoS of each topic is read from the ROS
 graph (``get_publishers_info_by_topic``) when its first message arrives
 (polled a little longer if the graph does not know the publisher yet; the
@@ -88,6 +90,12 @@ DRAIN_BATCH = 200
 """Most messages taken from one subscription before the next one gets its turn."""
 IDLE_SLEEP_S = 0.001
 """Pause when no subscription had a message [s]: the receive time is DDS's, so it costs no accuracy."""
+HOSTED_IDLE_SLEEP_S = 0.01
+"""The same in the container's process (:mod:`eh_bringup.container`), where the recorder's thread shares the
+interpreter lock with the control cycle: one take of about ten periods' messages instead of one a period,
+and one wake-up of the writer thread per take instead of one per message (measured in real time, three
+alternating 20 s runs: the two recorder threads 5-8 % and 3-5 % of a core against 10-12 % and 10-13 %, the
+same tracking). Inside one participant the reader's history (:data:`RECORDER_DEPTH`) holds them."""
 QOS_POLL_PERIOD_S = 0.02
 """How often the graph is asked for the offered QoS of topics whose publishers it did not know yet [s]."""
 
@@ -228,8 +236,10 @@ class Recorder(Node):
         )
 
     def drain(self) -> int:
-        """Take every message waiting in the subscriptions (raw CDR) and queue it; returns how many."""
-        put = self._queue.put
+        """Take every message waiting in the subscriptions (raw CDR) and queue them, as one batch; returns
+        how many."""
+        batch: list[tuple[int, int, bytes, int]] = []
+        put = batch.append
         taken_total = 0
         for index, subscription in enumerate(self._subscriptions):
             handle = subscription.handle
@@ -248,15 +258,18 @@ class Recorder(Node):
                     self._update_qos(index)
                 self.received[index] += taken
                 taken_total += taken
+        if batch:
+            self._queue.put(batch)
         return taken_total
 
-    def run(self, stop: threading.Event | None = None) -> None:
+    def run(self, stop: threading.Event | None = None, idle_sleep_s: float = IDLE_SLEEP_S) -> None:
         """Take messages until rclpy shuts down (SIGINT/SIGTERM) or ``stop`` is set (a host process, the
-        container, stops it after the loop's nodes); poll the graph for QoS meanwhile."""
+        container, stops it after the loop's nodes); poll the graph for QoS meanwhile. ``idle_sleep_s``:
+        the pause when nothing waited [s]."""
         next_qos_poll = time.monotonic()
         while rclpy_ok(context=self.context) and self.failure is None and not (stop and stop.is_set()):
             if not self.drain():
-                time.sleep(IDLE_SLEEP_S)
+                time.sleep(idle_sleep_s)
             now = time.monotonic()
             if now >= next_qos_poll and not all(self._qos_known):
                 self._poll_qos()
@@ -295,10 +308,11 @@ class Recorder(Node):
                     continue
                 if item is _STOP:
                     break
-                if item[0] == "qos":
-                    writer.set_offered_qos(item[1], item[2])
+                if isinstance(item, list):
+                    for message in item:
+                        writer.write(*message)
                 else:
-                    writer.write(*item)
+                    writer.set_offered_qos(item[1], item[2])
                 writer.tick()
         except Exception as err:  # a disk error must end the run loudly, not lose data silently
             self.failure = err

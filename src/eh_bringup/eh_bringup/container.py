@@ -63,11 +63,14 @@ from typing import Any
 
 import rclpy
 import rclpy.utilities
+from rclpy.clock import ROSClock
+from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 
 from eh_bag.storage import BagError
 from eh_msgs_py.executors import (
@@ -179,12 +182,41 @@ def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
     return now
 
 
+def take_over_clocks(nodes: dict[str, Node]) -> list[Any]:
+    """Lockstep with the cycle: the ROS clocks of the simulator's followers in this process, set by the
+    cycle at each sample instead of by their /clock subscriptions, which are destroyed.
+
+    Each node that follows sim time (``use_sim_time``) has rclpy's TimeSource subscription to /clock; in
+    the container every /clock the simulator publishes went to each of them (a delivery inside the
+    participant, then a callback of the executor, which the cycle polls only every
+    :data:`POLL_EVERY_PERIODS_LOCKSTEP` periods, so their clocks lagged up to that many periods). The
+    cycle sets their clocks to each sample's stamp itself (``set_ros_time_override``, what the TimeSource's
+    callback does); /clock is still published, for other processes and the bag. rclpy has no public
+    accessor for a node's TimeSource: where its ``_time_source`` is missing, the node keeps its
+    subscription (slower, the same times).
+    """
+    clocks: list[Any] = []
+    for kind, node in nodes.items():
+        source = getattr(node, "_time_source", None)
+        subscription = getattr(source, "_clock_sub", None)
+        clock = node.get_clock()
+        if kind == "simulator" or subscription is None or not isinstance(clock, ROSClock):
+            continue
+        if not clock.ros_time_is_active:
+            continue
+        node.destroy_subscription(subscription)
+        source._clock_sub = None  # type: ignore[union-attr]
+        clocks.append(clock)
+    return clocks
+
+
 def run_cycle(
     sim: Any,
     reference: Any,
     controller: Any,
     stop: threading.Event,
     poll: Callable[[], None] = lambda: None,
+    clocks: Sequence[Any] = (),
 ) -> CycleStats:
     """Drive the three nodes, one period after another, until ``stop`` or the simulator is done.
 
@@ -197,7 +229,8 @@ def run_cycle(
     is taken at the newest boundary. Every :data:`POLL_EVERY_PERIODS` periods
     (lockstep: :data:`POLL_EVERY_PERIODS_LOCKSTEP`), right after the write,
     ``poll`` does the executor's other work (timers, services) on this same
-    thread, in the slack before the next boundary.
+    thread, in the slack before the next boundary. ``clocks`` (lockstep,
+    :func:`take_over_clocks`) are set to each sample's stamp right after the read.
     """
     stats = CycleStats()
     commands: list[Any] = []
@@ -234,7 +267,12 @@ def run_cycle(
                 stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
             piston, pressure, spool = sim.cycle_read()
             # boundary: the steady-clock deadline; the sample's stamp (ROS time) is stamp_ns().
-            ref = reference.cycle(int(sim.stamp_ns()) * 1e-9, piston)
+            stamp_ns = int(sim.stamp_ns())
+            if clocks:
+                sim_time = Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME)
+                for clock in clocks:
+                    clock.set_ros_time_override(sim_time)
+            ref = reference.cycle(stamp_ns * 1e-9, piston)
             commands.clear()
             controller.cycle_input(ref, piston, pressure, spool)
             u = commands[-1].u if commands else None
@@ -341,6 +379,8 @@ def _spin(
     nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int = 0, helper_priority: int = 0
 ) -> int:
     """Spin until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
+    sim: Any = nodes.get("simulator")
+    clocks = take_over_clocks(nodes) if cycle and sim.mode == "lockstep" else []
     executor = make_executor(executor_kind)
     recorder: Any = nodes.get("recorder")
     for kind, node in nodes.items():
@@ -350,11 +390,14 @@ def _spin(
     stop_recording = threading.Event()
     recording: threading.Thread | None = None
     if recorder is not None:
-        recording = threading.Thread(target=recorder.run, args=(stop_recording,), name="eh_recorder")
+        from eh_bag.recorder_node import HOSTED_IDLE_SLEEP_S  # noqa: PLC0415 (loaded only with a recorder)
+
+        recording = threading.Thread(
+            target=recorder.run, args=(stop_recording, HOSTED_IDLE_SLEEP_S), name="eh_recorder"
+        )
         recording.start()
     stats = CycleStats()
     thread: threading.Thread | None = None
-    sim: Any = nodes.get("simulator")
     if cycle:
         if sim.mode == "realtime":
             sys.setswitchinterval(SWITCH_INTERVAL_S)
@@ -364,7 +407,7 @@ def _spin(
             if sim.mode == "realtime" and priority > 0:
                 note = fifo_priorities(priority, helper_priority)
                 print(f"{PROG}: cycle thread: {note}", file=sys.stderr, flush=True)
-            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll)
+            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll, clocks)
 
         def poll() -> None:
             executor.spin_once(timeout_sec=0.0)
