@@ -290,3 +290,29 @@ def test_the_cycle_takes_over_the_clocks_of_the_nodes_that_follow_sim_time(ros_d
         for node in nodes.values():
             node.destroy_node()
         rclpy.utilities.try_shutdown()
+
+
+def test_the_hosted_recorder_clock_subscription_is_destroyed_too(ros_domain: int, tmp_path: Path) -> None:
+    """The recorder's own subscriptions do not hide its TimeSource's /clock subscription from rclpy (its
+    list was once replaced, and the subscription could not be destroyed)."""
+    import rclpy
+    import rclpy.utilities
+
+    from eh_bag.recorder_node import Recorder
+    from eh_bringup.container import take_over_clocks
+
+    output = tmp_path / "bag"
+    args = ["--ros-args", "-p", f"output:={output}", "-p", "use_sim_time:=true", "-p", "record_clock:=true"]
+    rclpy.init(args=args, domain_id=ros_domain)
+    recorder = Recorder()
+    try:
+        names = sorted(s.topic_name for s in recorder.subscriptions)
+        # The raw /clock subscription it records and the TimeSource's, both in rclpy's list.
+        assert names.count("/clock") == 2, names
+        assert take_over_clocks({"recorder": recorder}) == [recorder.get_clock()]
+        assert sorted(s.topic_name for s in recorder.subscriptions).count("/clock") == 1
+    finally:
+        recorder.finish()
+        recorder.destroy_node()
+        rclpy.utilities.try_shutdown()
+    assert (output / "metadata.yaml").is_file()

@@ -219,7 +219,10 @@ class Recorder(Node):
         self.failure: BaseException | None = None
         self._thread = threading.Thread(target=self._write_loop, name="bag-writer", daemon=True)
         self._thread.start()
-        self._subscriptions = [
+        # Not ``_subscriptions``: that is rclpy's own list of the node's subscriptions. Named so until
+        # 2026-12-18, this list replaced it, and the TimeSource's /clock subscription, left out, could not
+        # be destroyed (Node.destroy_subscription returns False for a subscription not in its list).
+        self._raw_subscriptions = [
             self.create_subscription(
                 message_class(topic.type_name),
                 self.topic_names[index],
@@ -241,7 +244,7 @@ class Recorder(Node):
         batch: list[tuple[int, int, bytes, int]] = []
         put = batch.append
         taken_total = 0
-        for index, subscription in enumerate(self._subscriptions):
+        for index, subscription in enumerate(self._raw_subscriptions):
             handle = subscription.handle
             msg_type = subscription.msg_type
             taken = 0

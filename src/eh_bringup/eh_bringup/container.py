@@ -204,7 +204,8 @@ def take_over_clocks(nodes: dict[str, Node]) -> list[Any]:
             continue
         if not clock.ros_time_is_active:
             continue
-        node.destroy_subscription(subscription)
+        if not node.destroy_subscription(subscription):
+            continue  # not the node's (rclpy would not destroy it): it keeps following /clock
         source._clock_sub = None  # type: ignore[union-attr]
         clocks.append(clock)
     return clocks
