@@ -200,3 +200,42 @@ def test_a_diagnostics_event_after_shutdown_does_nothing(node: Any, clock: FakeS
     node.publish_diagnostics()  # the late timer event
     with pytest.raises(InvalidHandle, match="destruction was requested"):
         publisher.publish(diag.make_array(0.0, []))  # the publisher it would have used is gone
+
+
+def test_the_cycle_handover_checks_the_stamps_against_one_clock_reading_a_period(
+    node: Any, clock: FakeSteady, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """cycle_input (the container's period): the four messages checked against one ROS-time window, read
+    once; a stamp from the future beyond max_stamp_lead_s is still rejected, one inside it accepted."""
+    import eh_controller.node
+    from eh_msgs_py.executors import ros_now as real_now
+
+    reads: list[float] = []
+
+    def counted(n: Any) -> float:
+        reads.append(real_now(n))
+        return reads[-1]
+
+    monkeypatch.setattr(eh_controller.node, "ros_now", counted)
+    stamp = time.time()
+
+    def period(piston_stamp: float) -> None:
+        node.cycle_input(
+            conv.reference_msg(ReferenceSample(stamp, 0.0, 0.0, 0.0, 0.0, 0.0)),
+            conv.piston_msg(conv.PistonSample(piston_stamp, 0.0, 0.0)),
+            conv.load_pressure_msg(conv.PressureSample(stamp, 1.0e5)),
+            conv.spool_msg(conv.SpoolSample(stamp, 0.0, 0.0)),
+        )
+
+    period(stamp)
+    assert "joint_states" not in node._invalid
+    assert node._piston.stamp == stamp
+    assert len(reads) == 1, reads  # one window for the four messages (the step itself stamps by its sample)
+    lead = float(node.get_parameter("max_stamp_lead_s").value)
+    period(stamp + lead + 1.0)
+    assert node._invalid["joint_states"].reason == "future_stamp"
+    assert node._piston.stamp == stamp  # the rejected sample did not replace the last good one
+    # Outside cycle_input every message reads the clock again.
+    before = len(reads)
+    _feed(node, clock, clock.now + 0.001)
+    assert len(reads) - before == 4

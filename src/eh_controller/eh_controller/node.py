@@ -316,6 +316,8 @@ class ControllerNode(LifecycleNode):
         self._max_lead: float = p["max_stamp_lead_s"]
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
+        # cycle_input: the stamp window of the period being handed over (None: read the clock per message).
+        self._period_window: conv.StampWindow | None = None
         self._align_reference: bool = p["align_reference"]
 
         self._piston: conv.PistonSample | None = None
@@ -602,6 +604,8 @@ class ControllerNode(LifecycleNode):
         # In lockstep the sim time is whatever the simulator says; only real time has a clock to check.
         if self.mode == "lockstep":
             return None
+        if self._period_window is not None:
+            return self._period_window
         return conv.StampWindow(ros_now(self), self._max_age, self._max_lead)
 
     def _accept(self, topic: str, parsed: Any) -> bool:
@@ -676,11 +680,17 @@ class ControllerNode(LifecycleNode):
         """The container's period: the reference and the three sensor messages of one sample, handed
         over directly in that order (the same parsers and checks as from DDS); the step runs on the
         last of them and its command goes to :attr:`command_sink`."""
-        if reference is not None:
-            self._on_reference(reference)
-        self._on_piston(piston)
-        self._on_pressure(pressure)
-        self._on_spool(spool)
+        # One ROS time for the stamp checks of the period's four messages (they were taken within tens
+        # of microseconds; reading the clock for each cost about 20 us a period in real time).
+        self._period_window = self._window()
+        try:
+            if reference is not None:
+                self._on_reference(reference)
+            self._on_piston(piston)
+            self._on_pressure(pressure)
+            self._on_spool(spool)
+        finally:
+            self._period_window = None
 
     def _lockstep_try(self, repeat_of: int | None) -> None:
         if repeat_of is not None and repeat_of == self._last_command_ns and self._last_command is not None:
