@@ -94,8 +94,9 @@ HOSTED_IDLE_SLEEP_S = 0.01
 """The same in the container's process (:mod:`eh_bringup.container`), where the recorder's thread shares the
 interpreter lock with the control cycle: one take of about ten periods' messages instead of one a period,
 and one wake-up of the writer thread per take instead of one per message (measured in real time, three
-alternating 20 s runs: the two recorder threads 5-8 % and 3-5 % of a core against 10-12 % and 10-13 %, the
-same tracking). Inside one participant the reader's history (:data:`RECORDER_DEPTH`) holds them."""
+alternating 20 s runs: the two recorder threads 6-7 % and 3-4 % of a core against 9-11 % and 10-11 %, the
+same tracking; docs/performance.md, "Less for the recorder"). Inside one participant the reader's history
+(:data:`RECORDER_DEPTH`) holds them."""
 QOS_POLL_PERIOD_S = 0.02
 """How often the graph is asked for the offered QoS of topics whose publishers it did not know yet [s]."""
 
