@@ -200,9 +200,9 @@ def take_over_clocks(nodes: dict[str, Node]) -> list[Any]:
         source = getattr(node, "_time_source", None)
         subscription = getattr(source, "_clock_sub", None)
         clock = node.get_clock()
-        if kind == "simulator" or subscription is None or not isinstance(clock, ROSClock):
+        if kind == "simulator" or subscription is None:
             continue
-        if not clock.ros_time_is_active:
+        if not (isinstance(clock, ROSClock) and clock.ros_time_is_active):
             continue
         if not node.destroy_subscription(subscription):
             continue  # not the node's (rclpy would not destroy it): it keeps following /clock
