@@ -146,6 +146,11 @@ KEY_STAMP_OFFSET = "stamp_offset_s"
 """/diagnostics (real time): newest joint_states stamp minus the local ROS time at its arrival [s]."""
 _INPUTS = ("joint_states", "load_pressure", "spool", "reference")
 _REFERENCE_BUFFER = 128
+COMMAND_FLUSH_TIMEOUT_S = 1.0
+"""Longest wait for the reliable subscribers to acknowledge the last commands before the command
+publisher goes (destroy_node, cleanup, shutdown, error) [s]: a writer destroyed first drops what it has
+not delivered, the safe command included (seen once in a full test run: the lifecycle shutdown's safe
+command and the law's last command never reached a subscriber in another process)."""
 _MAX_ALIGN_S = 0.1
 """Real time: the largest stamp difference over which the reference is moved to the measurement's
 stamp; beyond it (a clock step between the reference's and the driver's stamps) it is used as sampled."""
@@ -291,6 +296,7 @@ class ControllerNode(LifecycleNode):
             return
         self._configured = False
         self.remove_on_set_parameters_callback(self._on_set_parameters)
+        self._flush_commands()
         for entity in self._entities:
             if entity is self._pub_cmd:
                 self.destroy_lifecycle_publisher(entity)
@@ -911,16 +917,22 @@ class ControllerNode(LifecycleNode):
             self._publish_safe()
 
     def destroy_node(self) -> None:
-        """Send the safe command (real time), wait (at most 1 s) until the reliable subscribers (the
-        recorder) acknowledged the last commands, then destroy. A last /diagnostics report goes out
-        first, so the final status carries the whole run (a short lockstep run may end between two
-        reports)."""
+        """Send the safe command (real time), wait (at most COMMAND_FLUSH_TIMEOUT_S) until the reliable
+        subscribers (the recorder) acknowledged the last commands, then destroy. A last /diagnostics
+        report goes out first, so the final status carries the whole run (a short lockstep run may end
+        between two reports)."""
         self.send_safe_command()
         if self._configured:
             self.publish_diagnostics()
-        if self._pub_cmd is not None and not self._pub_cmd.wait_for_all_acked(Duration(seconds=1)):
-            self.get_logger().warning(f"{self._pub_cmd.topic_name}: last commands not acknowledged in time")
+        self._flush_commands()
         super().destroy_node()
+
+    def _flush_commands(self) -> None:
+        """Wait (at most COMMAND_FLUSH_TIMEOUT_S) until the reliable subscribers acknowledged the commands
+        sent, so that destroying the publisher does not drop the last ones."""
+        timeout = Duration(nanoseconds=round(COMMAND_FLUSH_TIMEOUT_S * 1e9))
+        if self._pub_cmd is not None and not self._pub_cmd.wait_for_all_acked(timeout):
+            self.get_logger().warning(f"{self._pub_cmd.topic_name}: last commands not acknowledged in time")
 
     def write_log(self) -> None:
         """Write the per-tick log (``log_path``), if asked for."""
