@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import Any
 
 import numpy as np
 import pytest
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_msgs_py import conversions as conv
-from eh_msgs_py.cdr import CdrError, decode_fluid_pressure, decode_joint_state
+from eh_msgs_py.cdr import CdrError, decode_fluid_pressure, decode_joint_state, encode_joint_state
 
 
 def joint_state(
@@ -47,6 +49,41 @@ def test_joint_state_matches_rclpy_serialization(msg: JointState) -> None:
     assert list(view.name) == list(msg.name)
     for field in ("position", "velocity", "effort"):
         np.testing.assert_array_equal(np.asarray(getattr(view, field)), np.asarray(getattr(msg, field)))
+
+
+@pytest.mark.parametrize("msg", CASES)
+def test_encoded_joint_state_is_rclpys_message_with_no_stray_bytes(msg: JointState) -> None:
+    """encode_joint_state (the hosted recorder's, at publication): what rclpy decodes back to the same
+    message, and exactly as long as its fields, so that a size-checking reader (rosbags) takes it; rmw's
+    serializer leaves bytes after the last field, which rosbags refuses."""
+    data = encode_joint_state(msg)
+    back = deserialize_message(data, JointState)
+    assert back.header == msg.header
+    assert back.name == msg.name
+    for field in ("position", "velocity", "effort"):
+        np.testing.assert_array_equal(np.asarray(getattr(back, field)), np.asarray(getattr(msg, field)))
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    decoded: Any = typestore.deserialize_cdr(data, "sensor_msgs/msg/JointState")
+    assert list(decoded.name) == list(msg.name)
+    np.testing.assert_array_equal(decoded.position, np.asarray(msg.position))
+    # The encoding with its padding, and nothing after the last field: rmw's own, cut to that length.
+    rmw = serialize_message(msg)
+    assert len(data) <= len(rmw)
+    assert repr(decode_joint_state(rmw[: len(data)])) == repr(decode_joint_state(data))  # repr: NaN too
+    with pytest.raises(Exception, match="size mismatch"):
+        typestore.deserialize_cdr(data + bytes(8), "sensor_msgs/msg/JointState")
+
+
+def test_encoding_follows_a_change_of_shape() -> None:
+    """The layouts are cached by shape: a message that changes its names or lengths is encoded anew."""
+    msg = joint_state(["piston"], [0.5], [0.25], [])
+    first = decode_joint_state(encode_joint_state(msg))
+    msg.velocity = []
+    msg.name = ["kolben"]
+    msg.header.frame_id = ""
+    second = decode_joint_state(encode_joint_state(msg))
+    assert (first.name, first.velocity, first.header.frame_id) == (("piston",), (0.25,), "rig")
+    assert (second.name, second.velocity, second.header.frame_id) == (("kolben",), (), "")
 
 
 def test_fluid_pressure_matches_rclpy_serialization() -> None:

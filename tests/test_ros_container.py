@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -316,3 +317,91 @@ def test_the_hosted_recorder_clock_subscription_is_destroyed_too(ros_domain: int
         recorder.destroy_node()
         rclpy.utilities.try_shutdown()
     assert (output / "metadata.yaml").is_file()
+
+
+def test_the_hosted_recorder_takes_the_loop_at_publication_and_other_processes_still_get_it(
+    tmp_path: Path, ros_domain: int
+) -> None:
+    """Composed lockstep, the recorder in the container: it takes the loop's five 1 kHz topics at
+    publication (no DDS delivery inside the process); every period is in the bag, every message decodes
+    with rosbags (which refuses stray bytes after a message), and a subscriber in another process (this
+    test's) still receives the commands, the same ones."""
+    from rosbags.highlevel import AnyReader
+
+    probe = RosProbe(ros_domain)
+    try:
+        received = probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+        run_dir = tmp_path / "run"
+        result = run_stack(
+            RunOptions(
+                mode="lockstep",
+                duration=4.0,
+                record=True,
+                run_dir=run_dir,
+                bag_dir=run_dir / "bag",
+                progress=False,
+                domain_id=ros_domain,
+            )
+        )
+        assert result.completed, f"the run did not complete; logs in {run_dir}"
+        with received.lock:
+            got = {(m.header.stamp.sec, m.header.stamp.nanosec): m.effort[0] for m in list(received.messages)}
+    finally:
+        probe.close()
+    log = (run_dir / "container.log").read_text()
+    loop = [t.resolve() for t in (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL, topics.REFERENCE)]
+    command = topics.SERVOVALVE_COMMAND.resolve()
+    tapped = next((line for line in log.splitlines() if "at publication" in line), "")
+    assert all(name in tapped for name in [*loop, command]), log[-2000:]
+    counts: dict[str, int] = {}
+    in_bag: dict[tuple[int, int], float] = {}
+    with AnyReader([run_dir / "bag"]) as reader:
+        for connection, _, raw in reader.messages():
+            msg: Any = reader.deserialize(raw, connection.msgtype)  # raises on stray bytes
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            if connection.topic == command:
+                in_bag[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = float(msg.effort[0])
+    assert all(counts.get(name) == 4000 for name in [*loop, command]), counts
+    # The test's subscriber matched while the run started up: it got commands, each the bag's.
+    assert got, "no command reached the subscriber in another process"
+    assert all(in_bag.get(stamp) == u for stamp, u in got.items())
+
+
+def test_a_tapped_topic_is_recorded_from_dds_again_when_its_publisher_goes(
+    ros_domain: int, tmp_path: Path
+) -> None:
+    """record_from: what is published is recorded without a DDS subscription; when the node destroys the
+    publisher (a lifecycle cleanup), the recorder subscribes to the topic again."""
+    import rclpy
+    import rclpy.utilities
+    from rclpy.node import Node
+
+    from eh_bag.recorder_node import Recorder
+    from eh_msgs_py import conversions as conv
+    from eh_msgs_py.samples import Command
+
+    output = tmp_path / "bag"
+    rclpy.init(args=["--ros-args", "-p", f"output:={output}"], domain_id=ros_domain)
+    recorder = Recorder()
+    node = Node("tapped_publisher")
+    name = topics.SERVOVALVE_COMMAND.resolve(recorder.get_namespace())
+    try:
+        publisher = node.create_publisher(JointState, name, CONTROL_QOS)
+        subscribed = [s.topic_name for s in recorder.subscriptions]
+        assert recorder.record_from(node, publisher)
+        assert not recorder.record_from(node, publisher), "a topic is tapped once"
+        assert [s.topic_name for s in recorder.subscriptions].count(name) == subscribed.count(name) - 1
+        for k in range(3):
+            publisher.publish(conv.command_msg(Command(k * 1e-3, 0.5 * k)))
+        assert recorder.drain() == 3
+        node.destroy_publisher(publisher)
+        recorder._check_tapped()
+        assert [s.topic_name for s in recorder.subscriptions].count(name) == subscribed.count(name)
+    finally:
+        recorder.finish()
+        recorder.destroy_node()
+        node.destroy_node()
+        rclpy.utilities.try_shutdown()
+    index = recorder.topic_names.index(name)
+    assert recorder.received[index] == 3
+    assert recorder.writer.topic_counts[index] == 3

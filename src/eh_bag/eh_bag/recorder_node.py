@@ -16,6 +16,19 @@ logged is DDS's ``received_timestamp`` (ns since the epoch), so the batching
 costs no time accuracy. Each take's messages go on a queue as one batch; one
 writer thread drains it into :class:`eh_bag.storage.BagWriter`, so a slow
 disk never blocks reception.
+
+Hosted in the container, the recorder takes the messages of the loop's own
+publishers at publication instead (:meth:`Recorder.record_from`): the
+publisher serializes the message once and queues those CDR bytes for the
+bag, and its topic's DDS subscription here is destroyed. The bytes go to DDS
+as well whenever the topic has a subscriber (another process, a tool); with
+none a publication would reach nobody, and is not made. The bag holds the
+same bytes; the log and publish times are the publication's (system clock,
+as DDS's reception time). A 1 kHz topic then costs no delivery inside the
+participant and no take (docs/performance.md, "The recorder takes at
+publication"). Should a tapped publisher be destroyed while the run goes on
+(the controller cleaned up through its lifecycle services), the recorder
+subscribes to its topic again within :data:`TAP_CHECK_PERIOD_S`.
 The publishers' offered QoS of each topic is read from the ROS
 graph (``get_publishers_info_by_topic``) when its first message arrives
 (polled a little longer if the graph does not know the publisher yet; the
@@ -57,6 +70,7 @@ import queue
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
@@ -71,13 +85,16 @@ from rcl_interfaces.msg import (  # type: ignore[import-untyped]
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.serialization import serialize_message
 from rclpy.utilities import ok as rclpy_ok
 from rclpy.utilities import try_shutdown
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from sensor_msgs.msg import JointState
 
 from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
+from eh_msgs_py.cdr import encode_joint_state
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
@@ -99,6 +116,8 @@ same tracking; docs/performance.md, "Less for the recorder"). Inside one partici
 (:data:`RECORDER_DEPTH`) holds them."""
 QOS_POLL_PERIOD_S = 0.02
 """How often the graph is asked for the offered QoS of topics whose publishers it did not know yet [s]."""
+TAP_CHECK_PERIOD_S = 1.0
+"""How often the recorder checks that the publishers it takes from at publication still exist [s]."""
 
 _STOP = object()
 
@@ -220,61 +239,144 @@ class Recorder(Node):
         self.failure: BaseException | None = None
         self._thread = threading.Thread(target=self._write_loop, name="bag-writer", daemon=True)
         self._thread.start()
+        # record_from: (index, log time, CDR bytes, publish time) appended at publication; the tapped
+        # publishers with their nodes, by topic index.
+        self._published: deque[tuple[int, int, bytes, int]] = deque()
+        self._tapped: dict[int, tuple[Node, Any]] = {}
+        # Held while taking from the DDS subscriptions or changing them (record_from runs in another thread).
+        self._lock = threading.Lock()
+        self._topics = wanted
         # Not ``_subscriptions``: that is rclpy's own list of the node's subscriptions. Named so until
         # 2026-12-18, this list replaced it, and the TimeSource's /clock subscription, left out, could not
         # be destroyed (Node.destroy_subscription returns False for a subscription not in its list).
-        self._raw_subscriptions = [
-            self.create_subscription(
-                message_class(topic.type_name),
-                self.topic_names[index],
-                _never_called,
-                contract_qos_for(topic, self.mode),
-                raw=True,
-            )
-            for index, topic in enumerate(wanted)
-        ]
+        # None: the topic is taken at publication (record_from).
+        self._raw_subscriptions: list[Any] = [self._subscribe(index) for index in range(len(wanted))]
         note = fifo_all_threads(int(self.get_parameter("fifo_priority").value))
         self.get_logger().info(
             f"recording {len(wanted)} topics into {self.writer.folder} ({self.mode}: sensors "
             f"{'reliable' if self.mode == 'lockstep' else 'best effort'}){note}"
         )
 
+    def _subscribe(self, index: int) -> Any:
+        topic = self._topics[index]
+        return self.create_subscription(
+            message_class(topic.type_name),
+            self.topic_names[index],
+            _never_called,
+            contract_qos_for(topic, self.mode),
+            raw=True,
+        )
+
+    def record_from(self, node: Node, publisher: Any) -> bool:
+        """Take what ``publisher`` (of ``node``, in this process) publishes at publication, instead of from
+        DDS; False when its topic is not recorded or is taken from another publisher already.
+
+        The publisher's ``publish`` is replaced: the message is serialized once and queued for the bag,
+        and the bytes are published when the topic has a subscriber (a publication with none reaches
+        nobody). A lifecycle publisher that is not active publishes (rclpy warns) and records nothing,
+        as before. What the topic's DDS subscription still holds is taken first; then it is destroyed.
+        Call it once the publishers' start gates opened (they count the recorder's subscriptions),
+        between two publications of the topic.
+        """
+        with self._lock:
+            return self._record_from(node, publisher)
+
+    def _record_from(self, node: Node, publisher: Any) -> bool:
+        try:
+            index = self.topic_names.index(publisher.topic_name)
+        except ValueError:
+            return False
+        # /diagnostics has a publisher in every node (and in other processes): always from DDS.
+        if index in self._tapped or self._topics[index] is contract.DIAGNOSTICS:
+            return False
+        if self._raw_subscriptions[index] is None:
+            return False
+        publish = publisher.publish
+        subscribers = publisher.get_subscription_count
+        published = self._published
+        # JointState (four of the loop's five 1 kHz topics) by eh_msgs_py.cdr: rmw's serializer leaves
+        # up to 8 stray bytes after the last field, which rosbags refuses ("CDR message size mismatch").
+        encode = encode_joint_state if publisher.msg_type is JointState else serialize_message
+
+        def publish_and_record(msg: Any) -> None:
+            if not getattr(publisher, "is_activated", True):
+                publish(msg)
+                return
+            data = msg if isinstance(msg, bytes) else encode(msg)
+            if subscribers():
+                publish(data)
+            now = time.time_ns()
+            published.append((index, now, data, now))
+
+        self._take(index, self._queue.put)
+        subscription, self._raw_subscriptions[index] = self._raw_subscriptions[index], None
+        self.destroy_subscription(subscription)
+        publisher.publish = publish_and_record
+        self._tapped[index] = (node, publisher)
+        return True
+
+    def _check_tapped(self) -> None:
+        """Subscribe again to the topic of a tapped publisher that its node destroyed."""
+        with self._lock:
+            for index, (node, publisher) in list(self._tapped.items()):
+                if all(p is not publisher for p in node.publishers):
+                    del self._tapped[index]
+                    self._raw_subscriptions[index] = self._subscribe(index)
+                    name = self.topic_names[index]
+                    self.get_logger().info(f"{name}: its publisher went; recorded from DDS")
+
     def drain(self) -> int:
-        """Take every message waiting in the subscriptions (raw CDR) and queue them, as one batch; returns
-        how many."""
+        """Take every message waiting (published here, or in the DDS subscriptions as raw CDR) and queue
+        them, as one batch; returns how many."""
         batch: list[tuple[int, int, bytes, int]] = []
-        put = batch.append
-        taken_total = 0
-        for index, subscription in enumerate(self._raw_subscriptions):
-            handle = subscription.handle
-            msg_type = subscription.msg_type
-            taken = 0
-            with handle:
-                while taken < DRAIN_BATCH:
-                    message = handle.take_message(msg_type, True)
-                    if message is None:
-                        break
-                    data, info = message
-                    put((index, info["received_timestamp"] or time.time_ns(), data, info["source_timestamp"]))
-                    taken += 1
-            if taken:
-                if self.received[index] == 0:
-                    self._update_qos(index)
-                self.received[index] += taken
-                taken_total += taken
+        published = self._published
+        while published:
+            message = published.popleft()
+            self._count(message[0], 1)
+            batch.append(message)
+        with self._lock:
+            for index, subscription in enumerate(self._raw_subscriptions):
+                if subscription is not None:
+                    self._take(index, batch.extend)
         if batch:
             self._queue.put(batch)
-        return taken_total
+        return len(batch)
+
+    def _take(self, index: int, sink: Any) -> None:
+        """Take up to DRAIN_BATCH messages of subscription ``index`` and hand them to ``sink`` as a list."""
+        subscription = self._raw_subscriptions[index]
+        handle = subscription.handle
+        msg_type = subscription.msg_type
+        taken: list[tuple[int, int, bytes, int]] = []
+        with handle:
+            while len(taken) < DRAIN_BATCH:
+                message = handle.take_message(msg_type, True)
+                if message is None:
+                    break
+                data, info = message
+                received = info["received_timestamp"] or time.time_ns()
+                taken.append((index, received, data, info["source_timestamp"]))
+        if taken:
+            self._count(index, len(taken))
+            sink(taken)
+
+    def _count(self, index: int, taken: int) -> None:
+        if self.received[index] == 0:
+            self._update_qos(index)
+        self.received[index] += taken
 
     def run(self, stop: threading.Event | None = None, idle_sleep_s: float = IDLE_SLEEP_S) -> None:
         """Take messages until rclpy shuts down (SIGINT/SIGTERM) or ``stop`` is set (a host process, the
         container, stops it after the loop's nodes); poll the graph for QoS meanwhile. ``idle_sleep_s``:
         the pause when nothing waited [s]."""
-        next_qos_poll = time.monotonic()
+        next_qos_poll = next_tap_check = time.monotonic()
         while rclpy_ok(context=self.context) and self.failure is None and not (stop and stop.is_set()):
             if not self.drain():
                 time.sleep(idle_sleep_s)
             now = time.monotonic()
+            if self._tapped and now >= next_tap_check:
+                self._check_tapped()
+                next_tap_check = now + TAP_CHECK_PERIOD_S
             if now >= next_qos_poll and not all(self._qos_known):
                 self._poll_qos()
                 next_qos_poll = now + QOS_POLL_PERIOD_S

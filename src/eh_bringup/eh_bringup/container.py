@@ -39,10 +39,13 @@ the cycle runs in a thread of its own.
 The recorder (``--nodes ...,recorder``) runs its own take loop in a thread
 (:mod:`eh_bag.recorder_node`; it is not spun by the executor) and is stopped
 last, after the loop's nodes flushed their last samples to it. Hosted here,
-it receives inside the participant, so a lockstep cycle running at several
-times real time loses nothing to a full transport queue (measured: 4513 and
-4977 of 5000 commands in two 5 s runs with the recorder in its own process on
-a loaded host, all 5000 in the container). In real time eh-bringup hosts it
+it takes the loop's 1 kHz topics at publication once the start gates opened
+(:func:`record_at_publication`): no delivery inside the participant and no
+take, and a publication only when another process subscribes to the topic.
+So a lockstep cycle running at several times real time loses nothing to a
+full transport queue (measured: 4513 and 4977 of 5000 commands in two 5 s
+runs with the recorder in its own process on a loaded host, all 5000 in the
+container). In real time eh-bringup hosts it
 here too when the container runs the simulator: the cycle's five publications
 per period then go to no other process (a quarter less CPU for the run; the
 cycle catches up more late periods, the recorder's thread holding the
@@ -211,6 +214,19 @@ def take_over_clocks(nodes: dict[str, Node]) -> list[Any]:
     return clocks
 
 
+def record_at_publication(recorder: Any, nodes: dict[str, Node]) -> list[str]:
+    """Hand the hosted recorder the messages of this process's publishers at publication
+    (:meth:`eh_bag.recorder_node.Recorder.record_from`), for each recorded topic that one node here
+    publishes; the names of those topics. The others (/diagnostics, a topic published here by no node
+    or by several) stay subscribed over DDS."""
+    owners: dict[str, list[tuple[Node, Any]]] = {}
+    for kind, node in nodes.items():
+        if kind != "recorder":
+            for publisher in node.publishers:
+                owners.setdefault(publisher.topic_name, []).append((node, publisher))
+    return [name for name, found in owners.items() if len(found) == 1 and recorder.record_from(*found[0])]
+
+
 def run_cycle(
     sim: Any,
     reference: Any,
@@ -218,6 +234,7 @@ def run_cycle(
     stop: threading.Event,
     poll: Callable[[], None] = lambda: None,
     clocks: Sequence[Any] = (),
+    on_start: Callable[[], None] = lambda: None,
 ) -> CycleStats:
     """Drive the three nodes, one period after another, until ``stop`` or the simulator is done.
 
@@ -232,6 +249,7 @@ def run_cycle(
     ``poll`` does the executor's other work (timers, services) on this same
     thread, in the slack before the next boundary. ``clocks`` (lockstep,
     :func:`take_over_clocks`) are set to each sample's stamp right after the read.
+    ``on_start`` runs once the start gates opened, before the first period.
     """
     stats = CycleStats()
     commands: list[Any] = []
@@ -247,6 +265,7 @@ def run_cycle(
                 return stats
             poll()
             time.sleep(0.001)
+        on_start()
         if realtime:
             sim.restart_schedule()  # the start-up (bring-up, heap freeze) is not late periods
         begin = time.monotonic()
@@ -408,7 +427,13 @@ def _spin(
             if sim.mode == "realtime" and priority > 0:
                 note = fifo_priorities(priority, helper_priority)
                 print(f"{PROG}: cycle thread: {note}", file=sys.stderr, flush=True)
-            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll, clocks)
+            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll, clocks, start)
+
+        def start() -> None:
+            # The start gates counted the recorder's subscriptions; from now on it takes the loop's
+            # messages at publication.
+            if recorder is not None and (tapped := record_at_publication(recorder, nodes)):
+                print(f"{PROG}: the recorder takes {', '.join(tapped)} at publication", file=sys.stderr)
 
         def poll() -> None:
             executor.spin_once(timeout_sec=0.0)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
+from typing import Any
 
 Buffer = bytes | bytearray | memoryview
 """What a ``raw=True`` subscription or a bag hands over."""
@@ -181,3 +182,79 @@ def decode_joint_state(raw: Buffer) -> JointStateView:
 def decode_fluid_pressure(raw: Buffer) -> FluidPressureView:
     """A sensor_msgs/FluidPressure from its serialized bytes (raises :class:`CdrError`)."""
     return _decoder(raw).fluid_pressure(raw)
+
+
+_LE_HEAD = struct.Struct("<4siII")
+_LE_U32 = struct.Struct("<I")
+_ENCODINGS: dict[tuple[Any, ...], tuple[struct.Struct, tuple[bytes, ...]]] = {}
+"""encode_joint_state's layouts, by (frame_id, names, array lengths): the Struct and its constant parts."""
+
+
+def _joint_state_layout(frame_id: str, names: tuple[str, ...], lengths: tuple[int, ...]) -> Any:
+    """The little-endian layout of a JointState of this shape: a Struct whose fields are the stamp,
+    constant byte blocks (lengths, counts, strings, padding) and the doubles, and those blocks."""
+    fmt = ["<4siI"]
+    blocks: list[bytes] = []
+    block = bytearray()
+    pos = 12  # after encapsulation (4) and stamp (8), counted from the buffer's start
+
+    def pad(alignment: int) -> None:
+        nonlocal pos
+        gap = -(pos - 4) % alignment
+        block.extend(bytes(gap))
+        pos += gap
+
+    def text(value: str) -> None:
+        nonlocal pos
+        pad(4)
+        data = value.encode("utf-8") + b"\0"
+        block.extend(_LE_U32.pack(len(data)) + data)
+        pos += 4 + len(data)
+
+    text(frame_id)
+    pad(4)
+    block.extend(_LE_U32.pack(len(names)))
+    pos += 4
+    for name in names:
+        text(name)
+    for count in lengths:
+        pad(4)
+        block.extend(_LE_U32.pack(count))
+        pos += 4
+        if count:
+            pad(8)
+            fmt.append(f"{len(block)}s{count}d")
+            blocks.append(bytes(block))
+            block.clear()
+            pos += 8 * count
+    if block:
+        fmt.append(f"{len(block)}s")
+        blocks.append(bytes(block))
+    return struct.Struct("".join(fmt)), tuple(blocks)
+
+
+def encode_joint_state(msg: Any) -> bytes:
+    """The serialized bytes (little-endian CDR) of a sensor_msgs/JointState or a view of one.
+
+    The same fields as rclpy's ``serialize_message``, padding zeroed, and no bytes after the last
+    field: rmw's serializer pads the payload to a multiple of 8 with whatever the buffer held, which
+    a bag reader that checks sizes (rosbags) refuses. Layouts are cached by shape, so a 1 kHz
+    publisher pays one ``struct.pack`` (a third of ``serialize_message``'s cost).
+    """
+    header = msg.header
+    position, velocity, effort = msg.position, msg.velocity, msg.effort
+    key = (header.frame_id, tuple(msg.name), len(position), len(velocity), len(effort))
+    layout = _ENCODINGS.get(key)
+    if layout is None:
+        if len(_ENCODINGS) > 64:
+            _ENCODINGS.clear()
+        layout = _ENCODINGS[key] = _joint_state_layout(key[0], key[1], key[2:])
+    packer, blocks = layout
+    stamp = header.stamp
+    values: list[Any] = [b"\x00\x01\x00\x00", stamp.sec, stamp.nanosec]
+    arrays = [a for a in (position, velocity, effort) if len(a)]
+    for index, block in enumerate(blocks):
+        values.append(block)
+        if index < len(arrays):
+            values.extend(arrays[index])
+    return packer.pack(*values)

@@ -203,20 +203,14 @@ def _finish(stamp: float, window: StampWindow | None) -> Rejection | None:
 # --- joint-state-shaped topics -----------------------------------------------------------------
 
 
-def _floats(values: Any, field: str) -> list[float] | Rejection:
-    try:
-        out = [float(v) for v in values]
-    except (TypeError, ValueError):
-        return Rejection("malformed", f"{field} is not a list of numbers")
-    return out
-
-
 def _read_joint_state(
-    msg: Any, names: Sequence[str], fields: Sequence[str], optional: Sequence[str] = ()
+    msg: Any, names: list[str], fields: tuple[str, ...], optional: tuple[str, ...] = ()
 ) -> tuple[float, dict[str, list[float]]] | Rejection:
     """Stamp and the named arrays of a JointState with exactly ``names``.
 
-    ``fields`` must hold one value per name; ``optional`` ones may also be empty.
+    ``fields`` must hold one value per name; ``optional`` ones may also be empty. Written for the
+    1 kHz path (several messages a period): no generator expressions, no helper calls per field
+    (the same checks in the same order as a plainer version, a third of its cost).
     """
     msg = _as_message(msg, decode_joint_state)
     if isinstance(msg, Rejection):
@@ -225,23 +219,27 @@ def _read_joint_state(
     if isinstance(stamp, Rejection):
         return stamp
     try:
-        got_names = [str(n) for n in msg.name]
+        got_names = msg.name
+        if type(got_names) is not list or got_names != names:
+            got_names = [str(n) for n in got_names]
     except (AttributeError, TypeError):
         return Rejection("malformed", "no name list")
-    if got_names != list(names):
-        return Rejection("unknown_name", f"names {got_names} are not {list(names)}")
+    if got_names != names:
+        return Rejection("unknown_name", f"names {got_names} are not {names}")
+    count = len(names)
     arrays: dict[str, list[float]] = {}
-    for field in (*fields, *optional):
+    for field in fields + optional:
         try:
             raw = getattr(msg, field)
         except AttributeError:
             return Rejection("malformed", f"no field {field}")
-        values = _floats(raw, field)
-        if isinstance(values, Rejection):
-            return values
-        if len(values) != len(names) and not (field in optional and not values):
-            return Rejection("wrong_length", f"{field} has {len(values)} values for {len(names)} names")
-        if not all(math.isfinite(v) for v in values):
+        try:
+            values = [float(v) for v in raw]
+        except (TypeError, ValueError):
+            return Rejection("malformed", f"{field} is not a list of numbers")
+        if len(values) != count and not (values == [] and field in optional):
+            return Rejection("wrong_length", f"{field} has {len(values)} values for {count} names")
+        if not all(map(math.isfinite, values)):
             return Rejection("non_finite", f"{field} = {values}")
         arrays[field] = values
     return stamp, arrays
@@ -253,11 +251,20 @@ def _out_of_range(label: str, value: float, bound: float, unit: str) -> Rejectio
     return None
 
 
+_PISTON_NAMES = [PISTON_JOINT]
+_SPOOL_NAMES = [SPOOL_JOINT]
+_SERVOVALVE_NAMES = [SERVOVALVE_JOINT]
+_REFERENCE_NAMES = list(REFERENCE_NAMES)
+_POSITION = ("position",)
+_VELOCITY = ("velocity",)
+_EFFORT = ("effort",)
+
+
 def parse_piston(
     msg: Any, limits: SensorLimits, window: StampWindow | None = None
 ) -> PistonSample | Rejection:
     """Parse a joint_states message (name ['piston'], position x1 [m], velocity x2 [m/s] or empty)."""
-    read = _read_joint_state(msg, (PISTON_JOINT,), ("position",), optional=("velocity",))
+    read = _read_joint_state(msg, _PISTON_NAMES, _POSITION, _VELOCITY)
     if isinstance(read, Rejection):
         return read
     stamp, arrays = read
@@ -266,12 +273,14 @@ def parse_piston(
     bad = _out_of_range("x1", position, limits.max_piston_position, "m")
     if bad is None and velocity is not None:
         bad = _out_of_range("x2", velocity, limits.max_piston_velocity, "m/s")
-    return bad or _finish(stamp, window) or PistonSample(stamp, position, velocity)
+    if bad is None and window is not None:
+        bad = window.check(stamp)
+    return bad or PistonSample(stamp, position, velocity)
 
 
 def parse_spool(msg: Any, limits: SensorLimits, window: StampWindow | None = None) -> SpoolSample | Rejection:
     """Parse a spool message (name ['spool'], position x4 [m], velocity x5 [m/s] or empty)."""
-    read = _read_joint_state(msg, (SPOOL_JOINT,), ("position",), optional=("velocity",))
+    read = _read_joint_state(msg, _SPOOL_NAMES, _POSITION, _VELOCITY)
     if isinstance(read, Rejection):
         return read
     stamp, arrays = read
@@ -280,7 +289,9 @@ def parse_spool(msg: Any, limits: SensorLimits, window: StampWindow | None = Non
     bad = _out_of_range("x4", position, limits.max_spool_position, "m")
     if bad is None and velocity is not None:
         bad = _out_of_range("x5", velocity, limits.max_spool_velocity, "m/s")
-    return bad or _finish(stamp, window) or SpoolSample(stamp, position, velocity)
+    if bad is None and window is not None:
+        bad = window.check(stamp)
+    return bad or SpoolSample(stamp, position, velocity)
 
 
 def parse_load_pressure(
@@ -305,7 +316,7 @@ def parse_load_pressure(
 
 def parse_command(msg: Any, limits: SensorLimits, window: StampWindow | None = None) -> Command | Rejection:
     """Parse a servovalve_command message (name ['servovalve'], effort [u])."""
-    read = _read_joint_state(msg, (SERVOVALVE_JOINT,), ("effort",))
+    read = _read_joint_state(msg, _SERVOVALVE_NAMES, _EFFORT)
     if isinstance(read, Rejection):
         return read
     stamp, arrays = read
@@ -317,15 +328,20 @@ def parse_reference(
     msg: Any, limits: SensorLimits, window: StampWindow | None = None
 ) -> ReferenceSample | Rejection:
     """Parse a reference message (names r, r_d1..r_d4; position r [m] and derivatives [m/s^k])."""
-    read = _read_joint_state(msg, REFERENCE_NAMES, ("position",))
+    read = _read_joint_state(msg, _REFERENCE_NAMES, _POSITION)
     if isinstance(read, Rejection):
         return read
     stamp, arrays = read
-    r, d1, d2, d3, d4 = arrays["position"]
+    values = arrays["position"]
+    r, d1, d2, d3, d4 = values
     bad = _out_of_range("r", r, limits.max_reference_position, "m")
-    for k, value in enumerate((d1, d2, d3, d4), start=1):
-        bad = bad or _out_of_range(f"r_d{k}", value, limits.max_reference_derivative, "m/s^k")
-    return bad or _finish(stamp, window) or ReferenceSample(stamp, r, d1, d2, d3, d4)
+    bound = limits.max_reference_derivative
+    if bad is None and max(abs(d1), abs(d2), abs(d3), abs(d4)) > bound:
+        k = next(k for k in range(1, 5) if abs(values[k]) > bound)
+        bad = _out_of_range(f"r_d{k}", values[k], bound, "m/s^k")
+    if bad is None and window is not None:
+        bad = window.check(stamp)
+    return bad or ReferenceSample(stamp, r, d1, d2, d3, d4)
 
 
 def combine_measurement(piston: PistonSample, pressure: PressureSample, spool: SpoolSample) -> Measurement:
@@ -348,42 +364,41 @@ def combine_measurement(piston: PistonSample, pressure: PressureSample, spool: S
 
 
 def _set_stamp(stamp_msg: Any, seconds: float) -> None:
-    total = round(seconds * _NANOSECONDS)
-    stamp_msg.sec = total // _NANOSECONDS
-    stamp_msg.nanosec = total % _NANOSECONDS
+    stamp_msg.sec, stamp_msg.nanosec = divmod(round(seconds * _NANOSECONDS), _NANOSECONDS)
 
 
 def _joint_state(
     out: JointState | None,
     stamp: float,
-    names: Sequence[str],
+    names: list[str],
     position: Sequence[float] = (),
     velocity: Sequence[float] = (),
     effort: Sequence[float] = (),
 ) -> JointState:
     # Filling a message kept by the publisher costs a tenth of building one (rosidl's
-    # constructors and setters dominate the cost of a 1 kHz publisher in Python).
+    # constructors and setters dominate the cost of a 1 kHz publisher in Python). The arrays are
+    # given as float tuples: rosidl's setter makes its array('d') from them (no list in between).
     msg = out if out is not None else JointState()
-    if list(msg.name) != list(names):
+    if msg.name != names:
         msg.name = list(names)
     _set_stamp(msg.header.stamp, stamp)
-    msg.position = [float(v) for v in position]
-    msg.velocity = [float(v) for v in velocity]
-    msg.effort = [float(v) for v in effort]
+    msg.position = position
+    msg.velocity = velocity
+    msg.effort = effort
     return msg
 
 
 def piston_msg(sample: PistonSample, out: JointState | None = None) -> JointState:
     """joint_states message for a piston sample (filled into ``out`` when given; velocity empty when
     not measured)."""
-    velocity = () if sample.velocity is None else (sample.velocity,)
-    return _joint_state(out, sample.stamp, (PISTON_JOINT,), (sample.position,), velocity)
+    velocity = () if sample.velocity is None else (float(sample.velocity),)
+    return _joint_state(out, sample.stamp, _PISTON_NAMES, (float(sample.position),), velocity)
 
 
 def spool_msg(sample: SpoolSample, out: JointState | None = None) -> JointState:
     """spool message for a spool sample (velocity empty when not measured)."""
-    velocity = () if sample.velocity is None else (sample.velocity,)
-    return _joint_state(out, sample.stamp, (SPOOL_JOINT,), (sample.position,), velocity)
+    velocity = () if sample.velocity is None else (float(sample.velocity),)
+    return _joint_state(out, sample.stamp, _SPOOL_NAMES, (float(sample.position),), velocity)
 
 
 def load_pressure_msg(
@@ -399,13 +414,13 @@ def load_pressure_msg(
 
 def command_msg(command: Command, out: JointState | None = None) -> JointState:
     """servovalve_command message; the stamp is that of the measurement the command answers."""
-    return _joint_state(out, command.stamp, (SERVOVALVE_JOINT,), effort=(command.u,))
+    return _joint_state(out, command.stamp, _SERVOVALVE_NAMES, effort=(float(command.u),))
 
 
 def reference_msg(sample: ReferenceSample, out: JointState | None = None) -> JointState:
     """reference message: position = (r, r_d1, r_d2, r_d3, r_d4)."""
-    values = (sample.r, sample.r_d1, sample.r_d2, sample.r_d3, sample.r_d4)
-    return _joint_state(out, sample.stamp, REFERENCE_NAMES, position=values)
+    values = (float(sample.r), float(sample.r_d1), float(sample.r_d2), float(sample.r_d3), float(sample.r_d4))
+    return _joint_state(out, sample.stamp, _REFERENCE_NAMES, position=values)
 
 
 def clock_msg(seconds: float, out: Clock | None = None) -> Clock:
