@@ -13,7 +13,13 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_msgs_py import conversions as conv
-from eh_msgs_py.cdr import CdrError, decode_fluid_pressure, decode_joint_state, encode_joint_state
+from eh_msgs_py.cdr import (
+    CdrError,
+    decode_fluid_pressure,
+    decode_joint_state,
+    encode_fluid_pressure,
+    encode_joint_state,
+)
 
 
 def joint_state(
@@ -96,6 +102,22 @@ def test_fluid_pressure_matches_rclpy_serialization() -> None:
     view = decode_fluid_pressure(serialize_message(msg))
     assert (view.header.stamp.sec, view.header.stamp.nanosec, view.header.frame_id) == (7, 5, "load cell")
     assert (view.fluid_pressure, view.variance) == (-2.5e6, 1e3)
+
+
+@pytest.mark.parametrize("frame_id", ["", "abc", "load cell", "Druck-ä"])
+def test_encoded_fluid_pressure_is_rclpys_message(frame_id: str) -> None:
+    """encode_fluid_pressure: the message rclpy decodes back, exactly as long as rmw's serialization."""
+    msg = FluidPressure()
+    msg.header.stamp.sec = 7
+    msg.header.stamp.nanosec = 999_999_999
+    msg.header.frame_id = frame_id
+    msg.fluid_pressure = -2.5e6
+    msg.variance = 1e3
+    data = encode_fluid_pressure(msg)
+    assert deserialize_message(data, FluidPressure) == msg
+    assert len(data) == len(serialize_message(msg))
+    decoded: Any = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, "sensor_msgs/msg/FluidPressure")
+    assert (decoded.header.frame_id, decoded.fluid_pressure, decoded.variance) == (frame_id, -2.5e6, 1e3)
 
 
 def _be_string(out: bytearray, text: str) -> None:

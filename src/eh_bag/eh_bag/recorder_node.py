@@ -89,12 +89,12 @@ from rclpy.serialization import serialize_message
 from rclpy.utilities import ok as rclpy_ok
 from rclpy.utilities import try_shutdown
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
-from eh_msgs_py.cdr import encode_joint_state
+from eh_msgs_py.cdr import encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
@@ -116,10 +116,15 @@ same tracking; docs/performance.md, "Less for the recorder"). Inside one partici
 (:data:`RECORDER_DEPTH`) holds them."""
 QOS_POLL_PERIOD_S = 0.02
 """How often the graph is asked for the offered QoS of topics whose publishers it did not know yet [s]."""
+SUBSCRIBER_CHECK_NS = 50_000_000
+"""A tapped publisher asks DDS for its subscriber count at most this often [ns] (the call cost as much as
+the rest of a publication): a subscriber that matches gets the topic within 50 ms more, which a
+volatile subscription's matching leaves open anyway."""
 TAP_CHECK_PERIOD_S = 1.0
 """How often the recorder checks that the publishers it takes from at publication still exist [s]."""
 
 _STOP = object()
+_ENCODERS: dict[Any, Any] = {JointState: encode_joint_state, FluidPressure: encode_fluid_pressure}
 
 
 def default_output(now: datetime | None = None) -> str:
@@ -294,18 +299,24 @@ class Recorder(Node):
         publish = publisher.publish
         subscribers = publisher.get_subscription_count
         published = self._published
-        # JointState (four of the loop's five 1 kHz topics) by eh_msgs_py.cdr: rmw's serializer leaves
-        # up to 8 stray bytes after the last field, which rosbags refuses ("CDR message size mismatch").
-        encode = encode_joint_state if publisher.msg_type is JointState else serialize_message
+        # The loop's types by eh_msgs_py.cdr (a third of the cost); rmw's serializer leaves up to 8 stray
+        # bytes after a JointState's last field, which rosbags refuses ("CDR message size mismatch").
+        encode = _ENCODERS.get(publisher.msg_type, serialize_message)
+        next_count_ns = 0
+        count = 0
 
         def publish_and_record(msg: Any) -> None:
             if not getattr(publisher, "is_activated", True):
                 publish(msg)
                 return
+            nonlocal next_count_ns, count
             data = msg if isinstance(msg, bytes) else encode(msg)
-            if subscribers():
-                publish(data)
             now = time.time_ns()
+            if now >= next_count_ns:
+                count = subscribers()
+                next_count_ns = now + SUBSCRIBER_CHECK_NS
+            if count:
+                publish(data)
             published.append((index, now, data, now))
 
         self._take(index, self._queue.put)

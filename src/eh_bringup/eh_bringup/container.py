@@ -106,11 +106,13 @@ below the cycle (eh_msgs_py.executors.fifo_priorities)."""
 SWITCH_INTERVAL_S = 5e-4
 """Interpreter-lock switch interval in real time: a waking cycle thread waits at most this long for the
 lock (Python's default 5 ms would be five control periods)."""
-POLL_EVERY_PERIODS = 4
+POLL_EVERY_PERIODS = 10
 """With the cycle, the executor is polled (``spin_once(0)``, one event) by the cycle thread every this
 many periods in real time instead of spun by the main thread: a spinning EventsExecutor held the
 interpreter lock for over 1 ms at times (measured: 381-511 late periods in 9-11 s with the executor in
-the main thread, the cycle thread under SCHED_FIFO, where a bare SCHED_FIFO sleep loop had none)."""
+the main thread, the cycle thread under SCHED_FIFO, where a bare SCHED_FIFO sleep loop had none). A
+poll costs 70-110 us of CPU even with nothing to do; every 10 periods (100 events a second against the
+30 the three diagnostics timers make) it costs the cycle 7-11 us a period instead of 17-27 us."""
 POLL_EVERY_PERIODS_LOCKSTEP = 16
 """The same in lockstep, where the followers' /clock subscriptions give the executor work every period:
 polled every 4 periods the composed lockstep run spent about a fifth of its time there and ran 2.47-2.87x
