@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_msgs_py import conversions as conv
@@ -17,6 +18,7 @@ from eh_msgs_py.cdr import (
     CdrError,
     decode_fluid_pressure,
     decode_joint_state,
+    encode_clock,
     encode_fluid_pressure,
     encode_joint_state,
 )
@@ -118,6 +120,14 @@ def test_encoded_fluid_pressure_is_rclpys_message(frame_id: str) -> None:
     assert len(data) == len(serialize_message(msg))
     decoded: Any = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, "sensor_msgs/msg/FluidPressure")
     assert (decoded.header.frame_id, decoded.fluid_pressure, decoded.variance) == (frame_id, -2.5e6, 1e3)
+
+
+def test_encoded_clock_is_rmws_bytes() -> None:
+    msg = Clock()
+    msg.clock.sec = 1_700_000_000
+    msg.clock.nanosec = 999_999_999
+    assert encode_clock(msg) == serialize_message(msg)
+    assert deserialize_message(encode_clock(msg), Clock) == msg
 
 
 def _be_string(out: bytearray, text: str) -> None:

@@ -325,13 +325,18 @@ def test_the_hosted_recorder_takes_the_loop_at_publication_and_other_processes_s
     """Composed lockstep, the recorder in the container: it takes the loop's five 1 kHz topics at
     publication (no DDS delivery inside the process); every period is in the bag, every message decodes
     with rosbags (which refuses stray bytes after a message), and a subscriber in another process (this
-    test's) still receives the commands, the same ones."""
+    test's, which the simulator's start gate waits for) still receives joint_states, the bag's samples."""
     from rosbags.highlevel import AnyReader
 
+    from eh_bringup.bringup import SIMULATOR
+
     probe = RosProbe(ros_domain)
+    piston = topics.JOINT_STATES.resolve()
     try:
-        received = probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+        received = probe.subscribe(JointState, piston, CONTROL_QOS)
         run_dir = tmp_path / "run"
+        # The recorder and this test's subscriber on joint_states before the first sample.
+        gate = {"joint_states": 2, "load_pressure": 1, "spool": 1, "clock": 1}
         result = run_stack(
             RunOptions(
                 mode="lockstep",
@@ -341,30 +346,43 @@ def test_the_hosted_recorder_takes_the_loop_at_publication_and_other_processes_s
                 bag_dir=run_dir / "bag",
                 progress=False,
                 domain_id=ros_domain,
+                node_params={SIMULATOR.name: {"min_subscribers": gate}},
             )
         )
         assert result.completed, f"the run did not complete; logs in {run_dir}"
+        wait_until(lambda: len(received.messages) > 0, timeout=2.0)
         with received.lock:
-            got = {(m.header.stamp.sec, m.header.stamp.nanosec): m.effort[0] for m in list(received.messages)}
+            got = {
+                (m.header.stamp.sec, m.header.stamp.nanosec): m.position[0] for m in list(received.messages)
+            }
     finally:
         probe.close()
     log = (run_dir / "container.log").read_text()
-    loop = [t.resolve() for t in (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL, topics.REFERENCE)]
-    command = topics.SERVOVALVE_COMMAND.resolve()
+    loop = [
+        t.resolve()
+        for t in (
+            topics.JOINT_STATES,
+            topics.LOAD_PRESSURE,
+            topics.SPOOL,
+            topics.REFERENCE,
+            topics.SERVOVALVE_COMMAND,
+        )
+    ]
     tapped = next((line for line in log.splitlines() if "at publication" in line), "")
-    assert all(name in tapped for name in [*loop, command]), log[-2000:]
+    assert all(name in tapped for name in loop), log[-2000:]
     counts: dict[str, int] = {}
     in_bag: dict[tuple[int, int], float] = {}
     with AnyReader([run_dir / "bag"]) as reader:
         for connection, _, raw in reader.messages():
             msg: Any = reader.deserialize(raw, connection.msgtype)  # raises on stray bytes
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
-            if connection.topic == command:
-                in_bag[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = float(msg.effort[0])
-    assert all(counts.get(name) == 4000 for name in [*loop, command]), counts
-    # The test's subscriber matched while the run started up: it got commands, each the bag's.
-    assert got, "no command reached the subscriber in another process"
-    assert all(in_bag.get(stamp) == u for stamp, u in got.items())
+            if connection.topic == piston:
+                in_bag[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = float(msg.position[0])
+    assert all(counts.get(name) == 4000 for name in loop), counts
+    assert counts.get("/clock") == 4000, counts
+    # Matched before the first sample (the gate): the subscriber got samples, each the bag's.
+    assert got, "no joint_states reached the subscriber in another process"
+    assert all(in_bag.get(stamp) == x1 for stamp, x1 in got.items())
 
 
 def test_a_tapped_topic_is_recorded_from_dds_again_when_its_publisher_goes(

@@ -89,12 +89,13 @@ from rclpy.serialization import serialize_message
 from rclpy.utilities import ok as rclpy_ok
 from rclpy.utilities import try_shutdown
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
 from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
-from eh_msgs_py.cdr import encode_fluid_pressure, encode_joint_state
+from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
@@ -124,7 +125,11 @@ TAP_CHECK_PERIOD_S = 1.0
 """How often the recorder checks that the publishers it takes from at publication still exist [s]."""
 
 _STOP = object()
-_ENCODERS: dict[Any, Any] = {JointState: encode_joint_state, FluidPressure: encode_fluid_pressure}
+_ENCODERS: dict[Any, Any] = {
+    JointState: encode_joint_state,
+    FluidPressure: encode_fluid_pressure,
+    Clock: encode_clock,
+}
 
 
 def default_output(now: datetime | None = None) -> str:
