@@ -184,7 +184,6 @@ def decode_fluid_pressure(raw: Buffer) -> FluidPressureView:
     return _decoder(raw).fluid_pressure(raw)
 
 
-_LE_HEAD = struct.Struct("<4siII")
 _LE_U32 = struct.Struct("<I")
 _ENCODINGS: dict[tuple[Any, ...], tuple[struct.Struct, tuple[bytes, ...]]] = {}
 """encode_joint_state's layouts, by (frame_id, names, array lengths): the Struct and its constant parts."""
@@ -251,23 +250,16 @@ def encode_fluid_pressure(msg: Any) -> bytes:
     third of ``serialize_message``'s cost, the same bytes but for the padding."""
     header = msg.header
     frame_id = header.frame_id
+    text = frame_id.encode("utf-8") + b"\0"
     packer = _PRESSURE_LAYOUTS.get(frame_id)
     if packer is None:
         if len(_PRESSURE_LAYOUTS) > 64:
             _PRESSURE_LAYOUTS.clear()
-        text = len(frame_id.encode("utf-8")) + 1
-        gap = -(12 + text) % 8  # the doubles are 8-aligned from the payload's start (byte 4)
-        packer = _PRESSURE_LAYOUTS[frame_id] = struct.Struct(f"<4siII{text}s{gap}xdd")
+        gap = -(12 + len(text)) % 8  # the doubles are 8-aligned from the payload's start (byte 4)
+        packer = _PRESSURE_LAYOUTS[frame_id] = struct.Struct(f"<4siII{len(text)}s{gap}xdd")
     stamp = header.stamp
-    text_bytes = frame_id.encode("utf-8") + b"\0"
     return packer.pack(
-        b"\x00\x01\x00\x00",
-        stamp.sec,
-        stamp.nanosec,
-        len(text_bytes),
-        text_bytes,
-        msg.fluid_pressure,
-        msg.variance,
+        b"\x00\x01\x00\x00", stamp.sec, stamp.nanosec, len(text), text, msg.fluid_pressure, msg.variance
     )
 
 
@@ -275,8 +267,9 @@ def encode_joint_state(msg: Any) -> bytes:
     """The serialized bytes (little-endian CDR) of a sensor_msgs/JointState or a view of one.
 
     The same fields as rclpy's ``serialize_message``, padding zeroed, and no bytes after the last
-    field: rmw's serializer pads the payload to a multiple of 8 with whatever the buffer held, which
-    a bag reader that checks sizes (rosbags) refuses. Layouts are cached by shape, so a 1 kHz
+    field: rmw's serializer leaves 4-8 bytes of whatever its buffer held after it (76 bytes for a
+    72-byte joint_states message, 68 for a 60-byte command), which a bag reader that checks sizes
+    (rosbags) refuses. Layouts are cached by shape, so a 1 kHz
     publisher pays one ``struct.pack`` (a third of ``serialize_message``'s cost).
     """
     header = msg.header

@@ -273,9 +273,7 @@ def parse_piston(
     bad = _out_of_range("x1", position, limits.max_piston_position, "m")
     if bad is None and velocity is not None:
         bad = _out_of_range("x2", velocity, limits.max_piston_velocity, "m/s")
-    if bad is None and window is not None:
-        bad = window.check(stamp)
-    return bad or PistonSample(stamp, position, velocity)
+    return bad or _finish(stamp, window) or PistonSample(stamp, position, velocity)
 
 
 def parse_spool(msg: Any, limits: SensorLimits, window: StampWindow | None = None) -> SpoolSample | Rejection:
@@ -289,9 +287,7 @@ def parse_spool(msg: Any, limits: SensorLimits, window: StampWindow | None = Non
     bad = _out_of_range("x4", position, limits.max_spool_position, "m")
     if bad is None and velocity is not None:
         bad = _out_of_range("x5", velocity, limits.max_spool_velocity, "m/s")
-    if bad is None and window is not None:
-        bad = window.check(stamp)
-    return bad or SpoolSample(stamp, position, velocity)
+    return bad or _finish(stamp, window) or SpoolSample(stamp, position, velocity)
 
 
 def parse_load_pressure(
@@ -339,9 +335,7 @@ def parse_reference(
     if bad is None and max(abs(d1), abs(d2), abs(d3), abs(d4)) > bound:
         k = next(k for k in range(1, 5) if abs(values[k]) > bound)
         bad = _out_of_range(f"r_d{k}", values[k], bound, "m/s^k")
-    if bad is None and window is not None:
-        bad = window.check(stamp)
-    return bad or ReferenceSample(stamp, r, d1, d2, d3, d4)
+    return bad or _finish(stamp, window) or ReferenceSample(stamp, r, d1, d2, d3, d4)
 
 
 def combine_measurement(piston: PistonSample, pressure: PressureSample, spool: SpoolSample) -> Measurement:
