@@ -25,7 +25,7 @@ from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
 from sensor_msgs.msg import JointState
 
 from eh_bag.info import bag_info
-from eh_bringup.bringup import REFERENCE, RunOptions, process_set, run_stack
+from eh_bringup.bringup import REFERENCE, RunOptions, RunResult, process_set, run_stack
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS
 
@@ -57,6 +57,26 @@ def _lockstep_commands(run_dir: Path, domain: int, layout: str) -> np.ndarray:
     assert len(log) == 2000
     assert log["ok"].all()
     return log
+
+
+def _recorded_lockstep(
+    run_dir: Path, domain: int, duration: float, node_params: dict[str, dict[str, Any]]
+) -> RunResult:
+    """A composed lockstep run recorded into ``run_dir/bag``, completed (asserted)."""
+    result = run_stack(
+        RunOptions(
+            mode="lockstep",
+            duration=duration,
+            record=True,
+            run_dir=run_dir,
+            bag_dir=run_dir / "bag",
+            progress=False,
+            domain_id=domain,
+            node_params=node_params,
+        )
+    )
+    assert result.completed, f"the run did not complete; logs in {run_dir}"
+    return result
 
 
 def test_composed_and_separate_processes_publish_the_same_lockstep_commands(
@@ -230,19 +250,7 @@ def test_a_reference_published_at_100_hz_still_feeds_the_controller_every_period
     logs = {}
     for rate in (1000.0, 100.0):
         run_dir = tmp_path / f"rate{rate:g}"
-        result = run_stack(
-            RunOptions(
-                mode="lockstep",
-                duration=2.0,
-                record=True,
-                run_dir=run_dir,
-                bag_dir=run_dir / "bag",
-                progress=False,
-                domain_id=ros_domain,
-                node_params={REFERENCE.name: {"rate_hz": rate}},
-            )
-        )
-        assert result.completed, f"rate {rate:g}: the run did not complete; logs in {run_dir}"
+        result = _recorded_lockstep(run_dir, ros_domain, 2.0, {REFERENCE.name: {"rate_hz": rate}})
         info = bag_info(run_dir / "bag", progress=False)
         counts = {t["name"]: int(t["count"]) for t in info["topics"]}
         published = counts[topics.REFERENCE.resolve()]
@@ -337,19 +345,7 @@ def test_the_hosted_recorder_takes_the_loop_at_publication_and_other_processes_s
         run_dir = tmp_path / "run"
         # The recorder and this test's subscriber on joint_states before the first sample.
         gate = {"joint_states": 2, "load_pressure": 1, "spool": 1, "clock": 1}
-        result = run_stack(
-            RunOptions(
-                mode="lockstep",
-                duration=4.0,
-                record=True,
-                run_dir=run_dir,
-                bag_dir=run_dir / "bag",
-                progress=False,
-                domain_id=ros_domain,
-                node_params={SIMULATOR.name: {"min_subscribers": gate}},
-            )
-        )
-        assert result.completed, f"the run did not complete; logs in {run_dir}"
+        _recorded_lockstep(run_dir, ros_domain, 4.0, {SIMULATOR.name: {"min_subscribers": gate}})
         wait_until(lambda: len(received.messages) > 0, timeout=2.0)
         with received.lock:
             got = {
