@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -189,3 +190,28 @@ def ros_probe(ros_domain: int) -> Iterator[RosProbe]:
         yield probe
     finally:
         probe.close()
+
+
+_EXIT_STATUS: list[int] = []
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Remember the run's exit status for :func:`pytest_unconfigure`."""
+    _EXIT_STATUS.append(int(exitstatus))
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """End the test process here, with the run's exit status, before the C++ static destructors run.
+
+    The tests' in-process rclpy contexts (RosProbe, the recorder and clock tests) leave Fast DDS
+    participants that only the DomainParticipantFactory's static destructor removes at exit, and that
+    destructor can deadlock: one fresh-clone `make test` (2026-12-18, 731 passed) printed its summary
+    and then hung in `exit()` (gdb: `~DomainParticipantFactory` -> `~DataWriterImpl` ->
+    `ResourceEvent::unregister_timer` waiting on a condition variable forever). Everything the run
+    reports is written by now.
+    """
+    if _EXIT_STATUS:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS[-1])
