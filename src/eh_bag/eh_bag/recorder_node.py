@@ -299,8 +299,6 @@ class Recorder(Node):
         # /diagnostics has a publisher in every node (and in other processes): always from DDS.
         if index in self._tapped or self._topics[index] is contract.DIAGNOSTICS:
             return False
-        if self._raw_subscriptions[index] is None:
-            return False
         publish = publisher.publish
         subscribers = publisher.get_subscription_count
         published = self._published
