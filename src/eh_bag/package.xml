@@ -13,6 +13,7 @@
   <exec_depend>eh_msgs_py</exec_depend>
   <exec_depend>eh_controller</exec_depend>
   <exec_depend>eh_plant_sim</exec_depend>
+  <exec_depend>eh_reference</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -122,8 +122,12 @@ def build_parser() -> argparse.ArgumentParser:
             "Estimate the parameters of the paper's model (m, ks, bd, alpha, beta, gamma, the servovalve "
             "Ka, tau and an, bn, cn, the friction levels of eq. (46) and the load M(t)) from the sensor "
             "topics and the commands of a bag, by least squares on the model's equations, with 95 % "
-            "intervals; warns about each parameter the run does not excite (it keeps the base value). "
-            "Piston area, supply pressure and the stick band come from the base plant file. "
+            "intervals; warns about each parameter the run does not excite, that ends on a bound of its "
+            "fit or whose fit describes its data poorly (the base value is kept, or Ka, tau come from "
+            "the second-order valve). Piston area, supply pressure and the stick band come from the base "
+            "plant file. Then the design check: the nominal design and the design for the identified "
+            "plant are simulated on the identified plant; the identified one is recommended only when "
+            "it is predicted at least as good. "
             "See docs/identification.md."
         ),
     )
@@ -142,6 +146,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="base plant file (default: eh_plant_sim/config/plant.yaml)",
     )
     identify.add_argument("--json", action="store_true", help="print the estimates as JSON")
+    identify.add_argument(
+        "--controller",
+        default="bcsm-hinf",
+        help="controller whose design is checked (default bcsm-hinf)",
+    )
+    identify.add_argument("--preset", default=None, help="its preset (default: the kind's)")
+    identify.add_argument(
+        "--no-check",
+        action="store_true",
+        help="skip the design check (the nominal and the identified design simulated on the identified "
+        "plant before the design is recommended)",
+    )
 
     recover = sub.add_parser(
         "recover",
@@ -183,14 +199,29 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "identify":
         from eh_bag.identify import format_identification, identification_document, identify_bag  # noqa: PLC0415
 
-        found = identify_bag(args.bag, args.base, args.out, args.plot, progress)
+        found = identify_bag(
+            args.bag,
+            args.base,
+            args.out,
+            args.plot,
+            progress,
+            check=not args.no_check,
+            controller=args.controller,
+            preset=args.preset,
+        )
         print(
             json.dumps(identification_document(found), indent=2)
             if args.json
             else format_identification(found)
         )
         if args.out is not None:
-            print(f"plant file: {args.out}", file=sys.stderr if args.json else sys.stdout)
+            check = found.design_check
+            note = (
+                " (the identified plant; not recommended as design_from, see the design check)"
+                if check is not None and not check.recommended
+                else ""
+            )
+            print(f"plant file: {args.out}{note}", file=sys.stderr if args.json else sys.stdout)
         return 0
     results = recover_bag(args.bag)
     for r in results:

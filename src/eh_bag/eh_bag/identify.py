@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +86,18 @@ CI_SIGMAS = 1.96
 """Half-width of the reported intervals in standard deviations (95 %)."""
 LOAD_FREQUENCY_RANGE = (0.5, 200.0)
 """Search range of the load's angular frequency [rad/s]."""
+POOR_FIT_NRMSE_OUTPUT_ERROR = 0.4
+"""A valve fit (output error on x4) whose residual RMS exceeds this share of the spool's RMS fits its
+data poorly. Measured (10 s offline runs, Chen and excitation, ideal and 'rig' sensors, the paper's,
+the changed, a heavier, a lighter and a slow-valve rig; docs/identification.md): first order 0.012-0.2
+where it describes the valve, 0.75-0.82 on the heavier rig (a chattering command the first-order model
+passes and the valve's second order filters); second order at most 0.04."""
+POOR_FIT_NRMSE_EQUATION_ERROR = 0.9
+"""The same for the equation-error fits (mechanics, pressure), whose residual holds the differentiated
+sensor noise: measured at most 0.09 (mechanics) and 0.54 (pressure, 'rig' sensors) on the same runs;
+above 0.9 the model explains less than a fifth of the target's variance."""
+BOUND_TOLERANCE = 1e-6
+"""An estimate within this share of its start value's scale of a bound of its fit ended on the bound."""
 
 
 @dataclass(frozen=True)
@@ -122,11 +134,47 @@ class Estimate:
     unit: str
     excited: bool = True
     note: str = ""
+    on_bound: bool = False
+    """The fit ended on a bound of this parameter: the data asked for a value the model does not allow."""
+    poor_fit: bool = False
+    """The fit this parameter belongs to describes its data poorly (:data:`POOR_FIT_NRMSE_OUTPUT_ERROR`)."""
+    derived: float | None = None
+    """The value handed to the plant file when the estimate is not trusted but another fit gives it."""
+    derived_from: str = ""
 
     @property
     def relative_ci(self) -> float:
         """Half-width over |value| (inf for a zero value)."""
         return self.ci / abs(self.value) if self.value != 0.0 else math.inf
+
+    @property
+    def trusted(self) -> bool:
+        """Excited, inside its bounds and from a fit that describes its data."""
+        return self.excited and not self.on_bound and not self.poor_fit
+
+    @property
+    def written(self) -> float:
+        """The value the plant file (and a design from it) gets: estimate, derived, or base value."""
+        if self.trusted:
+            return self.value
+        return self.derived if self.derived is not None else self.base
+
+    @property
+    def source(self) -> str:
+        """Where :attr:`written` comes from: 'estimate', 'base' or the fit it was derived from."""
+        if self.trusted:
+            return "estimate"
+        return self.derived_from if self.derived is not None else "base"
+
+    @property
+    def flags(self) -> list[str]:
+        """Why the estimate is not trusted ('not excited', 'on a bound', 'poor fit'); empty if it is."""
+        out = [] if self.excited else ["not excited"]
+        if self.on_bound:
+            out.append("on a bound")
+        if self.poor_fit:
+            out.append("poor fit")
+        return out
 
 
 @dataclass
@@ -138,11 +186,15 @@ class Identification:
     fit: dict[str, float] = field(default_factory=dict)
     curves: dict[str, FloatArray] = field(default_factory=dict)
     duration_s: float = 0.0
+    fit_quality: dict[str, str] = field(default_factory=dict)
+    """Per fit ('mechanics', 'pressure', 'valve_first_order', 'valve_second_order'): 'good' or 'poor'."""
+    design_check: Any = None
+    """What :func:`eh_bag.design_check.check_design` predicted for the design from this plant (or None)."""
 
     def value(self, name: str) -> float:
-        """The value to use for ``name``: the estimate when excited, else the base value."""
-        estimate = self.estimates[name]
-        return estimate.value if estimate.excited else estimate.base
+        """The value to use for ``name``: the estimate when trusted (excited, not on a bound, from a fit
+        that describes its data), else what another fit gives for it, else the base value."""
+        return self.estimates[name].written
 
 
 # Plant-file fields of each identified parameter (section, key) in eh_plant_sim/config/plant.yaml.
@@ -251,6 +303,7 @@ class _Fit:
     correlation: FloatArray
     residual: FloatArray
     rms: float
+    at_bound: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def _solve(
@@ -292,7 +345,15 @@ def _solve(
     sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = cov / np.outer(sigma, sigma)
-    return _Fit(x, CI_SIGMAS * sigma, correlation, res, float(np.sqrt(np.mean(res**2))))
+
+    # On a bound: within BOUND_TOLERANCE of it in the scaled parameters (each ~1 at the start).
+    def near(distance: FloatArray, bound: FloatArray) -> npt.NDArray[np.bool_]:
+        finite = np.isfinite(bound)
+        margin = BOUND_TOLERANCE * np.maximum(1.0, np.abs(np.where(finite, bound, 0.0)))
+        return np.asarray(finite & (distance <= margin), dtype=bool)
+
+    at_bound = near(result.x - lower, lower) | near(upper - result.x, upper)
+    return _Fit(x, CI_SIGMAS * sigma, correlation, res, float(np.sqrt(np.mean(res**2))), at_bound)
 
 
 def _jacobian(residual: Callable[[FloatArray], FloatArray], x: FloatArray, scale: FloatArray) -> FloatArray:
@@ -745,6 +806,7 @@ def identify_arrays(data: RunArrays, base: dict[str, Any], two_stage: bool = Tru
     result.fit["slip_edge_m_per_s"] = STICK_MARGIN * (stick + 2.0 * noise)
     _wrap_phase(result)
     _flag_unexcited(result, mechanics, stick)
+    _flag_fit_quality(result, mechanics, pressure, first, second)
     if data.velocity_derived:
         result.warnings.append("no piston velocity recorded: x2 is the derivative of x1 (7-sample cubic fit)")
     result.curves = {
@@ -771,6 +833,68 @@ def _wrap_phase(result: Identification) -> None:
         phase.unit,
         note="not in the plant file (M(t) has no phase)",
     )
+
+
+SECOND_ORDER_SOURCE = "second-order valve fit, eq. (6)"
+FIT_PARTS = (
+    ("mechanics fit, eq. (2)", MECHANICS, "mechanics_nrmse", POOR_FIT_NRMSE_EQUATION_ERROR),
+    ("pressure fit, eq. (5)", PRESSURE, "pressure_nrmse", POOR_FIT_NRMSE_EQUATION_ERROR),
+    ("first-order valve fit, eq. (7)", VALVE_FIRST, "valve_first_order_nrmse", POOR_FIT_NRMSE_OUTPUT_ERROR),
+    (
+        "second-order valve fit, eq. (6)",
+        VALVE_SECOND,
+        "valve_second_order_nrmse",
+        POOR_FIT_NRMSE_OUTPUT_ERROR,
+    ),
+)
+"""(label, parameters, fit statistic, poor-fit threshold) of the four fits."""
+
+
+def _flag_fit_quality(result: Identification, *fits: _Fit) -> None:
+    """Name each estimate that ended on a bound of its fit or comes from a fit that describes its data
+    poorly, and hand the design model's Ka, tau the second-order valve's when that one is trusted.
+
+    The first-order valve (7) of the design model is a fit to the recorded spool; when the command
+    carries content the valve's second order filters (a chattering command, measured on a rig of 3x
+    the mass: nrmse 0.75), the first-order fit stretches tau to filter it (10 ms against 1.7 ms) and a
+    design for it is far worse than the nominal one. The second-order fit (6) then still describes the
+    valve; the first-order model with its DC gain and its mean delay (the first moment of the impulse
+    response, -G'(0)/G(0)) is Ka = cn/an, tau = bn/an.
+    """
+    for (label, names, statistic, threshold), fit in zip(FIT_PARTS, fits, strict=True):
+        nrmse = result.fit[statistic]
+        poor = not (math.isfinite(nrmse) and nrmse <= threshold)
+        result.fit_quality[statistic.removesuffix("_nrmse")] = "poor" if poor else "good"
+        if poor:
+            result.warnings.append(
+                f"{label} describes its data poorly: nrmse {nrmse:.3g} (above {threshold:g}); "
+                f"{', '.join(names)} are not used as estimated"
+            )
+        for i, name in enumerate(names):
+            on_bound = bool(fit.at_bound[i]) and name != "load_phase"  # the phase is periodic
+            if on_bound:
+                result.warnings.append(
+                    f"{name} ended on a bound of its fit: {fit.x[i]:.4g} {UNITS[name]}; not used as estimated"
+                )
+            if on_bound or poor:
+                result.estimates[name] = replace(result.estimates[name], on_bound=on_bound, poor_fit=poor)
+    e = result.estimates
+    if all(e[name].trusted for name in VALVE_FIRST):
+        return
+    if all(e[name].trusted for name in VALVE_SECOND):
+        an, bn, cn = (e[name].value for name in VALVE_SECOND)
+        derived = {"Ka": cn / an, "tau": bn / an}
+        for name in VALVE_FIRST:
+            e[name] = replace(e[name], derived=derived[name], derived_from=SECOND_ORDER_SOURCE)
+        result.warnings.append(
+            f"Ka, tau written from the second-order valve fit: Ka = cn/an = {derived['Ka']:.4g}, "
+            f"tau = bn/an = {derived['tau']:.4g} s (the first-order model with its DC gain and mean delay)"
+        )
+    else:
+        result.warnings.append(
+            "Ka, tau kept at the base values: neither valve fit is trusted "
+            f"(base Ka {e['Ka'].base:.4g}, tau {e['tau'].base:.4g} s)"
+        )
 
 
 def _flag_unexcited(result: Identification, mechanics: _Fit, stick_velocity: float) -> None:
@@ -950,30 +1074,47 @@ def write_plant_yaml(result: Identification, base: dict[str, Any], path: Path, s
         "# Schema of eh_plant_sim/config/plant.yaml. 95 % intervals of the estimates:",
     ]
     for estimate in result.estimates.values():
-        flag = "" if estimate.excited else "  (not excited: base value kept)"
+        flag = "" if estimate.trusted else f"  ({', '.join(estimate.flags).upper()}: {_written(estimate)})"
         lines.append(f"#   {estimate.name}: {estimate.value:.6g} +- {estimate.ci:.3g} {estimate.unit}{flag}")
+    lines.append("# fits: " + ", ".join(f"{part} {quality}" for part, quality in result.fit_quality.items()))
     lines += [f"# warning: {w}" for w in result.warnings]
+    if result.design_check is not None:
+        lines += [f"# {line}" for line in result.design_check.lines()]
     text = "\n".join(lines) + "\n" + yaml.safe_dump(document, sort_keys=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")
 
 
+def _written(estimate: Estimate) -> str:
+    """What the plant file gets for an untrusted estimate, in words."""
+    if estimate.derived is not None:
+        return f"{estimate.derived:.6g} from the {estimate.derived_from} written"
+    return "base value kept"
+
+
 def format_identification(result: Identification) -> str:
-    """The estimates, intervals, base values and warnings as text."""
+    """The estimates, intervals, base values, the values written, fit quality and warnings as text."""
     lines = [
         f"identified from {result.duration_s:.1f} s:",
-        f"  {'parameter':<18} {'estimate':>12}  {'95 % CI':>10}  {'base':>10}  unit",
+        f"  {'parameter':<18} {'estimate':>12}  {'95 % CI':>10}  {'base':>10}  {'written':>12}  unit",
     ]
     for e in result.estimates.values():
-        mark = "" if e.excited else "  NOT EXCITED"
-        lines.append(f"  {e.name:<18} {e.value:>12.5g}  {e.ci:>10.3g}  {e.base:>10.5g}  {e.unit}{mark}")
+        mark = "" if e.trusted else "  " + ", ".join(e.flags).upper()
+        written = e.written if e.name in PLANT_FIELDS else math.nan
+        lines.append(
+            f"  {e.name:<18} {e.value:>12.5g}  {e.ci:>10.3g}  {e.base:>10.5g}  {written:>12.5g}  "
+            f"{e.unit}{mark}"
+        )
     fit = result.fit
     lines.append(
         f"fit: mechanics nrmse {fit['mechanics_nrmse']:.3g}, pressure nrmse {fit['pressure_nrmse']:.3g}, "
         f"valve nrmse {fit['valve_first_order_nrmse']:.3g} (first order) / "
         f"{fit['valve_second_order_nrmse']:.3g} (second order)"
     )
+    lines.append("fits: " + ", ".join(f"{part} {quality}" for part, quality in result.fit_quality.items()))
     lines += [f"warning: {w}" for w in result.warnings]
+    if result.design_check is not None:
+        lines += result.design_check.lines()
     return "\n".join(lines)
 
 
@@ -1009,8 +1150,13 @@ def identify_bag(
     out: Path | None = None,
     plot: Path | None = None,
     progress: bool = True,
+    check: bool = True,
+    controller: str = "bcsm-hinf",
+    preset: str | None = None,
 ) -> Identification:
-    """``eh-bag identify``: read, identify, then (only when all of that worked) write the files."""
+    """``eh-bag identify``: read, identify, check the design (``check``: the nominal and the identified
+    design of ``controller``/``preset`` on the identified plant, :mod:`eh_bag.design_check`), then
+    (only when all of that worked) write the files."""
     base = load_base(base_path)
     data = arrays_from_bag(bag, progress)
     try:
@@ -1019,6 +1165,14 @@ def identify_bag(
         raise BagError(f"{bag}: {err}") from None
     except (np.linalg.LinAlgError, ValueError) as err:
         raise BagError(f"{bag}: the fit failed ({' '.join(str(err).split())})") from None
+    if check:
+        from eh_bag.design_check import check_design  # noqa: PLC0415
+        from eh_msgs_py.params import ParameterError  # noqa: PLC0415
+
+        try:
+            result.design_check = check_design(plant_document(result, base), controller, preset)
+        except ParameterError as err:
+            raise BagError(f"design check: {err}") from None
     if out is not None:
         write_plant_yaml(result, base, out, str(bag))
     if plot is not None:
@@ -1037,10 +1191,16 @@ def identification_document(result: Identification) -> dict[str, Any]:
                 "base": e.base,
                 "unit": e.unit,
                 "excited": e.excited,
+                "on_bound": e.on_bound,
+                "poor_fit": e.poor_fit,
+                "trusted": e.trusted,
+                **({"written": e.written, "source": e.source} if e.name in PLANT_FIELDS else {}),
                 **({"note": e.note} if e.note else {}),
             }
             for e in result.estimates.values()
         },
         "warnings": list(result.warnings),
         "fit": dict(result.fit),
+        "fit_quality": dict(result.fit_quality),
+        **({"design_check": result.design_check.document()} if result.design_check is not None else {}),
     }
