@@ -175,6 +175,52 @@ def test_the_check_refuses_the_first_order_fit_s_design_on_the_heavy_rig(
     assert check.identified["rms_error_m"] > check.nominal["rms_error_m"]
 
 
+def test_a_fit_ending_on_a_bound_is_seen() -> None:
+    from eh_bag.identify import _solve
+
+    # The unconstrained optimum (2, 0.5) lies outside the first bound: the fit ends on it.
+    fit = _solve(lambda p: p - np.array([2.0, 0.5]), np.array([1.0, 0.8]), ([0.0, 0.0], [1.5, 1.0]))
+    assert fit.x[0] == pytest.approx(1.5)
+    assert fit.at_bound.tolist() == [True, False]
+
+
+def test_an_estimate_on_a_bound_is_named_and_not_written(monkeypatch: pytest.MonkeyPatch) -> None:
+    """tau on a bound of the first-order fit: named in the warnings and flags, the plant file gets the
+    second-order valve's; with the second-order fit on a bound too, the base values."""
+    import dataclasses
+
+    from eh_bag import identify
+
+    real = identify.fit_valve
+    on_bound = {"first": [False, True], "second": [False, False, False]}
+
+    def fit_valve(data: RunArrays, base: dict[str, float]):  # type: ignore[no-untyped-def]
+        first, second, arx = real(data, base)
+        return (
+            dataclasses.replace(first, at_bound=np.array(on_bound["first"])),
+            dataclasses.replace(second, at_bound=np.array(on_bound["second"])),
+            arx,
+        )
+
+    monkeypatch.setattr(identify, "fit_valve", fit_valve)
+    data = nominal_run(rig("slow valve"))
+    base = load_base(None)
+    result = identify_arrays(data, base)
+    tau = result.estimates["tau"]
+    assert tau.on_bound
+    assert "on a bound" in tau.flags
+    assert any(w.startswith("tau ended on a bound") for w in result.warnings), result.warnings
+    assert result.value("tau") == pytest.approx(625.29 * 0.5 / (2.5676e5 * 0.25), rel=0.01)
+    # Ka follows tau (one model): cn/an, not the first-order fit's 0.952.
+    assert result.estimates["Ka"].trusted
+    assert result.value("Ka") == pytest.approx(2.4315e5 / 2.5676e5, rel=1e-3)
+    on_bound["second"] = [False, True, False]
+    result = identify_arrays(data, base)
+    assert result.value("tau") == base["plant"]["valve_time_constant"]
+    assert result.value("bn") == base["plant"]["valve_bn"]
+    assert result.value("an") == pytest.approx(2.5676e5 * 0.25, rel=0.01)
+
+
 # --- through the nodes, eh-bag identify as the user runs it ---------------------------------------------
 
 ROS_DURATION = 6.0

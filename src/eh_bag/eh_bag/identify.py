@@ -139,7 +139,8 @@ class Estimate:
     poor_fit: bool = False
     """The fit this parameter belongs to describes its data poorly (:data:`POOR_FIT_NRMSE_OUTPUT_ERROR`)."""
     derived: float | None = None
-    """The value handed to the plant file when the estimate is not trusted but another fit gives it."""
+    """The value handed to the plant file instead of the estimate, from another fit (Ka, tau from the
+    second-order valve when either first-order one is not trusted: both from one model)."""
     derived_from: str = ""
 
     @property
@@ -154,17 +155,17 @@ class Estimate:
 
     @property
     def written(self) -> float:
-        """The value the plant file (and a design from it) gets: estimate, derived, or base value."""
-        if self.trusted:
-            return self.value
-        return self.derived if self.derived is not None else self.base
+        """The value the plant file (and a design from it) gets: derived, estimate, or base value."""
+        if self.derived is not None:
+            return self.derived
+        return self.value if self.trusted else self.base
 
     @property
     def source(self) -> str:
         """Where :attr:`written` comes from: 'estimate', 'base' or the fit it was derived from."""
-        if self.trusted:
-            return "estimate"
-        return self.derived_from if self.derived is not None else "base"
+        if self.derived is not None:
+            return self.derived_from
+        return "estimate" if self.trusted else "base"
 
     @property
     def flags(self) -> list[str]:
@@ -1074,7 +1075,12 @@ def write_plant_yaml(result: Identification, base: dict[str, Any], path: Path, s
         "# Schema of eh_plant_sim/config/plant.yaml. 95 % intervals of the estimates:",
     ]
     for estimate in result.estimates.values():
-        flag = "" if estimate.trusted else f"  ({', '.join(estimate.flags).upper()}: {_written(estimate)})"
+        flags = ", ".join(estimate.flags).upper()
+        flag = (
+            ""
+            if estimate.trusted and estimate.derived is None
+            else f"  ({flags or 'ESTIMATE'}: {_written(estimate)})"
+        )
         lines.append(f"#   {estimate.name}: {estimate.value:.6g} +- {estimate.ci:.3g} {estimate.unit}{flag}")
     lines.append("# fits: " + ", ".join(f"{part} {quality}" for part, quality in result.fit_quality.items()))
     lines += [f"# warning: {w}" for w in result.warnings]
@@ -1100,6 +1106,8 @@ def format_identification(result: Identification) -> str:
     ]
     for e in result.estimates.values():
         mark = "" if e.trusted else "  " + ", ".join(e.flags).upper()
+        if e.derived is not None:
+            mark += f"  (written from the {e.derived_from})"
         written = e.written if e.name in PLANT_FIELDS else math.nan
         lines.append(
             f"  {e.name:<18} {e.value:>12.5g}  {e.ci:>10.3g}  {e.base:>10.5g}  {written:>12.5g}  "
