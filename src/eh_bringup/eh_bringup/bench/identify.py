@@ -211,7 +211,7 @@ def _run(args: argparse.Namespace, work: Path) -> None:
             bag = work / label.replace("/", "_")
             write_bag(bag, data)
             begin = time.perf_counter()
-            result = identify_bag(bag, progress=False)
+            result = identify_bag(bag, progress=False, check=False)
             total = time.perf_counter() - begin
             begin = time.perf_counter()
             identify_arrays(data, base)
@@ -219,7 +219,7 @@ def _run(args: argparse.Namespace, work: Path) -> None:
             plants[label] = work / f"{bag.name}.yaml"
             write_plant_yaml(result, base, plants[label], str(bag))
             results[label] = (result, data)
-            flagged = [n for n, e in result.estimates.items() if not e.excited]
+            flagged = [n for n, e in result.estimates.items() if not e.trusted]
             print(f"{label:<22} {total:>9.2f}s {fit_s:>6.2f}s  not resolved: {', '.join(flagged) or '-'}")
 
     print(
