@@ -175,6 +175,29 @@ def test_the_check_refuses_the_first_order_fit_s_design_on_the_heavy_rig(
     assert check.identified["rms_error_m"] > check.nominal["rms_error_m"]
 
 
+def test_eh_bag_identify_says_why_it_keeps_the_nominal_design(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The light rig's bag: the plant file is written, and the terminal and its header say not to design
+    from it, and why."""
+    from test_bag_identify import write_bag
+
+    from eh_bag import cli
+
+    data = nominal_run(rig("light"))
+    keep = data.t < 5.0
+    bag = write_bag(
+        tmp_path / "bag", RunArrays(*(getattr(data, c)[keep] for c in ("t", "x1", "x2", "x3", "x4", "u")))
+    )
+    out = tmp_path / "plant.yaml"
+    assert cli.main(["--no-progress", "identify", str(bag), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "recommendation: keep the nominal design: the identified design is predicted worse" in text, text
+    assert f"plant file: {out} (the identified plant; not recommended as design_from" in text
+    assert "# recommendation: keep the nominal design" in out.read_text(encoding="utf-8")
+    assert load_simulation_config(out).plant.mass == pytest.approx(24.0 * 0.7, rel=0.02)
+
+
 def test_a_fit_ending_on_a_bound_is_seen() -> None:
     from eh_bag.identify import _solve
 
