@@ -180,15 +180,13 @@ def test_eh_bag_identify_says_why_it_keeps_the_nominal_design(
 ) -> None:
     """The light rig's bag: the plant file is written, and the terminal and its header say not to design
     from it, and why."""
-    from test_bag_identify import write_bag
-
     from eh_bag import cli
+    from eh_bringup.bench.identify import write_bag
 
     data = nominal_run(rig("light"))
     keep = data.t < 5.0
-    bag = write_bag(
-        tmp_path / "bag", RunArrays(*(getattr(data, c)[keep] for c in ("t", "x1", "x2", "x3", "x4", "u")))
-    )
+    bag = tmp_path / "bag"
+    write_bag(bag, RunArrays(*(getattr(data, c)[keep] for c in ("t", "x1", "x2", "x3", "x4", "u"))))
     out = tmp_path / "plant.yaml"
     assert cli.main(["--no-progress", "identify", str(bag), "--out", str(out)]) == 0
     text = capsys.readouterr().out
