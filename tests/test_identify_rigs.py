@@ -242,6 +242,32 @@ def test_an_estimate_on_a_bound_is_named_and_not_written(monkeypatch: pytest.Mon
     assert result.value("an") == pytest.approx(2.5676e5 * 0.25, rel=0.01)
 
 
+def test_a_poorly_fitting_equation_error_fit_is_named_and_not_written(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The pressure fit's residual RMS made 1000x larger (nrmse 2.2): alpha, beta, gamma keep the base."""
+    import dataclasses
+
+    from eh_bag import identify
+
+    real = identify.fit_pressure
+
+    def fit_pressure(*args, **kwargs):  # type: ignore[no-untyped-def]
+        fit = real(*args, **kwargs)
+        return dataclasses.replace(fit, rms=1000.0 * fit.rms)
+
+    monkeypatch.setattr(identify, "fit_pressure", fit_pressure)
+    base = load_base(None)
+    result = identify_arrays(nominal_run(rig("slow valve")), base)
+    assert result.fit_quality["pressure"] == "poor", result.fit
+    assert result.fit_quality["mechanics"] == "good"
+    assert any(w.startswith("pressure fit, eq. (5) describes its data poorly") for w in result.warnings)
+    for name in ("alpha", "beta", "gamma"):
+        assert result.estimates[name].poor_fit, name
+        assert result.value(name) == base["plant"][name], name
+    assert result.estimates["m"].trusted
+
+
 # --- through the nodes, eh-bag identify as the user runs it ---------------------------------------------
 
 ROS_DURATION = 6.0
