@@ -149,7 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     identify.add_argument(
         "--controller",
         default="bcsm-hinf",
-        help="controller whose design is checked (default bcsm-hinf)",
+        choices=("bcsm-hinf", "bcsm-ref13"),
+        help="controller whose design is checked (default bcsm-hinf; the PID has no design model)",
     )
     identify.add_argument("--preset", default=None, help="its preset (default: the kind's)")
     identify.add_argument(
