@@ -47,6 +47,13 @@ parameter whose interval is wider than :data:`EXCITED_RELATIVE_CI` of its
 value is reported as not excited (or buried in noise) by the run and keeps
 its base value in the written plant file; m, ks, bd are also reported
 when two of them correlate above :data:`SEPARATION_CORRELATION`.
+
+An estimate that ends on a bound of its fit, or whose fit describes its data poorly (nrmse above
+:data:`POOR_FIT_NRMSE_OUTPUT_ERROR` for the valve fits, :data:`POOR_FIT_NRMSE_EQUATION_ERROR` for the
+others), is named and not written either; the design model's Ka and tau then come from the
+second-order valve fit (cn/an, bn/an) when that one is trusted (:func:`_flag_fit_quality`, issue 31).
+``eh-bag identify`` then checks the design for the identified plant before recommending it
+(:mod:`eh_bag.design_check`).
 """
 
 from __future__ import annotations
@@ -841,12 +848,7 @@ FIT_PARTS = (
     ("mechanics fit, eq. (2)", MECHANICS, "mechanics_nrmse", POOR_FIT_NRMSE_EQUATION_ERROR),
     ("pressure fit, eq. (5)", PRESSURE, "pressure_nrmse", POOR_FIT_NRMSE_EQUATION_ERROR),
     ("first-order valve fit, eq. (7)", VALVE_FIRST, "valve_first_order_nrmse", POOR_FIT_NRMSE_OUTPUT_ERROR),
-    (
-        "second-order valve fit, eq. (6)",
-        VALVE_SECOND,
-        "valve_second_order_nrmse",
-        POOR_FIT_NRMSE_OUTPUT_ERROR,
-    ),
+    (SECOND_ORDER_SOURCE, VALVE_SECOND, "valve_second_order_nrmse", POOR_FIT_NRMSE_OUTPUT_ERROR),
 )
 """(label, parameters, fit statistic, poor-fit threshold) of the four fits."""
 
@@ -892,6 +894,8 @@ def _flag_fit_quality(result: Identification, *fits: _Fit) -> None:
             f"tau = bn/an = {derived['tau']:.4g} s (the first-order model with its DC gain and mean delay)"
         )
     else:
+        for name in VALVE_FIRST:  # one model: a trusted Ka does not go with the base tau
+            e[name] = replace(e[name], derived=e[name].base, derived_from="base value")
         result.warnings.append(
             "Ka, tau kept at the base values: neither valve fit is trusted "
             f"(base Ka {e['Ka'].base:.4g}, tau {e['tau'].base:.4g} s)"
