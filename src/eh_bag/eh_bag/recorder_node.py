@@ -82,6 +82,7 @@ from rcl_interfaces.msg import (  # type: ignore[import-untyped]
     IntegerRange,
     ParameterDescriptor,
 )
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -99,7 +100,7 @@ from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_sta
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
-from eh_msgs_py.validation import time_mode_of
+from eh_msgs_py.validation import ParamSpecs, check_declared, descriptor, time_mode_of
 
 RECORDER_DEPTH = 5000
 """Subscription history depth: the DDS reader cache holds 5 s at 1 kHz while the recorder is starved."""
@@ -190,36 +191,12 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder_node")
-        self.declare_parameter(
-            "output", "", _desc("bag folder to create (default bags/<YYYYmmdd-HHMMSS>); never overwritten")
-        )
-        self.declare_parameter("record_clock", False, _desc("also record /clock (lockstep simulation)"))
-        self.declare_parameter(
-            "split_duration_s",
-            0.0,
-            _desc("start a new bag part after this many seconds [s]; 0 = never", float_range=(0.0, 1e9)),
-        )
-        self.declare_parameter(
-            "split_size_bytes",
-            0,
-            _desc("start a new bag part at this size [B]; 0 = never", int_range=(0, 2**62)),
-        )
-        self.declare_parameter(
-            "compression", "zstd", _desc(f"chunk compression, one of {sorted(COMPRESSIONS)}")
-        )
-        self.declare_parameter(
-            "flush_period_s",
-            0.5,
-            _desc("close a chunk at least this often [s]: the most a SIGKILL loses", float_range=(0.01, 0.6)),
-        )
-        self.declare_parameter(
-            "fifo_priority",
-            0,
-            _desc(
-                "SCHED_FIFO priority of all the recorder's threads when permitted; 0 = off", int_range=(0, 99)
-            ),
-        )
-        check_parameter_overrides(self)  # before the bag folder exists
+        specs = parameter_specs()
+        for name, (default, desc) in specs.items():
+            self.declare_parameter(name, default, desc)
+        # Before the bag folder exists: unknown names, then the values' choices (rclpy checked ranges).
+        check_parameter_overrides(self)
+        check_declared(specs, {name: self.get_parameter(name).value for name in specs})
         # The contract topics under the node's own namespace (``__ns``, launch ``namespace``).
         namespace = self.get_namespace()
         output = str(self.get_parameter("output").value) or default_output()
@@ -478,6 +455,40 @@ def _never_called(data: bytes) -> None:
     raise AssertionError("the recorder is not spun by an executor")
 
 
+def parameter_specs() -> ParamSpecs:
+    """Every parameter the recorder declares: name -> (default, descriptor); eh-bringup checks a run's
+    values against them before start."""
+    return {
+        "output": (
+            "",
+            _desc("bag folder to create (default bags/<YYYYmmdd-HHMMSS>); never overwritten"),
+        ),
+        "record_clock": (False, _desc("also record /clock (lockstep simulation)")),
+        "split_duration_s": (
+            0.0,
+            _desc("start a new bag part after this many seconds [s]; 0 = never", float_range=(0.0, 1e9)),
+        ),
+        "split_size_bytes": (
+            0,
+            _desc("start a new bag part at this size [B]; 0 = never", int_range=(0, 2**62)),
+        ),
+        "compression": (
+            "zstd",
+            descriptor("chunk compression", choices=tuple(sorted(COMPRESSIONS)), read_only=True),
+        ),
+        "flush_period_s": (
+            0.5,
+            _desc("close a chunk at least this often [s]: the most a SIGKILL loses", float_range=(0.01, 0.6)),
+        ),
+        "fifo_priority": (
+            0,
+            _desc(
+                "SCHED_FIFO priority of all the recorder's threads when permitted; 0 = off", int_range=(0, 99)
+            ),
+        ),
+    }
+
+
 def _desc(
     text: str, *, float_range: tuple[float, float] | None = None, int_range: tuple[int, int] | None = None
 ) -> ParameterDescriptor:
@@ -504,8 +515,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         recorder.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ParameterError as err:
-        print(f"recorder_node: {err}", file=sys.stderr)
+    except (ParameterError, ParameterException) as err:
+        # ParameterException: rclpy refused a value at declaration (out of range, wrong type).
+        print(f"recorder_node: {' '.join(str(err).split())}", file=sys.stderr)
         code = 2
     except (BagError, ValueError) as err:
         print(f"recorder_node: {err}", file=sys.stderr)

@@ -52,6 +52,7 @@ import yaml
 from eh_bag.metrics import tracking_metrics
 from eh_bringup.node_parameters import check_run_parameters, declared_parameters, node_of_section
 from eh_bringup.processes import STOP_TIMEOUT_S, ProcessGroup, executable, ros_argv, write_params_file
+from eh_bringup.run_check import PLACEHOLDER_DIR, check_duration, check_namespace, check_run_values
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
@@ -254,13 +255,19 @@ def check_params(options: RunOptions) -> None:
 
     Called before anything starts; see :mod:`eh_bringup.node_parameters`.
     """
+    check_options(options)
     source = options.params_file or preset_file(options.mode)
+    label = f"--params-file {source}" if options.params_file else str(source)
     nodes = [node.name for node in (RECORDER, CONTROLLER, REFERENCE, SIMULATOR)]
     known = declared_parameters()
     try:
-        check_run_parameters(load_params_file(source), nodes, known)
+        sections = load_params_file(source)  # its errors name the file
     except ParameterError as err:
-        raise ParameterError(f"{source}: {err}") from None
+        raise ParameterError(f"--params-file {err}" if options.params_file else str(err)) from None
+    try:
+        check_run_parameters(sections, nodes, known)
+    except ParameterError as err:
+        raise ParameterError(f"{label}: {err}") from None
     check_run_parameters(options.node_params, nodes, known)
     if options.record and options.bag_dir is not None and options.bag_dir.exists():
         # The recorder never overwrites a bag: it would refuse at start, and the report would be the
@@ -268,6 +275,31 @@ def check_params(options: RunOptions) -> None:
         raise ParameterError(
             f"--bag {options.bag_dir}: exists (a bag is never overwritten); choose a new folder"
         )
+    # Every value as the nodes would take it (the nodes' own declarations and checks, run_check).
+    started = {n.name for proc in _processes(options) for n in proc.nodes}
+    bag = PLACEHOLDER_DIR / "bag" if options.record else None
+    check_run_values(options, lambda layer: build_params(layer, PLACEHOLDER_DIR, bag), label, started)
+
+
+def _processes(options: RunOptions) -> tuple[ProcessLaunch, ...]:
+    return process_set(
+        simulator=options.simulator,
+        record=options.record,
+        layout=options.layout,
+        mode=options.mode,
+        recorder_process=options.recorder_process,
+    )
+
+
+def check_options(options: RunOptions) -> None:
+    """ParameterError (one line) for a mode, duration, layout or namespace a run cannot have."""
+    if options.mode not in MODES:
+        raise ParameterError(f"--mode {options.mode}: not accepted; accepted one of {', '.join(MODES)}")
+    if options.mode == "lockstep" and not options.simulator:
+        raise ParameterError("lockstep mode needs the simulator (it owns time); use --mode realtime")
+    check_duration(options.duration)
+    _processes(options)  # the layout with the mode
+    check_namespace(options.namespace)
 
 
 def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> dict[str, dict[str, Any]]:
@@ -421,12 +453,6 @@ def _progress_line(mode: str, statuses: dict[str, diag.StatusReport], elapsed: f
 
 def run_stack(options: RunOptions) -> RunResult:
     """Start the loop, run it for the duration, stop every process; never leaves one running."""
-    if options.mode not in MODES:
-        raise ParameterError(f"mode: {options.mode!r} is not one of {', '.join(MODES)}")
-    if options.mode == "lockstep" and not options.simulator:
-        raise ParameterError("lockstep mode needs the simulator (it owns time); use --mode realtime")
-    if not (math.isfinite(options.duration) and options.duration > 0.0):
-        raise ParameterError(f"duration: {options.duration!r} must be a positive number of seconds")
     check_params(options)
     stamp = _timestamp()
     run_dir = options.run_dir or Path("out") / "runs" / stamp

@@ -372,14 +372,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             nodes[kind] = _factory(kind, cycle, nodes, kinds)()
             check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
     except (ParameterError, ParameterException, BagError, ValueError) as err:
-        print(f"{PROG}: {err}", file=sys.stderr)
         _abandon(nodes)
+        print(f"{PROG}: {' '.join(str(err).split())}", file=sys.stderr)  # the reason last, one line
         return 2
     # Lifecycle nodes (the controller) are brought to active before the cycle starts.
     for kind, node in nodes.items():
         if hasattr(node, "trigger_configure") and not bring_up(node):
-            print(f"{PROG}: {kind}: configure/activate failed", file=sys.stderr)
             _abandon(nodes)
+            # The reason last, alone on its line (eh-bringup shows it as the run's last line).
+            reason = getattr(node, "configure_error", "") or "see the log above"
+            print(f"{PROG}: {kind}: configure/activate failed: {reason}", file=sys.stderr)
             return 1
     freeze_heap()
     return _spin(nodes, cycle, args.executor, args.cycle_priority, args.thread_priority)

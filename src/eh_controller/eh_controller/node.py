@@ -120,15 +120,17 @@ from eh_msgs_py.executors import (
     steady_clock,
     steady_now,
 )
-from eh_msgs_py.params import ParameterError
+from eh_msgs_py.params import ParameterError, yaml_error_text
 from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
+    check_declared,
     check_node_values,
     cpu_latency_specs,
     dataclass_from_parameters,
+    dataclass_specs,
     declare_dataclass,
     descriptor,
     node_specs,
@@ -169,7 +171,10 @@ def _parse_overrides(text: str) -> dict[str, Any]:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ParameterError(f"controller_overrides: invalid YAML ({err})") from None
+        raise ParameterError(
+            f"controller_overrides: invalid YAML ({yaml_error_text(err)}); accepted a YAML mapping of "
+            "config paths, e.g. '{u_max: 0.008}'"
+        ) from None
     if not isinstance(data, Mapping):
         raise ParameterError("controller_overrides: expected a YAML mapping, e.g. '{u_max: 0.008}'")
     return dict(data)
@@ -194,6 +199,16 @@ def build_law(
     controller.hold()
     controller.reset()
     return controller, float(config.u_max)
+
+
+def check_law_config(kind: str, preset: str, overrides_text: str, design_from: str = "") -> None:
+    """ParameterError (one line, naming the parameter) unless the law's configuration loads: what
+    :func:`build_law` reads before its synthesis and warm-up."""
+    try:
+        load_controller_config(kind, preset or None, _parse_overrides(overrides_text), design_from or None)
+    except (ValueError, KeyError, FileNotFoundError) as err:  # ParameterError is a ValueError
+        text = str(err).strip("'\"") if isinstance(err, KeyError) else str(err)
+        raise ParameterError(" ".join(text.split())) from None
 
 
 class ControllerNode(LifecycleNode):
@@ -226,6 +241,8 @@ class ControllerNode(LifecycleNode):
         self._pub_cmd: Any = None
         self._log = array("d")
         self._last_command: Command | None = None
+        self.configure_error = ""
+        """Why the last configure failed (one line; empty: it did not)."""
         self.inputs_handled = 0
         """Input messages taken so far (the deadline loop polls again at once while this grows)."""
 
@@ -243,6 +260,7 @@ class ControllerNode(LifecycleNode):
             self._open(values)
         except (ParameterError, ValueError) as err:
             self.get_logger().error(f"configure failed: {err}")
+            self.configure_error = " ".join(str(err).split())
             return TransitionCallbackReturn.FAILURE
         self._configured = True
         return TransitionCallbackReturn.SUCCESS
@@ -401,8 +419,11 @@ class ControllerNode(LifecycleNode):
 
     # --- parameters ---------------------------------------------------------------------------
 
-    def _declare(self) -> dict[str, Any]:
-        specs: ParamSpecs = {
+    @staticmethod
+    def parameter_specs() -> ParamSpecs:
+        """The parameters the node declares besides ``limits.*`` (:func:`declared_specs` has all):
+        name -> (default, descriptor); eh-bringup checks a run's values against them before start."""
+        return {
             **node_specs(),
             "controller_kind": ("bcsm-hinf", descriptor("controller type", choices=CONTROLLER_KINDS)),
             "controller_preset": (
@@ -538,6 +559,9 @@ class ControllerNode(LifecycleNode):
             ),
             **cpu_latency_specs(),
         }
+
+    def _declare(self) -> dict[str, Any]:
+        specs = self.parameter_specs()
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())
         self._check_values(values)
@@ -545,8 +569,17 @@ class ControllerNode(LifecycleNode):
 
     @staticmethod
     def _check_values(values: dict[str, Any]) -> None:
-        """ParameterError for values the node refuses (at construction and at configure)."""
+        """ParameterError for values the node refuses (at construction and at configure; eh-bringup
+        before start): the declared choices, the law's configuration (kind, preset, overrides,
+        design_from: its synthesis only runs at configure), the values' relations."""
+        check_declared(ControllerNode.parameter_specs(), values)
         check_node_values(values)
+        check_law_config(
+            values["controller_kind"],
+            values["controller_preset"],
+            values["controller_overrides"],
+            values["design_from"],
+        )
         for name, choices in (("timing", TIMINGS), ("executor", EXECUTORS), ("gc_mode", GC_MODES)):
             if values[name] not in choices:
                 raise ParameterError(f"{name}: {values[name]!r} is not one of {', '.join(choices)}")
@@ -1068,12 +1101,22 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
         executor.remove_node(node)
 
 
+def declared_specs() -> ParamSpecs:
+    """Every parameter the controller declares (``limits.*`` too): name -> (default, descriptor)."""
+    return {**ControllerNode.parameter_specs(), **dataclass_specs("limits.", conv.SensorLimits())}
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script ``controller_node`` (``ros2 run eh_controller controller_node``)."""
     node = start_node(ControllerNode, "controller_node", args)
     if node.autostart and not bring_up(node):
         node.destroy_node()
         rclpy.utilities.try_shutdown()
+        # The reason last, alone on its line (eh-bringup shows it as the run's last line).
+        print(
+            f"controller_node: configure failed: {node.configure_error or 'see the log above'}",
+            file=sys.stderr,
+        )
         sys.exit(1)
     executor = make_executor(str(node.get_parameter("executor").value))
     try:

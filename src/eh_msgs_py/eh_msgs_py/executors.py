@@ -172,7 +172,7 @@ def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] |
         return node
     except (ParameterError, ParameterException) as err:
         # ParameterException: rclpy refused a value at declaration (out of range, wrong type).
-        print(f"{program}: {err}", file=sys.stderr)
+        print(f"{program}: {' '.join(str(err).split())}", file=sys.stderr)
         if node is not None:
             node.destroy_node()
         rclpy.utilities.try_shutdown()

@@ -191,6 +191,15 @@ def replace(obj: T, **changes: Any) -> T:
     return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
 
 
+def yaml_error_text(err: yaml.YAMLError) -> str:
+    """A YAML error in one line: the problem and where (``expected ',' or '}' at line 1, column 8``)."""
+    problem = getattr(err, "problem", None)
+    mark = getattr(err, "problem_mark", None)
+    if problem and mark is not None:
+        return f"{problem} at line {mark.line + 1}, column {mark.column + 1}"
+    return " ".join(str(err).split())
+
+
 def load_yaml(cls: type[T], path: str | Path, *, section: str | None = None, partial: bool = False) -> T:
     """Load ``cls`` from a YAML file (optionally from one top-level section).
 
@@ -205,7 +214,7 @@ def load_yaml(cls: type[T], path: str | Path, *, section: str | None = None, par
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ParameterError(f"{path}: invalid YAML ({err})") from None
+        raise ParameterError(f"{path}: invalid YAML ({yaml_error_text(err)})") from None
     if section is not None:
         if not isinstance(data, Mapping) or section not in data:
             raise ParameterError(f"{path}: no section {section!r}")
@@ -300,4 +309,5 @@ __all__ = [
     "to_mapping",
     "unknown_parameters",
     "validate_fields",
+    "yaml_error_text",
 ]

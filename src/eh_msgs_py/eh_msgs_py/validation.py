@@ -11,8 +11,11 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import math
 import typing
 from collections import Counter
+from collections.abc import Mapping
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor  # type: ignore[import-untyped]
@@ -27,6 +30,8 @@ T = TypeVar("T")
 
 _FLOAT_BIG = 1.0e300
 _INT_BIG = 2**62
+_CHOICES = "one of: "
+"""Prefix of a descriptor's ``additional_constraints`` that lists its accepted strings (JSON)."""
 
 
 class RejectionCounter:
@@ -70,8 +75,12 @@ def descriptor(
     choices: tuple[str, ...] | None = None,
 ) -> ParameterDescriptor:
     """A ROS parameter descriptor with a description and an inclusive numeric range."""
-    text = description if choices is None else f"{description} (one of: {', '.join(choices)})"
+    listed = ", ".join(repr(c) if c == "" else c for c in choices or ())
+    text = description if choices is None else f"{description} (one of: {listed})"
     desc = ParameterDescriptor(description=text, read_only=read_only)
+    if choices is not None:
+        # ROS's field for constraints its ranges cannot say; check_value reads the choices back.
+        desc.additional_constraints = _CHOICES + json.dumps(list(choices))
     if low is not None or high is not None:
         if integer:
             desc.integer_range = [
@@ -110,6 +119,92 @@ def spec_descriptor(sp: Spec, hint: Any, read_only: bool = False) -> ParameterDe
     )
 
 
+def descriptor_choices(desc: ParameterDescriptor) -> tuple[str, ...] | None:
+    """The accepted strings of a :func:`descriptor` made with ``choices`` (None: any)."""
+    text = str(desc.additional_constraints)
+    return tuple(json.loads(text[len(_CHOICES) :])) if text.startswith(_CHOICES) else None
+
+
+_TYPE_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
+def _bound(value: float, big: float) -> str:
+    return "inf" if value >= big else "-inf" if value <= -big else f"{value:g}"
+
+
+def accepted_text(default: Any, desc: ParameterDescriptor) -> str:
+    """What a parameter declared with ``default`` and ``desc`` accepts, in words (one line)."""
+    choices = descriptor_choices(desc)
+    if choices is not None:
+        return "one of " + ", ".join(repr(c) if c == "" else c for c in choices)
+    kind = _TYPE_NAMES.get(type(default), f"a list like {default!r}")
+    if desc.floating_point_range:
+        r = desc.floating_point_range[0]
+        return f"{kind} in [{_bound(r.from_value, _FLOAT_BIG)}, {_bound(r.to_value, _FLOAT_BIG)}]"
+    if desc.integer_range:
+        r = desc.integer_range[0]
+        return f"{kind} in [{_bound(r.from_value, _INT_BIG)}, {_bound(r.to_value, _INT_BIG)}]"
+    return kind
+
+
+def _same_type(default: Any, value: Any) -> bool:
+    """rclpy's rule: an override has the declared parameter's type (the default's; no int for a double)."""
+    if isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple)):
+            return False
+        item = type(default[0]) if default else None
+        return item is None or all(type(v) is item for v in value)
+    return type(value) is type(default)
+
+
+def check_value(name: str, value: Any, default: Any, desc: ParameterDescriptor) -> None:
+    """ParameterError (one line: name, value, what is accepted) unless ``value`` passes what a node
+    declared with ``default`` and ``desc`` checks at start: the type and the range (rclpy refuses
+    those at declaration) and the choices (:func:`check_declared`). The pre-start check of eh-bringup
+    and the nodes use it alike."""
+    accepted = accepted_text(default, desc)
+    if not _same_type(default, value):
+        hint = " with a decimal point (ROS takes no integer for it)" if isinstance(default, float) else ""
+        wanted = _TYPE_NAMES.get(type(default), "a list")
+        raise ParameterError(f"{name}: {value!r} is not {wanted}{hint}; accepted {accepted}")
+    choices = descriptor_choices(desc)
+    if choices is not None and value not in choices:
+        raise ParameterError(f"{name}: {value!r} is not accepted; accepted {accepted}")
+    if isinstance(value, float) and desc.floating_point_range:
+        r = desc.floating_point_range[0]
+        low, high = min(r.from_value, r.to_value), max(r.from_value, r.to_value)
+        edge = any(math.isclose(value, b, rel_tol=1e-6) for b in (low, high))
+        if not edge and not low < value < high:
+            raise ParameterError(f"{name}: {value!r} is out of range; accepted {accepted}")
+    if isinstance(value, int) and not isinstance(value, bool) and desc.integer_range:
+        r = desc.integer_range[0]
+        if not min(r.from_value, r.to_value) <= value <= max(r.from_value, r.to_value):
+            raise ParameterError(f"{name}: {value!r} is out of range; accepted {accepted}")
+
+
+def check_declared(specs: ParamSpecs, values: Mapping[str, Any], prefix: str = "") -> None:
+    """:func:`check_value` for each of ``values`` that ``specs`` declares (ParameterError, one line;
+    the names are ``prefix + name``). A node calls it on what it declared (rclpy checked type and
+    range, this adds the choices), eh-bringup on a run's values before anything starts."""
+    for name, value in values.items():
+        if name in specs:
+            default, desc = specs[name]
+            check_value(prefix + name, value, default, desc)
+
+
+def dataclass_specs(prefix: str, default: Any, *, read_only: bool = False) -> ParamSpecs:
+    """The parameters :func:`declare_dataclass` declares for ``default``: ``prefix + field`` ->
+    (default, descriptor)."""
+    hints = typing.get_type_hints(type(default))
+    specs: ParamSpecs = {}
+    for field in dataclasses.fields(default):
+        value = getattr(default, field.name)
+        if isinstance(value, tuple):
+            value = list(value)
+        specs[prefix + field.name] = (value, spec_descriptor(field_spec(field), hints[field.name], read_only))
+    return specs
+
+
 def declare_dataclass(node: Any, prefix: str, default: T, *, read_only: bool = False) -> T:
     """Declare one ROS parameter per field of the flat parameter dataclass ``default``.
 
@@ -117,18 +212,11 @@ def declare_dataclass(node: Any, prefix: str, default: T, *, read_only: bool = F
     overrides (YAML params file) or the defaults. Returns the validated
     dataclass (raises ParameterError naming the parameter when invalid).
     """
-    cls = type(default)
-    hints = typing.get_type_hints(cls)
     values: dict[str, Any] = {}
-    for field in dataclasses.fields(default):  # type: ignore[arg-type]
-        value = getattr(default, field.name)
-        if isinstance(value, tuple):
-            value = list(value)
-        desc = spec_descriptor(field_spec(field), hints[field.name], read_only=read_only)
-        param = node.declare_parameter(prefix + field.name, value, desc)
-        got = param.value
-        values[field.name] = tuple(got) if isinstance(value, list) else got
-    return from_mapping(cls, values, prefix=prefix)
+    for name, (value, desc) in dataclass_specs(prefix, default, read_only=read_only).items():
+        got = node.declare_parameter(name, value, desc).value
+        values[name[len(prefix) :]] = tuple(got) if isinstance(value, list) else got
+    return from_mapping(type(default), values, prefix=prefix)
 
 
 def dataclass_from_parameters(cls: type[T], prefix: str, current: T, changes: dict[str, Any]) -> T:
@@ -156,7 +244,7 @@ def node_specs() -> ParamSpecs:
             descriptor(
                 "time mode: lockstep (steps on the simulator's samples, sim time) or realtime (steady-clock "
                 "deadlines, ROS-time stamps); empty: lockstep when use_sim_time is true, else realtime",
-                choices=modes,
+                choices=("", *modes),
                 read_only=True,
             ),
         ),
@@ -263,11 +351,16 @@ def check_node_values(values: dict[str, Any]) -> None:
 __all__ = [
     "ParamSpecs",
     "RejectionCounter",
+    "accepted_text",
+    "check_declared",
     "check_node_values",
+    "check_value",
     "cpu_latency_specs",
     "dataclass_from_parameters",
+    "dataclass_specs",
     "declare_dataclass",
     "descriptor",
+    "descriptor_choices",
     "lockstep_start_specs",
     "node_specs",
     "resolve_time_mode",

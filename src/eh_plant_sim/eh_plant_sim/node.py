@@ -88,13 +88,15 @@ from eh_msgs_py.executors import (
     start_node,
     steady_clock,
 )
-from eh_msgs_py.params import replace
+from eh_msgs_py.params import ParameterError, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, command_subscription_qos
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
+    check_declared,
     check_node_values,
     cpu_latency_specs,
+    dataclass_specs,
     declare_dataclass,
     descriptor,
     lockstep_start_specs,
@@ -119,28 +121,15 @@ class PlantSimNode(LifecycleNode):
         p = self._declare()
         self.mode: str = time_mode_of(self, p["mode"], owns_time=True)
         self.autostart: bool = p["autostart"]
-        config = load_simulation_config(p["config_file"] or None)
-        config = replace(
-            config,
-            disturbance=replace(
-                config.disturbance,
-                load_enabled=p["load_enabled"],
-                friction_enabled=p["friction_enabled"],
-                load_scale=p["load_scale"],
-                friction_scale=p["friction_scale"],
-            ),
-        )
+        config = self.simulation_config(p)
         self._config: SimulationConfig = config
         self._plant = SimulationPlant(config)
         # One throwaway step compiles the numba kernel now, not in the first period of the run.
         self._plant.step(0.0)
         self._plant.reset()
         # The preset gives the defaults of the sensors.* parameters; each one set explicitly wins.
-        preset = p["sensors_preset"]
         self._sensors = Sensors(
-            declare_dataclass(
-                self, "sensors.", load_sensor_model(preset) if preset else SensorModel(), read_only=True
-            )
+            declare_dataclass(self, "sensors.", self.sensor_model(p["sensors_preset"]), read_only=True)
         )
         self._pressure_variance = self._sensors.model.load_pressure_variance
         self._publish_piston_velocity: bool = p["publish_piston_velocity"]
@@ -274,7 +263,37 @@ class PlantSimNode(LifecycleNode):
         if was_active:
             self.get_logger().info(f"{label}: valve centred, publishing stopped")
 
-    def _declare(self) -> dict[str, Any]:
+    @staticmethod
+    def simulation_config(p: dict[str, Any]) -> SimulationConfig:
+        """The plant's configuration from the parameters' values ``p``; ParameterError naming the
+        parameter (eh-bringup calls it too, before start)."""
+        try:
+            config = load_simulation_config(p["config_file"] or None)
+        except (ParameterError, FileNotFoundError) as err:
+            raise ParameterError(f"config_file: {err}") from None
+        return replace(
+            config,
+            disturbance=replace(
+                config.disturbance,
+                load_enabled=p["load_enabled"],
+                friction_enabled=p["friction_enabled"],
+                load_scale=p["load_scale"],
+                friction_scale=p["friction_scale"],
+            ),
+        )
+
+    @staticmethod
+    def sensor_model(preset: str) -> SensorModel:
+        """The defaults of the ``sensors.*`` parameters: the ``sensors_preset`` (empty: ideal sensors)."""
+        try:
+            return load_sensor_model(preset) if preset else SensorModel()
+        except ParameterError as err:
+            raise ParameterError(f"sensors_preset: {err}") from None
+
+    @staticmethod
+    def parameter_specs() -> ParamSpecs:
+        """The parameters the node declares besides ``sensors.*`` (:func:`declared_specs` has all):
+        name -> (default, descriptor); eh-bringup checks a run's values against them before start."""
         specs: ParamSpecs = {
             **node_specs(),
             "config_file": (
@@ -347,9 +366,14 @@ class PlantSimNode(LifecycleNode):
                     read_only=True,
                 ),
             )
+        return specs
+
+    def _declare(self) -> dict[str, Any]:
+        specs = self.parameter_specs()
         values: dict[str, Any] = {}
         for name, (default, desc) in specs.items():
             values[name] = self.declare_parameter(name, default, desc).value
+        check_declared(specs, values)
         check_node_values(values)
         return values
 
@@ -699,6 +723,11 @@ def run_driver_cycle(node: PlantSimNode, executor: Executor) -> None:
         executor.remove_node(node)
         node.destroy_node()
         rclpy.utilities.try_shutdown()
+
+
+def declared_specs() -> ParamSpecs:
+    """Every parameter the simulator declares (``sensors.*`` too): name -> (default, descriptor)."""
+    return {**PlantSimNode.parameter_specs(), **dataclass_specs("sensors.", SensorModel(), read_only=True)}
 
 
 def main(args: list[str] | None = None) -> None:

@@ -74,11 +74,12 @@ from eh_msgs_py.executors import (
     start_node,
     steady_clock,
 )
-from eh_msgs_py.params import load_yaml, replace
+from eh_msgs_py.params import ParameterError, load_yaml, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
+    check_declared,
     check_node_values,
     descriptor,
     lockstep_start_specs,
@@ -98,12 +99,7 @@ class ReferenceNode(LifecycleNode):
         p = self._declare()
         self.mode: str = time_mode_of(self, p["mode"])
         self.autostart: bool = p["autostart"]
-        path = p["config_file"] or config_file("eh_reference", "reference.yaml")
-        config = load_yaml(ReferenceConfig, path)
-        if p["kind"]:
-            config = replace(config, kind=p["kind"])
-        if p["blend_time_s"] >= 0.0:
-            config = replace(config, blend_time=p["blend_time_s"])
+        config = self.reference_config(p)
         self._config = config
         self._reengage_after = float(p["reengage_after_s"])
         self._limits = conv.SensorLimits()
@@ -161,7 +157,25 @@ class ReferenceNode(LifecycleNode):
             f"mode={self.mode} kind={config.kind} blend={config.blend_time:g} s {affinity}"
         )
 
-    def _declare(self) -> dict[str, Any]:
+    @staticmethod
+    def reference_config(p: dict[str, Any]) -> ReferenceConfig:
+        """The profile from the parameters' values ``p`` (file, kind, blend); ParameterError naming
+        the parameter (eh-bringup calls it too, before start)."""
+        path = p["config_file"] or config_file("eh_reference", "reference.yaml")
+        try:
+            config = load_yaml(ReferenceConfig, path)
+        except ParameterError as err:
+            raise ParameterError(f"config_file: {err}") from None
+        if p["kind"]:
+            config = replace(config, kind=p["kind"])
+        if p["blend_time_s"] >= 0.0:
+            config = replace(config, blend_time=p["blend_time_s"])
+        return config
+
+    @staticmethod
+    def parameter_specs() -> ParamSpecs:
+        """Every parameter the node declares: name -> (default, descriptor); eh-bringup checks a run's
+        values against them before start."""
         specs: ParamSpecs = {
             **node_specs(),
             "config_file": (
@@ -212,7 +226,12 @@ class ReferenceNode(LifecycleNode):
             ),
         }
         specs.update(lockstep_start_specs())
+        return specs
+
+    def _declare(self) -> dict[str, Any]:
+        specs = self.parameter_specs()
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
+        check_declared(specs, values)
         check_node_values(values)
         return values
 

@@ -27,7 +27,6 @@ import math
 import numpy as np
 import numpy.typing as npt
 from scipy.linalg import expm
-from scipy.signal import place_poles
 
 from eh_controller.core import _estimator as kernel
 from eh_controller.core.config import VelocityEstimation
@@ -56,6 +55,10 @@ def observer_matrices(
     s = bandwidth * np.array(
         [-1.0, complex(-0.5, math.sqrt(3.0) / 2.0), complex(-0.5, -math.sqrt(3.0) / 2.0)]
     )
+    # scipy.signal only here: importing it costs about 1 s of CPU, which every process that merely
+    # loads the controller package (eh-bringup's check before start) would pay.
+    from scipy.signal import place_poles  # noqa: PLC0415
+
     placed = place_poles(ad.T, c.T, np.exp(s * sample_time))
     gain = placed.gain_matrix.T[:, 0]
     return ad, bd, np.linalg.solve(ad, gain)
