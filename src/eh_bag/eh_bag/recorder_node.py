@@ -76,7 +76,6 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import (  # type: ignore[import-untyped]
     FloatingPointRange,
     IntegerRange,
@@ -97,7 +96,7 @@ from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterO
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
 from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_state
-from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
+from eh_msgs_py.executors import check_parameter_overrides, init_ros, stop_with_parent
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
 from eh_msgs_py.validation import ParamSpecs, check_declared, descriptor, time_mode_of
@@ -505,7 +504,7 @@ def _desc(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``recorder_node``; ROS arguments (``--ros-args -p output:=...``) as usual."""
     dds_profile_env(os.environ)  # the project's Fast DDS profile, as every node (a user's own wins)
-    rclpy.init(args=list(argv) if argv is not None else sys.argv)
+    init_ros("recorder_node", argv if argv is not None else sys.argv)
     # rclpy's handlers finish the bag on SIGINT/SIGTERM; a dead supervisor sends SIGTERM.
     stop_with_parent()
     recorder: Recorder | None = None

@@ -224,6 +224,8 @@ class RunResult:
     """Every controller status received, in order (loop statistics per window)."""
     cpu_seconds: dict[str, float] = field(default_factory=dict)
     """User + system CPU time of each node process over the run (start-up excluded) [s]."""
+    failure: str = ""
+    """A process that exited early and why (its one-line reason from its log); empty: none did."""
 
 
 def _timestamp() -> str:
@@ -383,6 +385,15 @@ LOG_TAIL_LINES = 3
 """How many of its last log lines eh-bringup shows for a node that exited early."""
 
 
+def _reason(text: str, name: str) -> str:
+    """Why a process exited, from its log: its last ``program: reason`` line (the one line each console
+    script prints for a refused start: start_node, the container), else its last line."""
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    programs = {name, CONTAINER, *(n.executable for n in (REFERENCE, CONTROLLER, SIMULATOR, RECORDER))}
+    own = [line for line in lines if line.split(": ", 1)[0] in programs]
+    return (own or lines or ["no output (see its log)"])[-1]
+
+
 def _log_tail(text: str, lines: int = LOG_TAIL_LINES) -> list[str]:
     """The last ``lines`` non-empty lines of a node's log (its error, when it failed at start)."""
     return [line.rstrip() for line in text.splitlines() if line.strip()][-lines:]
@@ -473,6 +484,7 @@ def run_stack(options: RunOptions) -> RunResult:
     monitor: _Monitor | None = None
     begin = time.monotonic()
     completed = False
+    failure = ""
     last_print = 0.0
     cpu: dict[str, float] = {}
     group = ProcessGroup(env, run_dir)
@@ -515,6 +527,8 @@ def run_stack(options: RunOptions) -> RunResult:
                     for name in exited:
                         for line in _log_tail(group[name].log_text()):
                             print(f"[{PROG}]   {name}: {line}", file=sys.stderr)
+                    reason = _reason(group[exited[0]].log_text(), exited[0])
+                    failure = reason if reason.startswith(f"{exited[0]}: ") else f"{exited[0]}: {reason}"
                 break
             if options.progress and elapsed - last_print >= 1.0:
                 last_print = elapsed
@@ -556,7 +570,17 @@ def run_stack(options: RunOptions) -> RunResult:
         for sig, handler in held.items():
             signal.signal(sig, handler)
     return RunResult(
-        run_dir, bag_dir, run_dir / CONTROLLER_LOG, codes, wall, statuses, completed, domain, history, cpu
+        run_dir,
+        bag_dir,
+        run_dir / CONTROLLER_LOG,
+        codes,
+        wall,
+        statuses,
+        completed,
+        domain,
+        history,
+        cpu,
+        failure,
     )
 
 
@@ -638,6 +662,30 @@ def _bag_report(bag: Path, out: Path) -> bool:
     return True
 
 
+KEY_FAULTS_TOTAL = "faults_total"
+"""The controller's watchdog faults (running -> safe command) since start, on its /diagnostics."""
+
+
+def _counters_note(values: dict[str, str], mode: str) -> str:
+    """What the controller's counters count, and which of them says whether the run was good."""
+    try:
+        share = f", {int(values[diag.KEY_MISSED_TOTAL]) / int(values[diag.KEY_TICKS_TOTAL]) * 100:.1f} % here"
+    except (KeyError, ValueError, ZeroDivisionError):
+        share = ""
+    missed = (
+        "0 in lockstep, which has no deadlines"
+        if mode == "lockstep"
+        else "ticks that started over 1.5 periods after the one before or computed for over a period"
+        f"{share}: this host's scheduling, which the watchdog tolerates, not a fault"
+    )
+    return (
+        f"({diag.KEY_MISSED_TOTAL}: {missed}; {diag.KEY_SAFE_TICKS_TOTAL}: ticks on the safe command, "
+        f"the wait for the first data included; {diag.KEY_REJECTED_TOTAL}: input messages the contract's "
+        f"checks refused. Whether the run was good: {KEY_FAULTS_TOTAL} (0: the watchdog never stopped "
+        "the law) and the tracking error below)"
+    )
+
+
 def summarise(result: RunResult, duration: float, mode: str) -> int:
     """Print how the run went and its metrics; exit status 0 when it completed with metrics."""
     controller = result.statuses.get(diag.CONTROLLER_STATUS)
@@ -658,32 +706,59 @@ def summarise(result: RunResult, duration: float, mode: str) -> int:
             diag.KEY_MISSED_TOTAL,
             diag.KEY_SAFE_TICKS_TOTAL,
             diag.KEY_REJECTED_TOTAL,
+            KEY_FAULTS_TOTAL,
         )
         print(f"[{PROG}] controller: " + ", ".join(f"{k}={values.get(k, '?')}" for k in keys))
+        print(f"[{PROG}]   {_counters_note(values, mode)}")
     if result.cpu_seconds and result.wall_time > 0:
         usage = ", ".join(
             f"{n} {c / result.wall_time * 100:.0f} %"
             for n, c in result.cpu_seconds.items()
             if math.isfinite(c)
         )
-        print(f"[{PROG}] CPU over the run (100 % = one core): {usage}")
+        if usage:
+            print(f"[{PROG}] CPU over the run (100 % = one core): {usage}")
     code = 0 if result.completed else 1
     reported = False
-    if result.bag_dir is not None and result.bag_dir.exists():
-        print(f"[{PROG}] bag {result.bag_dir}")
+    bag = result.bag_dir if result.bag_dir is not None and result.bag_dir.exists() else None
+    if bag is not None and result.failure and _holds_no_messages(bag):
+        # A run that failed at start: its bag is a footer and nothing else, which every eh-bag command
+        # refuses; kept, each failed try would leave one more under bags/. The node logs stay.
+        shutil.rmtree(bag)
+        print(f"[{PROG}] bag {bag} removed: it holds no messages (the run failed at start)")
+        bag = None
+    if bag is not None:
+        print(f"[{PROG}] bag {bag}")
         figures = result.run_dir / REPORT_DIR
-        reported = _bag_report(result.bag_dir, figures)
+        reported = _bag_report(bag, figures)
         if reported:
             print(f"[{PROG}] report and figures in {figures}")
-    if not reported:
+    if not reported and not (result.failure and not result.controller_log.exists()):
         try:
             metrics = log_metrics(result.controller_log, _u_max(result.statuses))
         except (OSError, ValueError) as err:
             print(f"[{PROG}] no metrics: {err}", file=sys.stderr)
-            return 1
-        print(f"[{PROG}] tracking (controller log {result.controller_log}): {_format_metrics(metrics)}")
-        (result.run_dir / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+            code = 1
+        else:
+            print(f"[{PROG}] tracking (controller log {result.controller_log}): {_format_metrics(metrics)}")
+            text = json.dumps(metrics, indent=2) + "\n"
+            (result.run_dir / METRICS_FILE).write_text(text, encoding="utf-8")
+    if result.failure:
+        # The reason last, where the user looks (after everything on stdout).
+        sys.stdout.flush()
+        print(f"{PROG}: error: {result.failure}", file=sys.stderr)
+        return 1
     return code
+
+
+def _holds_no_messages(bag: Path) -> bool:
+    """True when the bag's metadata says it holds no messages (a recorder that stopped before any)."""
+    from eh_bag.storage import BagError, read_metadata  # noqa: PLC0415 - only for a failed run
+
+    try:
+        return read_metadata(bag).get("message_count") == 0
+    except BagError:
+        return False
 
 
 def parse_param_assignments(items: Sequence[str]) -> dict[str, dict[str, Any]]:

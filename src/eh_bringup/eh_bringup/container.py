@@ -84,8 +84,10 @@ from eh_msgs_py.executors import (
     check_parameter_overrides,
     fifo_priorities,
     freeze_heap,
+    init_ros,
     install_shutdown_signals,
     make_executor,
+    rcl_error_text,
 )
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
@@ -355,7 +357,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Console script ``container`` (``ros2 run eh_bringup container``)."""
     args_in = list(sys.argv if argv is None else [PROG, *argv])
-    args = build_parser().parse_args(rclpy.utilities.remove_ros_args(args_in)[1:])
+    try:
+        plain = rclpy.utilities.remove_ros_args(args_in)
+    except RuntimeError as err:  # rcl cannot parse the ROS arguments (-r __ns:=relative, -p x:={bad)
+        print(f"{PROG}: {rcl_error_text(err)}", file=sys.stderr)
+        return 2
+    args = build_parser().parse_args(plain[1:])
     try:
         kinds = parse_nodes(args.nodes)
     except ValueError as err:
@@ -364,7 +371,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     cycle = set(kinds) >= CYCLE_NODES
     # The project's Fast DDS profile (no shared-memory ports; a user's own profile wins), as start_node.
     dds_profile_env(os.environ)
-    rclpy.init(args=args_in, signal_handler_options=SignalHandlerOptions.NO)
+    init_ros(PROG, args_in, signal_handler_options=SignalHandlerOptions.NO)
     install_shutdown_signals()
     nodes: dict[str, Node] = {}
     try:

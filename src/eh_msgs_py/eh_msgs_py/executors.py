@@ -25,6 +25,7 @@ import contextlib
 import ctypes
 import gc
 import os
+import re
 import signal
 import sys
 import threading
@@ -144,6 +145,27 @@ def freeze_heap() -> None:
     gc.freeze()
 
 
+def init_ros(program: str, args: Sequence[str], **options: Any) -> None:
+    """``rclpy.init(args, **options)``; a command line rcl cannot parse (``-p name:={bad``, ``-r
+    __ns:=relative``) is a user error: one line ``program: reason`` on stderr and exit status 2."""
+    try:
+        rclpy.init(args=list(args), **options)
+    except RuntimeError as err:  # rclpy's RCLError
+        text = str(err)
+        if "parse" not in text:
+            raise
+        print(f"{program}: {rcl_error_text(err)}", file=sys.stderr)
+        sys.exit(2)
+
+
+def rcl_error_text(err: Exception) -> str:
+    """An rcl error in one line, without where in rcl's C sources it was raised."""
+    text = re.sub(r",? at /\S+:\d+", "", " ".join(str(err).split()))
+    for prefix in ("failed to initialize rcl: ", "Failed to parse ROS arguments: "):
+        text = text.removeprefix(prefix)
+    return text
+
+
 def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] | None = None) -> NodeT:
     """rclpy.init with the project's signal handling, then construct the node.
 
@@ -160,9 +182,7 @@ def start_node(factory: Callable[[], NodeT], program: str, args: Sequence[str] |
     node started by ``ros2 run`` gets it too.
     """
     dds_profile_env(os.environ)
-    rclpy.init(
-        args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
-    )
+    init_ros(program, args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     install_shutdown_signals()
     node: NodeT | None = None
     try:
@@ -367,9 +387,11 @@ __all__ = [
     "bring_up",
     "check_parameter_overrides",
     "hold_cpu_latency",
+    "init_ros",
     "install_shutdown_signals",
     "make_executor",
     "parse_cpus",
+    "rcl_error_text",
     "ros_now",
     "set_cpu_affinity",
     "spin_until",
