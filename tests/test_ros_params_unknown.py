@@ -159,29 +159,29 @@ def test_param_values_in_the_other_modes_type_reach_the_node(tmp_path: Path) -> 
 
 
 def test_a_node_that_fails_at_start_is_named_with_its_error(tmp_path: Path) -> None:
-    """A value rclpy refuses (out of the declared range) ends the container at start: eh-bringup fails,
-    names it and shows its error, and does not report the lockstep run as completed."""
+    """A value only the start can refuse (the law's synthesis, eq. (17), runs at configure: gamma1 below
+    the attainable level) ends the container: eh-bringup fails (exit 1) with the controller's reason as
+    the last line, removes the empty bag (nothing to report: no report is attempted) and keeps the
+    node logs. A value the check before start can refuse never gets that far
+    (tests/test_bringup_bad_input.py)."""
     run_dir, bag = tmp_path / "run", tmp_path / "bag"
     args = ["run", "--mode", "lockstep", "--duration", "1", "--run-dir", str(run_dir), "--bag", str(bag)]
-    args += ["--quiet", "--param", "controller_node.fifo_priority=150"]
+    args += ["--quiet", "--overrides", "{block1.gamma1: 0.01}"]
     proc = _eh_bringup(args, tmp_path)
     assert proc.returncode == 1, proc.stderr
     assert f"container exited early; see {run_dir}" in proc.stderr
-    assert "container: container: " in proc.stderr
-    assert "fifo_priority out of range" in proc.stderr
-    assert "exit codes: container=2" in proc.stdout + proc.stderr
-    # The recorder, built before the controller refused, closed its bag (a footer, nothing to
-    # recover); it holds no messages, and eh-bag says so.
-    assert "recover" not in proc.stdout + proc.stderr
-    assert f"{bag}: holds no messages" in proc.stderr
-    info = subprocess.run(
-        [executable("eh-bag"), "info", str(bag)], capture_output=True, text=True, timeout=60, check=False
-    )
-    assert info.returncode == 2, info.stderr
-    assert (
-        info.stderr.strip()
-        == f"eh-bag: error: {bag}: holds no messages (its recorder stopped before any arrived)"
-    )
+    assert "exit codes: container=1" in proc.stdout
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("eh-bringup: error: container: controller: configure/activate failed: "), last
+    assert "no stabilising solution for gamma = 0.01" in last
+    assert "the attainable level is about 0.04167" in last
+    # The recorder, built before the controller failed, closed its bag with nothing in it: removed,
+    # and said so; no report attempted.
+    assert f"bag {bag} removed: it holds no messages" in proc.stdout
+    assert not bag.exists()
+    assert "eh-bag report" not in proc.stdout + proc.stderr
+    assert "no metrics" not in proc.stderr
+    assert (run_dir / "container.log").is_file()
 
 
 def test_an_existing_bag_folder_is_refused_before_starting_anything(tmp_path: Path) -> None:
@@ -206,12 +206,14 @@ def test_a_reused_run_folder_is_never_reported_from_the_earlier_run(tmp_path: Pa
     assert proc.returncode == 0, proc.stderr
     assert (run_dir / "controller.csv").exists()
     assert (run_dir / "metrics.json").exists()
-    proc = _eh_bringup([*first, "--no-record", "--param", "controller_node.fifo_priority=150"], tmp_path)
+    # The law's synthesis fails at configure (gamma1 below the attainable level, eq. (17)).
+    proc = _eh_bringup([*first, "--no-record", "--overrides", "{block1.gamma1: 0.01}"], tmp_path)
     assert proc.returncode == 1, proc.stderr
     assert (
         f"run folder {run_dir} reused: the earlier run's controller.csv, metrics.json removed" in proc.stdout
     )
-    assert "no metrics" in proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("eh-bringup: error: container: controller: configure/activate failed: "), last
     assert "tracking (controller log" not in proc.stdout
     assert not (run_dir / "controller.csv").exists()
     assert not (run_dir / "metrics.json").exists()
