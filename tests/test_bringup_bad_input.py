@@ -257,3 +257,37 @@ def test_a_node_started_with_a_bad_value_exits_2_with_one_line(
     for fragment in fragments:
         assert fragment in own[0], own[0]
     assert _listing(workdir) == before  # the recorder refused before it created its bag folder
+
+
+# --- the summary's counters --------------------------------------------------------------------------------
+
+
+def test_the_summary_explains_the_controller_counters_where_it_prints_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A good real-time run's ``missed_deadlines_total=3002`` of 60050 ticks is said to be the host's
+    scheduling, with the figures that say whether the run was good (faults_total, the tracking)."""
+    from eh_msgs_py import diagnostics as diag
+
+    values = {
+        diag.KEY_TICKS_TOTAL: "60050",
+        diag.KEY_MISSED_TOTAL: "3002",
+        diag.KEY_SAFE_TICKS_TOTAL: "12",
+        diag.KEY_REJECTED_TOTAL: "0",
+        "faults_total": "0",
+    }
+    status = diag.StatusReport(diag.CONTROLLER_STATUS, diag.OK, "tracking", values)
+    result = bringup.RunResult(
+        tmp_path, None, tmp_path / "controller.csv", {"container": 0}, 60.0, {status.name: status}, True, 0
+    )
+    bringup.summarise(result, 60.0, "realtime")
+    out = capsys.readouterr().out.splitlines()
+    counters = next(i for i, line in enumerate(out) if line.startswith("[eh-bringup] controller: "))
+    assert "missed_deadlines_total=3002" in out[counters]
+    assert "faults_total=0" in out[counters]
+    note = out[counters + 1]
+    assert "missed_deadlines_total: ticks that started over 1.5 periods after the one before" in note
+    assert "5.0 % here" in note
+    assert "this host's scheduling" in note
+    assert "Whether the run was good: faults_total (0: the watchdog never stopped the law)" in note
+    assert "the tracking error below" in note
