@@ -287,7 +287,7 @@ def test_the_summary_explains_the_controller_counters_where_it_prints_them(
     assert "faults_total=0" in out[counters]
     note = out[counters + 1]
     assert "missed_deadlines_total: ticks that started over 1.5 periods after the one before" in note
-    assert "5.0 % here" in note
+    assert "5 % here" in note
     assert "this host's scheduling" in note
     assert "Whether the run was good: faults_total (0: the watchdog never stopped the law)" in note
     assert "the tracking error below" in note

@@ -669,7 +669,7 @@ KEY_FAULTS_TOTAL = "faults_total"
 def _counters_note(values: dict[str, str], mode: str) -> str:
     """What the controller's counters count, and which of them says whether the run was good."""
     try:
-        share = f", {int(values[diag.KEY_MISSED_TOTAL]) / int(values[diag.KEY_TICKS_TOTAL]) * 100:.1f} % here"
+        share = f", {int(values[diag.KEY_MISSED_TOTAL]) / int(values[diag.KEY_TICKS_TOTAL]) * 100:.2g} % here"
     except (KeyError, ValueError, ZeroDivisionError):
         share = ""
     missed = (

@@ -31,6 +31,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from eh_bringup.node_parameters import WILDCARD
 from eh_msgs_py.params import ParameterError, flatten, from_mapping, to_mapping
 
 NodeCheck = Callable[[dict[str, Any]], None]
@@ -194,7 +195,8 @@ def check_run_values(
     for label, layer in layers:
         params = build(layer)
         for node in sorted(nodes):
-            section = params.get(node, {})
+            # A /** section applies to every node (its own section wins where both set a name).
+            section = {**params.get(WILDCARD, {}), **params.get(node, {})}
             if section == previous.get(node):
                 continue  # unchanged by this layer: checked already
             try:
