@@ -34,8 +34,9 @@ from typing import Any
 from eh_bringup.node_parameters import WILDCARD
 from eh_msgs_py.params import ParameterError, flatten, from_mapping, to_mapping
 
-NodeCheck = Callable[[dict[str, Any]], None]
-"""A node's check of its full set of values (every declared name, defaults filled in)."""
+NodeCheck = Callable[[dict[str, Any], dict[str, Any]], None]
+"""A node's check of its values: all of them (every declared name, defaults filled in), and the given ones
+(the dataclass sections, ``limits.*``, ``sensors.*``, take their defaults elsewhere: the sensor preset)."""
 
 
 def check_namespace(namespace: str) -> None:
@@ -68,11 +69,11 @@ def _controller() -> tuple[dict[str, Any], NodeCheck]:
     from eh_msgs_py.conversions import SensorLimits  # noqa: PLC0415
     from eh_msgs_py.validation import resolve_time_mode  # noqa: PLC0415
 
-    def check(values: dict[str, Any]) -> None:
+    def check(values: dict[str, Any], given: dict[str, Any]) -> None:
         plain = {name: values[name] for name in ControllerNode.parameter_specs()}
         ControllerNode._check_values(plain)  # the node's own check, at construction and configure
         resolve_time_mode(plain["mode"], bool(values.get("use_sim_time", False)))
-        _section(SensorLimits(), "limits.", values)
+        _section(SensorLimits(), "limits.", given)
 
     return declared_specs(), check
 
@@ -81,7 +82,7 @@ def _reference() -> tuple[dict[str, Any], NodeCheck]:
     from eh_msgs_py.validation import check_node_values, resolve_time_mode  # noqa: PLC0415
     from eh_reference.node import ReferenceNode  # noqa: PLC0415
 
-    def check(values: dict[str, Any]) -> None:
+    def check(values: dict[str, Any], given: dict[str, Any]) -> None:
         check_node_values(values)
         resolve_time_mode(values["mode"], bool(values.get("use_sim_time", False)))
         ReferenceNode.reference_config(values)
@@ -93,11 +94,12 @@ def _simulator() -> tuple[dict[str, Any], NodeCheck]:
     from eh_msgs_py.validation import check_node_values, resolve_time_mode  # noqa: PLC0415
     from eh_plant_sim.node import PlantSimNode, declared_specs  # noqa: PLC0415
 
-    def check(values: dict[str, Any]) -> None:
+    def check(values: dict[str, Any], given: dict[str, Any]) -> None:
         check_node_values(values)
         resolve_time_mode(values["mode"], bool(values.get("use_sim_time", False)), owns_time=True)
         PlantSimNode.simulation_config(values)
-        _section(PlantSimNode.sensor_model(values["sensors_preset"]), "sensors.", values)
+        # The preset gives the sensors.* defaults; each one given wins (as the node declares them).
+        _section(PlantSimNode.sensor_model(values["sensors_preset"]), "sensors.", given)
 
     return declared_specs(), check
 
@@ -105,7 +107,7 @@ def _simulator() -> tuple[dict[str, Any], NodeCheck]:
 def _recorder() -> tuple[dict[str, Any], NodeCheck]:
     from eh_bag.recorder_node import parameter_specs  # noqa: PLC0415
 
-    return parameter_specs(), lambda values: None
+    return parameter_specs(), lambda values, given: None
 
 
 NODE_CHECKS: dict[str, Callable[[], tuple[dict[str, Any], NodeCheck]]] = {
@@ -150,7 +152,7 @@ class _Checker:
         full = {name: default for name, (default, _) in specs.items()}
         full.update(values)
         try:
-            check(full)
+            check(full, values)
         except ParameterError as err:
             raise ParameterError(_prefixed(node, err, specs)) from None
 
