@@ -17,20 +17,26 @@ from __future__ import annotations
 import math
 import re
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
 from diagnostic_msgs.msg import DiagnosticArray
+from rig_physics import PERIOD_NS, landing_substeps  # type: ignore[import-not-found]
 from sensor_msgs.msg import FluidPressure, JointState
 
+from eh_bag.bagread import load_run
 from eh_bringup.bringup import (
     CONTROLLER,
+    METRICS_START,
     REFERENCE,
     SIMULATOR,
     RunOptions,
+    RunResult,
     build_params,
     log_metrics,
     run_stack,
@@ -39,6 +45,7 @@ from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.rosenv import lease_domain
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -47,35 +54,86 @@ STALE_TIMEOUT = 0.05
 CONTROLLER_PARAMS = {"stale_timeout_s": STALE_TIMEOUT, "reset_after_s": 0.1, "fifo_priority": 0}
 
 
-# A piston that does not track leaves the Chen reference's own RMS, 17 mm (+-43 mm): each bound fails it.
-# composed: the container's ordered cycle, lockstep's timing (0.1-0.2 mm RMS measured, bench.loop);
+# Each bound is about 3x the figure the benchmark reports (README, "How good it is": `bench loop`,
+# 60 s x 3 and x 5) and is judged robustly against the host's stalls: the median of the RMS error over
+# half-second windows from METRICS_START on (a stall of the machine spoils one window, not the median).
+# A piston that does not track leaves the Chen reference's own RMS, 17 mm (+-43 mm): far out.
+# composed: the container's ordered cycle, the recorder in it (the shipped default; 0.055 mm RMS);
 # driver: the simulator as a stand-in driver in its own process, every command a period late, the
-# 'driver' law (0.3 mm measured on a loaded host); processes: every node its own process, the PID
-# baseline with the deadline loop (it tolerates the delay jitter of three processes).
+# 'driver' law (0.059 mm); processes: every node its own process, the PID baseline with the deadline
+# loop (it tolerates the delay jitter of three processes; 0.62-0.63 mm in the windows without a fault of
+# a run on the loaded host of 2026-12-21).
 LAYOUTS = [
-    ("composed", None, None, 0.002),
-    ("driver", None, None, 0.005),
-    ("processes", "pid", "loop", 0.015),
+    ("composed", None, None, 3 * 0.055e-3),
+    ("driver", None, None, 3 * 0.059e-3),
+    ("processes", "pid", "loop", 3 * 0.63e-3),
 ]
+WINDOW_S = 0.5
+"""Length of the windows whose median RMS error is judged [s]."""
+
+
+def windowed_rms(log: Path, t_start: float = METRICS_START, window: float = WINDOW_S) -> list[float]:
+    """RMS tracking error [m] of the controller log over consecutive windows from ``t_start`` on."""
+    data = np.genfromtxt(log, delimiter=",", names=True)
+    engaged = np.flatnonzero(data["ok"] > 0)
+    t = data["t"] - data["t"][engaged[0]]
+    error = data["x1"] - data["r"]
+    valid = np.isfinite(error)
+    out = []
+    begin = t_start
+    while begin + window <= t[-1]:
+        inside = valid & (t >= begin) & (t < begin + window)
+        if np.count_nonzero(inside) > 0.5 * window / 1e-3:
+            out.append(float(np.sqrt(np.mean(error[inside] ** 2))))
+        begin += window
+    return out
+
+
+_RUNS: dict[str, tuple[RunResult, Path]] = {}
+RunOf = Callable[[str], tuple[RunResult, Path]]
+
+
+@pytest.fixture(scope="module")
+def realtime_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunOf]:
+    """One 5 s real-time run per layout, made once and shared by the tests of this module."""
+
+    def run(layout: str) -> tuple[RunResult, Path]:
+        if layout not in _RUNS:
+            _, controller, timing, _ = next(c for c in LAYOUTS if c[0] == layout)
+            run_dir = tmp_path_factory.mktemp(f"realtime-{layout}")
+            with lease_domain() as lease:
+                result = run_stack(
+                    RunOptions(
+                        mode="realtime",
+                        duration=5.0,
+                        # The composed default records in the container (the claim's setup); its bag
+                        # gives each command's publication time.
+                        record=layout == "composed",
+                        run_dir=run_dir,
+                        bag_dir=run_dir / "bag",
+                        progress=False,
+                        domain_id=lease.domain_id,
+                        controller=controller,
+                        layout=layout,
+                        node_params={CONTROLLER.name: {"timing": timing}} if timing else {},
+                    )
+                )
+            _RUNS[layout] = (result, run_dir)
+        return _RUNS[layout]
+
+    yield run
+    _RUNS.clear()
 
 
 @pytest.mark.parametrize(("layout", "controller", "timing", "bound"), LAYOUTS, ids=[c[0] for c in LAYOUTS])
 def test_realtime_run_tracks_and_reports_loop_statistics(
-    tmp_path: Path, ros_domain: int, layout: str, controller: str | None, timing: str | None, bound: float
+    realtime_runs: RunOf,
+    layout: str,
+    controller: str | None,
+    timing: str | None,
+    bound: float,
 ) -> None:
-    result = run_stack(
-        RunOptions(
-            mode="realtime",
-            duration=5.0,
-            record=False,
-            run_dir=tmp_path,
-            progress=False,
-            domain_id=ros_domain,
-            controller=controller,
-            layout=layout,
-            node_params={CONTROLLER.name: {"timing": timing}} if timing else {},
-        )
-    )
+    result, tmp_path = realtime_runs(layout)
     assert result.completed, f"run did not complete; logs in {tmp_path}"
     windows = [s for s in result.controller_history if s.number(diag.KEY_PERIOD_MEAN) is not None]
     assert len(windows) >= 10, "too few /diagnostics reports with loop statistics"
@@ -86,11 +144,13 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
     assert 0.9e-3 < float(np.median([p for p in periods if p is not None])) < 5e-3
     last = result.statuses[diag.CONTROLLER_STATUS]
     assert (last.number(diag.KEY_TICKS_TOTAL) or 0) > 2500
-    # A loop that falls behind its inputs sits on the safe command (stale data); this one must not.
+    # No fault was injected: the watchdog saw none (README: "no watchdog fault") ...
+    assert last.number("faults_total") == 0, f"{last.number('faults_total')} watchdog faults: {last.values}"
+    # ... and once engaged the loop never sat on the safe command.
     ok = np.genfromtxt(result.controller_log, delimiter=",", names=True)["ok"]
     engaged = ok[int(np.argmax(ok > 0)) :]
-    assert engaged.size > 1000
-    assert np.mean(engaged <= 0) < 0.5, f"{np.mean(engaged <= 0):.1%} of the ticks on the safe command"
+    assert engaged.size > 4000
+    assert np.count_nonzero(engaged <= 0) <= 5, f"{np.count_nonzero(engaged <= 0)} ticks on the safe command"
     log = "controller_node.log" if layout == "processes" else "container.log"
     expected_law = f"law={controller or 'bcsm-hinf'}/" + ("" if controller else "driver")
     assert expected_law in (tmp_path / log).read_text(encoding="utf-8")
@@ -98,22 +158,75 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
     plant = result.statuses[diag.PLANT_STATUS]
     delays = [plant.number(key) for key in diag.COMMAND_DELAY_KEYS]
     assert all(d is not None for d in delays), delays
-    assert sum(d or 0.0 for d in delays) > 2500
+    assert sum(d or 0.0 for d in delays) > 4000
     if layout == "driver":
         # A read-update-write driver applies no command in the period it was sent for.
         assert (delays[0] or 0.0) < 0.05 * sum(d or 0.0 for d in delays), delays
     if layout == "composed":
-        # The cycle counts the sub-step each command started acting from (0..10 of the period).
+        # The cycle counts the sub-step each command started acting from (0..10 of the period): never
+        # 0, the boundary, before the command was computed (tests below check it from the spool).
         found = re.search(
             r"commands acting from sub-step \(of 10 per period\): (.*)", (tmp_path / log).read_text()
         )
         assert found, "no sub-step histogram in container.log"
         landed = {int(k): int(v) for k, v in (item.split(": ") for item in found.group(1).split(", "))}
-        assert sum(landed.values()) > 2500, landed
-        assert all(0 <= k <= 10 for k in landed), landed
+        assert sum(landed.values()) > 4000, landed
+        assert all(1 <= k <= 10 for k in landed), landed
     metrics = log_metrics(result.controller_log, last.number("u_max") or math.inf)
-    print(f"real-time tracking ({layout}): {metrics}, command delays 0/1/2/3+: {delays}")
-    assert metrics["rms_error_m"] < bound
+    rms = windowed_rms(result.controller_log)
+    print(
+        f"real-time tracking ({layout}): {metrics}, RMS per {WINDOW_S:g} s window [mm]: "
+        + ", ".join(f"{1e3 * r:.3f}" for r in rms)
+        + f", command delays 0/1/2/3+: {delays}"
+    )
+    assert len(rms) >= 5, rms
+    assert float(np.median(rms)) < bound, f"median windowed RMS {1e3 * np.median(rms):.3f} mm"
+    # The whole window too, with the room one 5 ms stall of the host takes (tests/test_bench_gaps.py).
+    assert metrics["rms_error_m"] < 3 * bound
+
+
+def test_composed_commands_act_after_they_were_published(
+    realtime_runs: RunOf,
+) -> None:
+    """The faithful rig: each command drives the valve only from the sub-step after its publication.
+
+    The bag of the composed run (the recorder in the container takes each command at publication,
+    its log time) gives when in its period each command was published; the simulator's spool samples
+    give, by the plant's own integrator, the sub-step from which it drove the valve
+    (tests/rig_physics.py). A container that applied commands from the period's start, before they
+    existed, or a period late, fails.
+    """
+    result, tmp_path = realtime_runs("composed")
+    assert result.completed, f"run did not complete; logs in {tmp_path}"
+    assert result.bag_dir is not None
+    run = load_run(result.bag_dir, progress=False)
+    spool = run.series[topics.SPOOL.name]
+    command = run.series[topics.SERVOVALVE_COMMAND.name]
+
+    def ns(series: Any) -> npt.NDArray[np.int64]:
+        stamps: npt.NDArray[np.int64] = np.round(series.stamp * 1e9).astype(np.int64)
+        return stamps + run.stamp_origin_ns
+
+    spool_ns, command_ns = ns(spool), ns(command)
+    x4, x5 = spool.values["x4"], spool.values["x5"]
+    landed = landing_substeps(spool_ns, x4, x5, command_ns, command.values["u"])
+    published = dict(zip(command_ns.tolist(), (command.log_ns - command_ns).tolist(), strict=True))
+    substep_ns = PERIOD_NS // 10
+    # The earliest sub-step a command published at p ns into its period can act from (20 us for the
+    # two clocks the offset is read from).
+    earliest = {t: min(max(-(-(published[t] - 20_000) // substep_ns), 0), 10) for t in landed}
+    early = [(t, landed[t], published[t]) for t in landed if landed[t] < earliest[t]]
+    late = [t for t in landed if landed[t] > earliest[t] + 2]
+    counts = {s: list(landed.values()).count(s) for s in sorted(set(landed.values()))}
+    print(
+        f"{len(landed)} of {len(command_ns)} commands located by the spool; acting from sub-step {counts}; "
+        f"published at median {np.median(list(published.values())) * 1e-3:.0f} us into the period; "
+        f"{len(late)} more than 2 sub-steps after publication"
+    )
+    # Most periods show their command's sub-step (the rest: a command equal to the held one).
+    assert len(landed) > 0.8 * len(command_ns), (len(landed), len(command_ns))
+    assert not early, f"{len(early)} commands acted before they were published, e.g. {early[:5]}"
+    assert len(late) < 0.1 * len(landed), f"{len(late)} of {len(landed)} commands acted late"
 
 
 def _start_loop(group: ProcessGroup, tmp_path: Path) -> Path:
