@@ -414,6 +414,7 @@ def test_excitation_profile_stays_within_its_bounds() -> None:
 # eh-bag replay --design-from predicts that the design for the identified model tracks it better.
 
 ROS_DURATION = 8.0
+LOOP_TOPICS = (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND)
 
 
 def _record(tmp_path: Path, domain: int, reference: str, sensors: str) -> Path:
@@ -477,14 +478,22 @@ def test_identify_a_bag_recorded_through_the_nodes(
     assert identified.plant.mass == pytest.approx(expected["m"], rel=tolerance["m"])
 
     # The design for the identified model, predicted on the identified plant from the recorded run:
-    # that needs the whole run. On the slower AVX2 host of 2026-12-18 the recorder in the composed
-    # lockstep container lost samples (1617, 954, 2939 and 1119 of 8000 in the runs looked at), and
-    # the prediction from the gaps was noise (+0.0 / +0.5 %); such a run skips this part.
+    # that needs the whole run. The recorder in the composed lockstep container takes every sample at
+    # publication (it lost 954-2939 of 8000 on a slow host before it did): a bag short of any sample
+    # is a recorder regression, and fails here naming what it lost.
     counts = {t["name"]: int(t["count"]) for t in bag_info(bag, progress=False)["topics"]}
-    samples = counts[contract.JOINT_STATES.resolve()]
     periods = round(ROS_DURATION / contract.CONTROL_PERIOD_S)
-    if samples < 0.99 * periods:
-        pytest.skip(f"the recorder lost {periods - samples} of {periods} samples: no design comparison")
+    lost = {
+        topic.resolve(): periods - counts.get(topic.resolve(), 0)
+        for topic in (
+            contract.JOINT_STATES,
+            contract.LOAD_PRESSURE,
+            contract.SPOOL,
+            contract.SERVOVALVE_COMMAND,
+        )
+        if counts.get(topic.resolve(), 0) < periods
+    }
+    assert not lost, f"the recorder lost samples of {periods} periods: {lost}"
     code, text, err = _eh_bag(["replay", str(bag), "--design-from", str(out)], capsys)
     assert code == 0, err
     change = re.search(r"predicted rms error change with .*: ([-+][0-9.]+) %", text)
