@@ -1,4 +1,5 @@
-"""Lockstep through the nodes with rig sensors, no velocity sensor: the offline commands, tracking."""
+"""Lockstep through the nodes with the rig and the poor sensor presets, no velocity sensor: the offline
+commands, tracking."""
 
 from __future__ import annotations
 
@@ -25,8 +26,16 @@ DURATION = 3.0
 KIND = "bcsm-hinf"
 
 
-def test_lockstep_with_rig_sensors_and_no_velocity_sensor(tmp_path: Path, ros_domain: int) -> None:
-    rig = load_sensor_model("rig")
+# RMS bound per sensor preset, about 3x the figure through the nodes (printed; 2026-12-21: rig 0.039 mm,
+# the README's 0.038 mm offline; poor 0.043 mm, 0.042 mm offline).
+PRESETS = [("rig", 1e-4), ("poor", 1.3e-4)]
+
+
+@pytest.mark.parametrize(("preset", "bound"), PRESETS, ids=[p[0] for p in PRESETS])
+def test_lockstep_with_rig_sensors_and_no_velocity_sensor(
+    tmp_path: Path, ros_domain: int, preset: str, bound: float
+) -> None:
+    rig = load_sensor_model(preset)
     overrides = sensor_overrides(KIND, rig, {})
     result = run_stack(
         RunOptions(
@@ -38,7 +47,7 @@ def test_lockstep_with_rig_sensors_and_no_velocity_sensor(tmp_path: Path, ros_do
             run_dir=tmp_path,
             progress=False,
             domain_id=ros_domain,
-            node_params={"plant_sim_node": {"sensors_preset": "rig", "publish_piston_velocity": False}},
+            node_params={"plant_sim_node": {"sensors_preset": preset, "publish_piston_velocity": False}},
         )
     )
     assert result.completed, f"lockstep run did not complete; logs in {tmp_path}"
@@ -60,5 +69,8 @@ def test_lockstep_with_rig_sensors_and_no_velocity_sensor(tmp_path: Path, ros_do
     # The readings the controller logged are on the rig's grids and within a few std of the truth.
     assert np.max(np.abs(log["x1"] - trace.x1)) < 6 * rig.piston_position_noise + rig.piston_position_step
     metrics = log_metrics(result.controller_log, load_controller_config(KIND).u_max)
-    assert metrics["rms_error_m"] < 1e-4
+    offline = float(np.sqrt(np.mean((trace.x1 - trace.r)[round(2.0 / 1e-3) :] ** 2)))
+    nodes = metrics["rms_error_m"]
+    print(f"{preset}: rms {nodes * 1e3:.4f} mm through the nodes, {offline * 1e3:.4f} mm offline")
+    assert metrics["rms_error_m"] < bound
     assert math.isfinite(metrics["control_variation"])
