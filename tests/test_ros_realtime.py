@@ -1,15 +1,17 @@
-"""Real-time mode through three processes: the loop tracks and reports its loop statistics; faults.
+"""Real-time mode in each layout: the loop tracks within the README's figures and reports its loop
+statistics; the composed cycle applies each command only after it was published; bad input.
 
-Timing on this shared machine is noisy, so the bounds are loose and the
-timing figures themselves are the benchmark's business. The tracking run
-is made with the preset's sensor-triggered timing and the sliding-mode law,
-and with the deadline loop and the PID baseline: on a loaded 2-core box
-without SCHED_FIFO the deadline loop sees several milliseconds of delay
-and stale data, which the PID tolerates and the sliding-mode design (tuned
-for the 1 ms zero-delay loop) does not. The fault tests (preset timing)
-use a 50 ms watchdog so that scheduling hiccups of other work do not read
-as faults. A killed simulator (five kills and restarts) and a killed
-controller are tests/test_ros_faults.py's.
+One 5 s run per layout (module fixture, shared). The tracking bounds are about
+3x the figures of `bench loop` (LAYOUTS), judged as the median RMS over 0.5 s
+windows so that one stall of the shared host does not decide; no watchdog
+fault and no safe tick may occur, since none is injected. The composed run
+records (the recorder in the container, as shipped) and its spool samples,
+read with the plant's own integrator (tests/rig_physics.py), tell the
+sub-step each command acted from, compared with its publication time. The
+processes layout runs the PID baseline with the deadline loop (it tolerates
+the delay jitter of three processes). The bad-message and timing-fallback
+tests use a 50 ms watchdog so that scheduling hiccups of other work do not
+read as faults. Kills are tests/test_ros_faults.py's.
 """
 
 from __future__ import annotations
