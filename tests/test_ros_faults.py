@@ -4,7 +4,7 @@ The loop runs as ``eh-bringup run --mode realtime --layout driver`` starts it
 (the harvester's layout: reference and controller in the ``container``, the
 simulator as a stand-in hardware driver in its own process, the shipped
 real-time preset: a 10 ms watchdog, a 0.1 s command timeout). The stand-in
-driver is killed and restarted five times, the container three times.
+driver is killed and restarted KILLS_DRIVER times, the container KILLS_CONTAINER times.
 
 - Driver killed: the controller's safe command. Judged by the controller's
   own /diagnostics (``fault_since_steady_s``: when the tick that published
@@ -67,6 +67,10 @@ quiet host; on the loaded host of 2026-12-21 the controller's windows before the
 10.7 ms and the median after them 5.6 ms: a survivor held up by its dead peer (Fast DDS's 1 s
 shared-memory stall of docs/faults.md) fails, the host's own noise does not."""
 SETTLE_S = 1.0
+KILLS_DRIVER = 3
+KILLS_CONTAINER = 2
+"""Kills per test: each bug these guard against shows at every kill; a restart costs 10-30 s on this
+host (the figures over 30 kills are the benchmark's)."""
 
 
 def _layout(tmp_path: Path, record: bool = False) -> tuple[Path, dict[str, Any], dict[str, Any]]:
@@ -127,7 +131,7 @@ def _tick_late(status: Any, name: str, key: str, t0: float, t1: float, minus: fl
     return max(values, default=float("nan"))
 
 
-def test_driver_killed_five_times_gives_the_safe_command_within_the_claim_then_recovers(
+def test_driver_killed_gives_the_safe_command_within_the_claim_then_recovers(
     ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
 ) -> None:
     status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
@@ -142,7 +146,7 @@ def test_driver_killed_five_times_gives_the_safe_command_within_the_claim_then_r
     stale = float(params[CONTROLLER.name]["stale_timeout_s"])
     assert stale == 0.01, "the shipped preset's watchdog"
     reacts, deliveries, ticks, ticks_before = [], [], [], []
-    for kill in range(5):
+    for kill in range(KILLS_DRIVER):
         time.sleep(SETTLE_S)
         killed = time.monotonic()
         ros_processes[SIMULATOR.name].kill()
@@ -197,10 +201,10 @@ def test_driver_killed_five_times_gives_the_safe_command_within_the_claim_then_r
         ticks_before,
     )
     recovered = [s for s in _statuses(status, diag.CONTROLLER_STATUS) if s.level == diag.OK]
-    assert (recovered[-1].number("faults_total") or 0) >= 5
+    assert (recovered[-1].number("faults_total") or 0) >= KILLS_DRIVER
 
 
-def test_container_killed_three_times_the_driver_centres_the_valve(
+def test_container_killed_the_driver_centres_the_valve(
     ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
 ) -> None:
     status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
@@ -214,7 +218,7 @@ def test_container_killed_three_times_the_driver_centres_the_valve(
     assert _wait_tracking(status, commands, 0.0), "controller never reported OK"
     assert float(params[SIMULATOR.name]["command_timeout_s"]) == 0.1, "the shipped preset's timeout"
     kills, ticks, ticks_before = [], [], []
-    for _ in range(3):
+    for _ in range(KILLS_CONTAINER):
         time.sleep(SETTLE_S)
         kills.append(time.time_ns())  # the spool's stamps are ROS time, the system clock
         killed = time.monotonic()
