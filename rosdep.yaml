@@ -21,3 +21,17 @@ python3-backports-zstd-pip:
   ubuntu:
     pip:
       packages: [backports.zstd]
+python3-foxglove-sdk-pip:
+  debian:
+    pip:
+      packages: [foxglove-sdk]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]
+python3-websockets-pip:
+  debian:
+    pip:
+      packages: [websockets]
+  ubuntu:
+    pip:
+      packages: [websockets]

@@ -70,6 +70,8 @@ IMPORT_KEYS = {
     # the workspace's rosdep.yaml (no rosdistro key)
     "mcap": "python3-mcap-pip",
     "backports.zstd": "python3-backports-zstd-pip",
+    "foxglove": "python3-foxglove-sdk-pip",
+    "websockets": "python3-websockets-pip",
 }
 """Import name (top-level module, or the dotted name of a namespace package) -> rosdep key."""
 NAMESPACE_PACKAGES = ("backports",)

@@ -1,4 +1,4 @@
-"""Recorder node: every contract topic + /diagnostics (+ /clock) into a rosbag2 MCAP bag.
+"""Recorder node: every contract topic + /diagnostics (+ /clock) and the views into a rosbag2 MCAP bag.
 
 Run it as its own process (``recorder_node`` / ``ros2 run eh_bag
 recorder_node``), or in the container's process for a lockstep run
@@ -39,6 +39,8 @@ Parameters (all read once at start):
 
 The contract topics are recorded under the node's namespace (``--ros-args
 -r __ns:=/eh``, launch ``namespace``; eh-bringup pushes ``/eh``).
+The controller's decimated views (``view/*``, :mod:`eh_msgs_py.views`) are
+recorded beside them (best effort, as the controller publishes them).
 - ``output`` (str, default ``bags/<YYYYmmdd-HHMMSS>``): bag folder; must not
   exist (the recorder never overwrites a bag and exits with an error).
 - ``record_clock`` (bool, default false): also record /clock (lockstep mode).
@@ -95,6 +97,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
+from eh_msgs_py import views
 from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
@@ -147,6 +150,8 @@ def contract_qos_for(topic: contract.Topic, mode: str) -> QoSProfile:
     """
     if topic in contract.SENSOR_TOPICS:
         base = contract_qos.sensor_subscription_qos(mode)
+    elif topic in views.VIEW_TOPICS:
+        base = contract_qos.VIEW_QOS  # best effort: the controller publishes them so
     else:
         base = {
             contract.DIAGNOSTICS.name: contract_qos.DIAGNOSTICS_QOS,
@@ -232,7 +237,7 @@ class Recorder(Node):
         )
         wanted = [
             t
-            for t in contract.ALL_TOPICS
+            for t in (*contract.ALL_TOPICS, *views.VIEW_TOPICS)
             if t is not contract.CLOCK or self.get_parameter("record_clock").value
         ]
         # Lockstep when the recorder follows sim time (the nodes' rule, time_mode_of) or records /clock

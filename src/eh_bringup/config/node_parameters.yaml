@@ -37,6 +37,7 @@ controller_node:
 - stale_recheck
 - stale_timeout_s
 - timing
+- views
 reference_node:
 - autostart
 - blend_time_s

@@ -103,6 +103,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from eh_controller.core.base import SAFE_COMMAND, Controller
 from eh_controller.core.registry import CONTROLLER_KINDS, build_controller, load_controller_config
 from eh_controller.core.watchdog import Action, Event, State, Watchdog, WatchdogConfig
+from eh_controller.views import ControllerViews
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
@@ -226,6 +227,7 @@ class ControllerNode(LifecycleNode):
         self._pub_cmd: Any = None
         self._log = array("d")
         self._last_command: Command | None = None
+        self._views: ControllerViews | None = None
         self.inputs_handled = 0
         """Input messages taken so far (the deadline loop polls again at once while this grows)."""
 
@@ -256,6 +258,7 @@ class ControllerNode(LifecycleNode):
             self._answered_ns = -1
             result = super().on_activate(state)
             self._active = True
+            self._publish_view_state()
         self.get_logger().info("active: commands flow")
         return result
 
@@ -264,6 +267,7 @@ class ControllerNode(LifecycleNode):
         with self._lock:
             self._active = False
             self._publish_safe()
+            self._publish_view_state()
             result = super().on_deactivate(state)
         self.get_logger().info("inactive: safe command sent, commands stopped")
         return result
@@ -295,6 +299,8 @@ class ControllerNode(LifecycleNode):
         if not self._configured:
             return
         self._configured = False
+        self._publish_view_state("unconfigured")
+        self._views = None  # its publishers are among the entities
         self.remove_on_set_parameters_callback(self._on_set_parameters)
         self._flush_commands()
         for entity in self._entities:
@@ -353,6 +359,10 @@ class ControllerNode(LifecycleNode):
         )
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         entities: list[Any] = [self._pub_cmd, self._pub_diag]
+        # The decimated views for live watching (eh_msgs_py.views, eh-live).
+        self._views = ControllerViews(self) if p["views"] else None
+        if self._views is not None:
+            entities.extend(self._views.publishers.values())
         # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
         # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).
         # Sensors best effort in real time (a SensorDataQoS driver matches too), reliable in lockstep.
@@ -500,6 +510,14 @@ class ControllerNode(LifecycleNode):
                 ),
             ),
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
+            "views": (
+                True,
+                descriptor(
+                    "publish the decimated views view/tracking, view/valve, view/pressure (100 Hz "
+                    "min/max/last) and view/state, view/loop (10 Hz) for live watching (eh-live)",
+                    read_only=True,
+                ),
+            ),
             "timing": (
                 "timer",
                 descriptor(
@@ -865,6 +883,16 @@ class ControllerNode(LifecycleNode):
         self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
         if self.command_sink is not None:
             self.command_sink(command)
+        if self._views is not None and measurement is not None:
+            assert reference is not None
+            self._views.step(
+                measurement.stamp,
+                reference.r,
+                measurement.piston_position,
+                u,
+                measurement.spool_position,
+                measurement.load_pressure,
+            )
         done = time.perf_counter()
         self._last_command = command
         self._last_command_ns = _stamp_ns(now)
@@ -1010,7 +1038,29 @@ class ControllerNode(LifecycleNode):
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values
         )
         # The report's time: system time, or in lockstep the sim time of /clock (use_sim_time).
-        self._pub_diag.publish(diag.make_array(ros_now(self), [status]))
+        now = ros_now(self)
+        self._pub_diag.publish(diag.make_array(now, [status]))
+        if self._views is not None:
+            self._views.publish_state(now, level, message, self.view_states(), values)
+
+    def view_states(self, lifecycle: str = "") -> dict[str, object]:
+        """The loop's states for view/state (eh_msgs_py.views.STATE_KEYS): a state added to the node (an
+        e-stop, an envelope limit) is one more key here, and one more series in the layout's State
+        Transitions panel."""
+        return {
+            "lifecycle": lifecycle or ("active" if self._active else "inactive"),
+            "watchdog": str(self._watchdog.state),
+            "fault": self._watchdog.reason,
+        }
+
+    def _publish_view_state(self, lifecycle: str = "") -> None:
+        """view/state at once (a lifecycle transition), not waiting for the next report."""
+        if self._views is None:
+            return
+        states = self.view_states(lifecycle)
+        running = states["lifecycle"] == "active" and self._watchdog.state is State.RUNNING
+        level = diag.OK if running else diag.WARN
+        self._views.publish_state(ros_now(self), level, str(states["lifecycle"]), states)
 
 
 def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float, poll: float = 0.0) -> None:

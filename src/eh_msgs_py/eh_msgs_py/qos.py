@@ -74,3 +74,12 @@ CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+VIEW_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=CONTROL_DEPTH,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""The decimated views (eh_msgs_py.views): best effort, so that no reader (eh-live, a bridge, a tool) can
+ever hold the loop's writer back; a lost view message is replaced by the next one."""
