@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-PACKAGES := eh_msgs_py eh_plant_sim eh_reference eh_controller eh_bag eh_bringup
+PACKAGES := eh_msgs_py eh_plant_sim eh_reference eh_controller eh_bag eh_bringup eh_live
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 # ROS_DOMAIN_ID is not fixed here: every test, the bringup and each

@@ -34,7 +34,7 @@ def newest_changelog_version(text: str) -> str:
 
 
 def test_every_package_has_the_same_version() -> None:
-    assert len(PACKAGES) == 6
+    assert len(PACKAGES) == 7
     versions = {pkg.name: (package_xml_version(pkg), setup_py_version(pkg)) for pkg in PACKAGES}
     flat = {v for pair in versions.values() for v in pair}
     assert len(flat) == 1, versions

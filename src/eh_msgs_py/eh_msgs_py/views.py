@@ -199,6 +199,10 @@ class ViewDecimator:
         self._stamp = stamp
         return out
 
+    def has_samples(self) -> bool:
+        """The current window holds at least one sample."""
+        return bool(self._rows)
+
     def close(self) -> Envelope:
         """The current window's envelope (the window is emptied); only when it has a sample."""
         rows = self._rows
