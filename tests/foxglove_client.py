@@ -10,7 +10,10 @@ payload is decoded with the advertised ``ros2msg`` schema (mcap_ros2's decoder, 
 
 from __future__ import annotations
 
+import base64
 import json
+import os
+import socket
 import struct
 import time
 from dataclasses import dataclass, field
@@ -55,9 +58,21 @@ class FoxgloveClient:
     _decoders: dict[int, Any] = field(default_factory=dict)
 
     @classmethod
-    def open(cls, url: str, timeout: float = 10.0) -> FoxgloveClient:
+    def open(cls, url: str, timeout: float = 10.0, receive_buffer: int = 0) -> FoxgloveClient:
+        """Connect; ``receive_buffer`` > 0: the socket's SO_RCVBUF [B] (a slow client's window)."""
+        sock = None
+        if receive_buffer:
+            host, port = url.removeprefix("ws://").rstrip("/").rsplit(":", 1)
+            sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer)
+            sock.connect((host, int(port)))
         ws = connect(
-            url, subprotocols=[Subprotocol(SUBPROTOCOL)], open_timeout=timeout, max_size=None, legacy=True
+            url,
+            sock=sock,
+            subprotocols=[Subprotocol(SUBPROTOCOL)],
+            open_timeout=timeout,
+            max_size=None,
+            legacy=True,
         )
         assert ws.subprotocol == SUBPROTOCOL, ws.subprotocol
         client = cls(ws)
@@ -77,6 +92,10 @@ class FoxgloveClient:
 
     def channel_id(self, topic: str) -> int:
         return next(cid for cid, c in self.channels.items() if c["topic"] == topic)
+
+    def subscribe_unknown(self, channel_id: int) -> None:
+        """Subscribe to a channel id the server never advertised."""
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 999, "channelId": channel_id}]}))
 
     def subscribe(self, channel_ids: list[int]) -> None:
         subs = []
@@ -138,3 +157,23 @@ class FoxgloveClient:
 
     def close(self) -> None:
         self.ws.close()
+
+
+def disconnect_mid_message(url: str, timeout: float = 10.0) -> bytes:
+    """Open a WebSocket by hand (HTTP upgrade with the subprotocol), send the first bytes of a text frame
+    announcing 200 bytes of payload and only 10 of them, and close the TCP connection; the handshake
+    answer."""
+    host, port = url.removeprefix("ws://").rstrip("/").rsplit(":", 1)
+    key = base64.b64encode(os.urandom(16)).decode()
+    with socket.create_connection((host, int(port)), timeout=timeout) as sock:
+        sock.sendall(
+            (
+                f"GET / HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+                f"Sec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n"
+            ).encode()
+        )
+        answer = sock.recv(4096)
+        # FIN + text opcode, masked, 16-bit length 200, mask key, then 10 payload bytes of 200.
+        sock.sendall(bytes([0x81, 0x80 | 126]) + (200).to_bytes(2, "big") + os.urandom(4) + b'{"op":"sub')
+    return answer

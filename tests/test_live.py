@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from foxglove_client import FoxgloveClient  # type: ignore[import-not-found]
+from foxglove_client import FoxgloveClient, disconnect_mid_message  # type: ignore[import-not-found]
 from mcap.reader import make_reader
 
 from eh_live.layout import PLOTS, build_layout, layout_json, shipped_layout, state_path
@@ -54,9 +54,11 @@ def _start_live(env: dict[str, str], *args: str) -> tuple[subprocess.Popen[str],
     return proc, line.split()[-1]
 
 
-def _stop_live(proc: subprocess.Popen[str]) -> dict[str, Any]:
-    """SIGINT, exit status 0, and the summary line."""
-    if proc.poll() is None:
+def _stop_live(proc: subprocess.Popen[str], ends_itself: bool = False) -> dict[str, Any]:
+    """SIGINT (``ends_itself``: none, it exits at the bag's end), exit status 0, and the summary line."""
+    if ends_itself:
+        proc.wait(timeout=30)
+    elif proc.poll() is None:
         proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=20)
     assert proc.returncode == 0, err
@@ -148,6 +150,18 @@ class Run:
     live: dict[str, list[Any]]
     live_summary: dict[str, Any]
     client: FoxgloveClient
+    idle: FoxgloveClient
+    """Connected, subscribed to nothing."""
+    unknown: FoxgloveClient
+    """Subscribed to a channel id never advertised."""
+    slow: FoxgloveClient
+    """Subscribed to every channel, a 4 KiB receive buffer, reads only after the run."""
+    handshake: bytes
+    """The server's answer to the client that disconnected in the middle of a frame."""
+
+
+SLOW_BACKLOG = 64
+"""eh-live's queue per client when playing a bag to a slow client (--backlog)."""
 
 
 @pytest.fixture(scope="module")
@@ -159,6 +173,16 @@ def realtime_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
         live, url = _start_live(env, "--namespace", NS)
         loop: subprocess.Popen[str] | None = None
         try:
+            # Bad clients first: one that subscribes to nothing, one that asks for an unknown channel,
+            # one that disconnects in the middle of a frame, one that subscribes to all and never reads.
+            idle = FoxgloveClient.open(url)
+            unknown = FoxgloveClient.open(url)
+            unknown.wait_channels(VIEW_NAMES)
+            unknown.subscribe_unknown(99999)
+            handshake = disconnect_mid_message(url)
+            slow = FoxgloveClient.open(url, receive_buffer=4096)
+            slow.wait_channels(VIEW_NAMES)
+            slow.subscribe(list(slow.channels))
             client = FoxgloveClient.open(url)
             client.wait_channels(VIEW_NAMES)
             client.subscribe(list(client.channels))
@@ -189,12 +213,15 @@ def realtime_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
             output = loop.communicate()[0]
             assert loop.returncode == 0, output
             client.read_for(1.0)
+            unknown.read_for(0.5)
+            slow.read_for(3.0)
             summary = _stop_live(live)
             received: dict[str, list[Any]] = {}
             for r in client.received:
                 received.setdefault(r.topic, []).append(r.message)
-            yield Run(bag, received, summary, client)
-            client.close()
+            yield Run(bag, received, summary, client, idle, unknown, slow, handshake)
+            for c in (client, idle, unknown, slow):
+                c.close()
         finally:
             for proc in (loop, live):
                 if proc is not None and proc.poll() is None:
@@ -208,8 +235,8 @@ def test_live_views_of_a_running_loop_are_the_envelopes_of_its_1khz_data(realtim
     bag = read_bag(realtime_run.bag)
     assert len(bag.samples) > 0.8 * RUN_S * 1000, "the bag lacks the 1 kHz data"
     checked = check_envelopes(realtime_run.live, bag)
-    # 100 Hz of three views over the run (start and stop aside): most windows came through live.
-    assert checked >= 3 * 0.6 * RUN_S * 100, checked
+    # 100 Hz of three views: at least a second of each came through live (start-up takes part of the run).
+    assert checked >= 3 * 100, checked
     state = realtime_run.live[views.STATE.resolve(NS)]
     assert state, "no view/state"
     values = {kv.key: kv.value for kv in state[-1].status[0].values}
@@ -223,10 +250,96 @@ def test_live_views_of_a_running_loop_are_the_envelopes_of_its_1khz_data(realtim
     assert tuple(loop[-1].name) == views.LOOP_KEYS
     assert realtime_run.live[topics.DIAGNOSTICS.name], "no /diagnostics relayed"
     summary = realtime_run.live_summary["eh_live"]
-    assert summary["subscriptions"] == len(VIEW_NAMES)
+    assert summary["subscriptions"] == 2 * len(VIEW_NAMES)  # the good client and the slow one
     assert summary["received"][views.TRACKING.resolve(NS)] >= len(
         realtime_run.live[views.TRACKING.resolve(NS)]
     )
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_live_bad_clients_change_nothing_in_the_loop_and_a_slow_one_loses_counted_messages(
+    realtime_run: Run,
+) -> None:
+    assert realtime_run.handshake.startswith(b"HTTP/1.1 101"), realtime_run.handshake[:80]
+    assert not realtime_run.idle.received
+    assert any(s["level"] == 2 and "99999" in s["message"] for s in realtime_run.unknown.statuses), (
+        realtime_run.unknown.statuses
+    )
+    assert not realtime_run.unknown.received
+    # The loop lost none: every 10 ms window of its 1 kHz data has its view in the bag (the recorder
+    # takes the controller's publications in the container, whatever eh-live and its clients do).
+    bag = read_bag(realtime_run.bag)
+    windows = {views.window_of(_seconds(stamp)) for stamp in bag.samples}
+    windows.discard(max(windows))  # the last window stays open: no later sample closed it
+    for topic in views.ENVELOPE_TOPICS:
+        recorded = {
+            views.window_of(_seconds(_stamp_ns(cdr.decode_joint_state(d))))
+            for d in bag.views[topic.resolve(NS)]
+        }
+        assert recorded == windows, (
+            topic.name,
+            sorted(windows - recorded)[:5],
+            sorted(recorded - windows)[:5],
+        )
+    # The good client got every view eh-live took from DDS, the slow one beside it notwithstanding.
+    tracking = views.TRACKING.resolve(NS)
+    assert len(realtime_run.live[tracking]) == realtime_run.live_summary["eh_live"]["received"][tracking]
+
+
+def test_live_a_slow_client_loses_counted_messages_the_others_none(tmp_path: Path) -> None:
+    """A bag played with every 1 kHz topic to a client that does not read: its queue overflows, eh-live
+    counts it and plays on; a client beside it that reads gets the views complete."""
+    bag = _reference_bag()
+    live, url = _start_live(
+        dict(os.environ), "--bag", str(bag), "--all", "--speed", "2", "--backlog", str(SLOW_BACKLOG)
+    )
+    try:
+        slow = FoxgloveClient.open(url, receive_buffer=4096)
+        slow.wait_channels({topics.JOINT_STATES.resolve(NS), views.TRACKING.resolve(NS)})
+        slow.subscribe(list(slow.channels))
+        deadline = time.monotonic() + 120
+        while live.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)  # not reading
+        slow.read_for(3.0, until=lambda c: c.closed)
+        summary = _stop_live(live)
+    finally:
+        if live.poll() is None:
+            live.kill()
+            live.communicate()
+    played = summary["played"]
+    assert len(slow.received) < played, (len(slow.received), played)
+    assert summary["eh_live"]["slow_client_episodes"] >= 1, summary
+
+
+def test_live_derives_the_views_of_a_bag_recorded_without_them() -> None:
+    """bags/reference has only the 1 kHz topics: eh-live --bag derives the views with the controller's
+    decimator, and they are the envelopes of the bag's data."""
+    bag = _reference_bag()
+    live, url = _start_live(dict(os.environ), "--bag", str(bag), "--speed", "8", "--exit-at-end")
+    try:
+        client = FoxgloveClient.open(url)
+        client.wait_channels({t.resolve(NS) for t in views.ENVELOPE_TOPICS})
+        client.subscribe(list(client.channels))
+        client.read_for(60.0, until=lambda c: c.closed)
+        _stop_live(live, ends_itself=True)
+    finally:
+        if live.poll() is None:
+            live.kill()
+            live.communicate()
+    data = read_bag(bag)
+    received: dict[str, list[Any]] = {}
+    for r in client.received:
+        received.setdefault(r.topic, []).append(r.message)
+    checked = check_envelopes(received, data)
+    windows = {views.window_of(_seconds(stamp)) for stamp in data.samples}
+    assert checked == 3 * len(windows), (checked, len(windows))
+
+
+def _reference_bag() -> Path:
+    bag = Path(__file__).resolve().parent.parent / "bags" / "reference"
+    assert bag.is_dir(), bag
+    return bag
 
 
 @pytest.mark.ros
@@ -243,7 +356,7 @@ def test_live_plays_the_bag_with_its_envelopes(realtime_run: Run) -> None:
         client.wait_channels(VIEW_NAMES)
         client.subscribe(list(client.channels))
         client.read_for(60.0, until=lambda c: c.closed)
-        summary = _stop_live(live)
+        summary = _stop_live(live, ends_itself=True)
     finally:
         if live.poll() is None:
             live.kill()

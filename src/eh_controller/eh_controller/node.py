@@ -1050,7 +1050,8 @@ class ControllerNode(LifecycleNode):
         return {
             "lifecycle": lifecycle or ("active" if self._active else "inactive"),
             "watchdog": str(self._watchdog.state),
-            "fault": self._watchdog.reason,
+            # The watchdog keeps its last reason after recovering: shown while it holds the safe command.
+            "fault": self._watchdog.reason if self._watchdog.state is not State.RUNNING else "",
         }
 
     def _publish_view_state(self, lifecycle: str = "") -> None:

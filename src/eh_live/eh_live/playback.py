@@ -132,11 +132,15 @@ def derive_views(
     decimator = views.ViewDecimator()
     out: list[Recorded] = []
     log_time = 0
+    newest = -1
     for log_time, stamp, x1 in pistons:
+        if stamp <= newest:
+            continue  # a sample sent again (lockstep's discovery) or out of order: the law stepped once
         try:
             r, u, x4, x3 = (by_stamp[k][stamp] for k in ("r", "u", "x4", "x3"))
         except KeyError:
             continue
+        newest = stamp
         closed = decimator.add(stamp // 1_000_000_000 + (stamp % 1_000_000_000) * 1e-9, r, x1, u, x4, x3)
         for topic, data in closed or ():
             out.append(Recorded(log_time, topic.resolve(namespace), data))

@@ -88,6 +88,7 @@ SIGNALS: dict[str, tuple[str, ...]] = {
 }
 """The signals of each envelope view, in the order of :meth:`ViewDecimator.add`'s arguments."""
 ALL_SIGNALS = ("r", "x1", "e", "u", "x4", "x3")
+_COLUMNS = {name: tuple(ALL_SIGNALS.index(s) for s in signals) for name, signals in SIGNALS.items()}
 
 STATE_KEYS = ("lifecycle", "watchdog", "fault")
 """The values of view/state, in this order. To add a state (an e-stop, an envelope limit), give the node's
@@ -161,10 +162,10 @@ class Envelope:
 
     def values(self, topic: Topic) -> list[float]:
         """``position`` of ``topic``'s message (see :func:`entry_names`)."""
+        low, high, last = self.minimum, self.maximum, self.last
         out: list[float] = []
-        for signal in SIGNALS[topic.name]:
-            i = ALL_SIGNALS.index(signal)
-            out.extend((self.minimum[i], self.maximum[i], self.last[i]))
+        for i in _COLUMNS[topic.name]:
+            out += (low[i], high[i], last[i])
         out.append(float(self.samples))
         return out
 
@@ -206,14 +207,14 @@ class ViewDecimator:
     def close(self) -> Envelope:
         """The current window's envelope (the window is emptied); only when it has a sample."""
         rows = self._rows
-        columns = tuple(zip(*rows, strict=True))
+        columns = list(zip(*rows, strict=True))
         envelope = Envelope(
-            window=self._window if self._window is not None else 0,
-            stamp=self._stamp,
-            samples=len(rows),
-            minimum=tuple(min(c) for c in columns),
-            maximum=tuple(max(c) for c in columns),
-            last=rows[-1],
+            self._window if self._window is not None else 0,
+            self._stamp,
+            len(rows),
+            tuple(map(min, columns)),
+            tuple(map(max, columns)),
+            rows[-1],
         )
         self._rows = []
         self.windows_total += 1
@@ -221,9 +222,10 @@ class ViewDecimator:
 
     def messages(self, envelope: Envelope) -> list[tuple[Topic, bytes]]:
         """The three envelope views of ``envelope`` as CDR bytes."""
+        encoders = self._encoders
+        stamp = envelope.stamp
         return [
-            (topic, self._encoders[topic.name].encode(envelope.stamp, envelope.values(topic)))
-            for topic in ENVELOPE_TOPICS
+            (topic, encoders[topic.name].encode(stamp, envelope.values(topic))) for topic in ENVELOPE_TOPICS
         ]
 
 
