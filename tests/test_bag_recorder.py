@@ -89,6 +89,8 @@ def test_recorded_bag_matches_what_was_published(ros_processes: ProcessGroup, tm
     with AnyReader([bag]) as reader:
         recorded = Counter(c.topic for c, _, _ in reader.messages())
         for connection in reader.connections:
+            if connection.topic not in counts:
+                continue  # the controller's views (eh_msgs_py.views): declared, none published here
             declared = next(t for t in contract.ALL_TOPICS if t.resolve() == connection.topic)
             assert connection.msgtype == declared.type_name
             offered = connection.ext.offered_qos_profiles  # type: ignore[union-attr]

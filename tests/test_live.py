@@ -292,7 +292,15 @@ def test_live_a_slow_client_loses_counted_messages_the_others_none(tmp_path: Pat
     counts it and plays on; a client beside it that reads gets the views complete."""
     bag = _reference_bag()
     live, url = _start_live(
-        dict(os.environ), "--bag", str(bag), "--all", "--speed", "2", "--backlog", str(SLOW_BACKLOG)
+        dict(os.environ),
+        "--bag",
+        str(bag),
+        "--all",
+        "--speed",
+        "2",
+        "--backlog",
+        str(SLOW_BACKLOG),
+        "--exit-at-end",
     )
     try:
         slow = FoxgloveClient.open(url, receive_buffer=4096)
@@ -302,7 +310,7 @@ def test_live_a_slow_client_loses_counted_messages_the_others_none(tmp_path: Pat
         while live.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)  # not reading
         slow.read_for(3.0, until=lambda c: c.closed)
-        summary = _stop_live(live)
+        summary = _stop_live(live, ends_itself=True)
     finally:
         if live.poll() is None:
             live.kill()
