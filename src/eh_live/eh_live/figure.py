@@ -30,6 +30,7 @@ COLOURS = {
     "fault": "#d04040",
     "active": "#50a050",
     "inactive": "#a0a0a0",
+    "": "#d8d8d8",
 }
 
 
@@ -47,7 +48,7 @@ def _series(bag: Any, namespace: str) -> dict[str, tuple[list[float], list[tuple
     return out
 
 
-def draw(bag_path: Path, out: Path) -> None:
+def draw(bag_path: Path, out: Path, title: str = "") -> None:
     """Draw ``bag_path``'s run in the layout's arrangement into ``out``."""
     from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
 
@@ -56,7 +57,7 @@ def draw(bag_path: Path, out: Path) -> None:
     series = _series(bag, namespace)
     start = bag.time_range[0]
     fig, axes = plt.subplots(3, 2, figsize=(13, 9), constrained_layout=True)
-    for ax, (title, lines) in zip(axes.flat[:4], PLOTS.items(), strict=True):
+    for ax, (panel, lines) in zip(axes.flat[:4], PLOTS.items(), strict=True):
         right = None
         for s in lines:
             if s.stat != "last" or s.topic.name not in series:
@@ -86,7 +87,7 @@ def draw(bag_path: Path, out: Path) -> None:
             h2, l2 = right.get_legend_handles_labels()
             handles, labels = handles + h2, labels + l2
         ax.legend(handles, labels, fontsize=7, loc="upper right")
-        ax.set_title(title, fontsize=10)
+        ax.set_title(panel, fontsize=10)
         ax.set_xlabel("time [s]", fontsize=8)
         ax.grid(alpha=0.3)
     states_ax, diag_ax = axes.flat[4], axes.flat[5]
@@ -115,7 +116,7 @@ def draw(bag_path: Path, out: Path) -> None:
         for j, (t, value) in enumerate(changes):
             t_end = changes[j + 1][0] if j + 1 < len(changes) else end
             states_ax.broken_barh([(t, t_end - t)], (row - 0.4, 0.8), color=COLOURS.get(value, "#7090c0"))
-            states_ax.text(t, row, f" {value or '-'}", va="center", fontsize=7)
+            states_ax.text(t, row, f" {value or '(none)'}", va="center", fontsize=7)
     states_ax.set_yticks(range(len(views.STATE_KEYS)), list(views.STATE_KEYS))
     states_ax.set_xlim(0, end)
     states_ax.invert_yaxis()  # the first state on top, as the panel lists its series
@@ -128,7 +129,7 @@ def draw(bag_path: Path, out: Path) -> None:
     ]
     diag_ax.text(0.0, 1.0, "\n".join(rows) or "(no /diagnostics)", va="top", family="monospace", fontsize=7)
     fig.suptitle(
-        f"eh-live's layout, its panels drawn with matplotlib from the bag {bag_path.name} "
+        f"eh-live's layout, its panels drawn with matplotlib from {title or 'the bag ' + str(bag_path)} "
         "(not a Foxglove screenshot)",
         fontsize=10,
     )
@@ -143,8 +144,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("bag", type=Path)
     parser.add_argument("out", type=Path)
+    parser.add_argument("--title", default="", help="what the run is (default: the bag's path)")
     args = parser.parse_args(argv)
-    draw(args.bag, args.out)
+    draw(args.bag, args.out, args.title)
     print(f"wrote {args.out}")
 
 

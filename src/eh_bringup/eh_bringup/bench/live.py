@@ -118,7 +118,11 @@ def run_once(variant: str, duration: float, stall: float) -> dict[str, float]:
         live_cpu0 = 0.0
         if variant.startswith("eh-live"):
             live = subprocess.Popen(
-                [str(BIN / "eh-live"), "--port", "0"], env=env, stdout=subprocess.PIPE, text=True
+                [str(BIN / "eh-live"), "--port", "0"],
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
             )
             assert live.stdout is not None
             url = live.stdout.readline().split()[-1]
