@@ -1,4 +1,4 @@
-"""Recorder node: every contract topic + /diagnostics (+ /clock) into a rosbag2 MCAP bag.
+"""Recorder node: every contract topic + /diagnostics (+ /clock) + the e-stop into a rosbag2 MCAP bag.
 
 Run it as its own process (``recorder_node`` / ``ros2 run eh_bag
 recorder_node``), or in the container's process for a lockstep run
@@ -56,7 +56,8 @@ QoS (:func:`contract_qos_for`): the sensor topics (joint_states, load_pressure,
 spool) follow the controller's rule, best effort in real time (a driver
 publishing them with SensorDataQoS is recorded, a reliable one too), reliable
 in lockstep (``use_sim_time`` or ``record_clock`` true: every step in the bag);
-the other topics as the contract offers them, reliable.
+the other topics as the contract offers them, reliable (``estop`` transient local too, so the
+bag starts with the panel's state when it was published before the recorder).
 
 SIGINT or SIGTERM finish the bag cleanly (summaries, metadata.yaml); after
 SIGKILL run ``eh-bag recover BAG``.
@@ -151,6 +152,7 @@ def contract_qos_for(topic: contract.Topic, mode: str) -> QoSProfile:
         base = {
             contract.DIAGNOSTICS.name: contract_qos.DIAGNOSTICS_QOS,
             contract.CLOCK.name: contract_qos.CLOCK_QOS,
+            contract.ESTOP.name: contract_qos.ESTOP_QOS,
         }.get(topic.name, contract_qos.CONTROL_QOS)
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
@@ -232,7 +234,7 @@ class Recorder(Node):
         )
         wanted = [
             t
-            for t in contract.ALL_TOPICS
+            for t in contract.RECORDED_TOPICS
             if t is not contract.CLOCK or self.get_parameter("record_clock").value
         ]
         # Lockstep when the recorder follows sim time (the nodes' rule, time_mode_of) or records /clock

@@ -30,6 +30,10 @@ controller_node:
 - max_stamp_lead_s
 - mode
 - own_stall_after_s
+- plausibility.frozen_min_command
+- plausibility.frozen_time_s
+- plausibility.jump_tolerance
+- plausibility.max_velocity
 - poll_period_s
 - recovery_ticks
 - reference_timeout_s
@@ -77,6 +81,10 @@ plant_sim_node:
 - publish_piston_velocity
 - publish_spool_velocity
 - resend_period_s
+- sensor_fault.duration_s
+- sensor_fault.jump_m
+- sensor_fault.kind
+- sensor_fault.start_s
 - sensors.load_pressure_noise
 - sensors.load_pressure_step
 - sensors.piston_position_noise

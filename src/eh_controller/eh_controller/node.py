@@ -99,10 +99,14 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger  # type: ignore[import-untyped]
 
 from eh_controller.core.base import SAFE_COMMAND, Controller
+from eh_controller.core.estop import EStopLatch, EStopTransition
+from eh_controller.core.plausibility import Plausibility, PlausibilityConfig
 from eh_controller.core.registry import CONTROLLER_KINDS, build_controller, load_controller_config
-from eh_controller.core.watchdog import Action, Event, State, Watchdog, WatchdogConfig
+from eh_controller.core.watchdog import Action, Decision, Event, State, Watchdog, WatchdogConfig
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
@@ -121,7 +125,7 @@ from eh_msgs_py.executors import (
     steady_now,
 )
 from eh_msgs_py.params import ParameterError
-from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
+from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS, ESTOP_QOS, sensor_subscription_qos
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.validation import (
     ParamSpecs,
@@ -228,6 +232,12 @@ class ControllerNode(LifecycleNode):
         self._last_command: Command | None = None
         self.inputs_handled = 0
         """Input messages taken so far (the deadline loop polls again at once while this grows)."""
+        # The e-stop latch lives as long as the node: no lifecycle transition resets it, only the
+        # service. Its topic is transient local: a (re)subscribing controller gets the panel's state.
+        self._estop = EStopLatch()
+        self._estop_sub = self.create_subscription(Bool, topics.ESTOP.name, self._on_estop, ESTOP_QOS)
+        self._estop_srv = self.create_service(Trigger, "~/reset_estop", self._on_reset_estop)
+        self._estop_msg = Bool()
 
     # --- lifecycle ----------------------------------------------------------------------------
 
@@ -239,6 +249,10 @@ class ControllerNode(LifecycleNode):
             limits = {n: v.value for n, v in self._parameters.items() if n.startswith("limits.")}
             self._limits = dataclass_from_parameters(
                 conv.SensorLimits, "limits.", conv.SensorLimits(), limits
+            )
+            plausibility = {n: v.value for n, v in self._parameters.items() if n.startswith("plausibility.")}
+            self._plausibility_config = dataclass_from_parameters(
+                PlausibilityConfig, "plausibility.", PlausibilityConfig(), plausibility
             )
             self._open(values)
         except (ParameterError, ValueError) as err:
@@ -319,6 +333,8 @@ class ControllerNode(LifecycleNode):
             self._kind, self._preset, p["controller_overrides"], self.period, self._design_from
         )
         self._watchdog = Watchdog(self._watchdog_config(p.__getitem__))
+        self._plausibility = Plausibility(self._plausibility_config)
+        self._implausible = ""
         self._max_lead: float = p["max_stamp_lead_s"]
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
@@ -540,6 +556,7 @@ class ControllerNode(LifecycleNode):
         }
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())
+        self._plausibility_config = declare_dataclass(self, "plausibility.", PlausibilityConfig())
         self._check_values(values)
         return values
 
@@ -574,6 +591,9 @@ class ControllerNode(LifecycleNode):
         changes = {param.name: param.value for param in params}
         try:
             limits = dataclass_from_parameters(conv.SensorLimits, "limits.", self._limits, changes)
+            plausibility = dataclass_from_parameters(
+                PlausibilityConfig, "plausibility.", self._plausibility_config, changes
+            )
             watchdog = self._watchdog_config(lambda name: changes.get(name, self.get_parameter(name).value))
             stale = watchdog.stale_timeout_s
             age = float(changes.get("max_stamp_age_s", self._max_age))
@@ -592,6 +612,9 @@ class ControllerNode(LifecycleNode):
             return SetParametersResult(successful=False, reason=str(err))
         with self._lock:
             self._limits = limits
+            self._plausibility_config = plausibility
+            if self._configured:
+                self._plausibility.reconfigure(plausibility)
             # The watchdog keeps its state (a fault or a recovery in progress goes on under the new settings).
             self._watchdog.reconfigure(watchdog)
             self._max_age = age
@@ -633,6 +656,8 @@ class ControllerNode(LifecycleNode):
         if self._accept("joint_states", parsed):
             assert isinstance(parsed, conv.PistonSample)
             self._piston = parsed
+            u = self._last_command.u if self._last_command is not None else SAFE_COMMAND
+            self._implausible = self._plausibility.observe(parsed.stamp, parsed.position, u)
             if window is not None:
                 self._stamp_offset = parsed.stamp - window.now
             if self._reference_source is not None:
@@ -689,6 +714,7 @@ class ControllerNode(LifecycleNode):
         # One ROS time for the stamp checks of the period's four messages (they were taken within tens
         # of microseconds; reading the clock for each cost about 20 us a period in real time).
         self._period_window = self._window()
+        self._poll_estop()
         try:
             if reference is not None:
                 self._on_reference(reference)
@@ -740,6 +766,43 @@ class ControllerNode(LifecycleNode):
                 throttle_duration_sec=5.0,
             )
         self.control_step(now)
+
+    # --- e-stop -------------------------------------------------------------------------------
+
+    def _on_estop(self, msg: Bool) -> None:
+        """A message of the operator's panel on ``estop`` (true: engaged)."""
+        with self._lock:
+            transition = self._estop.input(bool(msg.data), steady_now())
+        if transition is not None:
+            self._estop_changed(transition)
+
+    def _poll_estop(self) -> None:
+        """The container's cycle: take the e-stop messages now, at the start of the period (its executor
+        is polled only every few periods, which would delay an e-stop by as many)."""
+        handle = self._estop_sub.handle
+        with handle:
+            while (taken := handle.take_message(Bool, False)) is not None:
+                self._on_estop(taken[0])
+
+    def _on_reset_estop(self, request: Any, response: Any) -> Any:
+        """``~/reset_estop`` (std_srvs/Trigger): clear the latch, refused while the panel says engaged."""
+        with self._lock:
+            before = self._estop.state
+            response.success, response.message = self._estop.reset()
+            after = self._estop.state
+        if after is not before:
+            self._estop_changed(EStopTransition(after, response.message))
+        elif not response.success:
+            self.get_logger().warning(f"~/reset_estop {response.message}")
+        return response
+
+    def _estop_changed(self, transition: EStopTransition) -> None:
+        """Log a transition of the latch and report it on /diagnostics at once."""
+        if transition.state == "engaged":
+            self.get_logger().error(transition.note)
+        else:
+            self.get_logger().warning(transition.note)
+        self.publish_diagnostics()
 
     # --- the control step ---------------------------------------------------------------------
 
@@ -817,7 +880,16 @@ class ControllerNode(LifecycleNode):
 
     def _control_step(self, now: float) -> None:
         start = time.perf_counter()
-        decision = self._watchdog.tick(now, self._stamps(), self._invalid)
+        invalid: Mapping[str, object] = self._invalid
+        if self._implausible:
+            # A plausibility fault is the sensor's: the watchdog treats it as an invalid joint_states.
+            invalid = {"joint_states": self._implausible, **invalid}
+        decision = self._watchdog.tick(now, self._stamps(), invalid)
+        if self._estop.latched:
+            # E-stop: the safe command every period, the law held (the watchdog still judges the data).
+            decision = Decision(Action.SAFE, "e-stop", hold=True, data_good=decision.data_good)
+        elif decision.action is Action.STEP and self._estop.take_reset():
+            decision = Decision(Action.STEP, reset=True, data_good=True, note="e-stop reset: law reset")
         if decision.action is Action.DEFER:
             # Nothing published: the plant holds the last command until the next check.
             self.stats.tick(start, time.perf_counter() - start)
@@ -969,7 +1041,15 @@ class ControllerNode(LifecycleNode):
             return
         recent, rejected = self._rejections.window()
         watchdog = self._watchdog
-        if watchdog.state is State.FAULT:
+        estop = self._estop
+        if estop.latched:
+            level = diag.ERROR
+            message = (
+                "e-stop: engaged"
+                if estop.state == "engaged"
+                else "e-stop: latched (released on the panel), waiting for ~/reset_estop"
+            )
+        elif watchdog.state is State.FAULT:
             level, message = diag.ERROR, f"safe command: {watchdog.reason}"
         elif watchdog.state is State.INIT:
             level, message = diag.WARN, f"safe command: {watchdog.reason}"
@@ -984,6 +1064,11 @@ class ControllerNode(LifecycleNode):
             diag.KEY_FAULT: watchdog.reason,
             "faults_total": watchdog.faults_total,
             diag.KEY_SAFE_TICKS_TOTAL: watchdog.safe_ticks,
+            diag.KEY_ESTOP: str(estop.state),
+            diag.KEY_ESTOP_ENGAGED_TOTAL: estop.engagements,
+            diag.KEY_ESTOP_RESETS_TOTAL: estop.resets,
+            diag.KEY_PLAUSIBILITY_JUMPS_TOTAL: self._plausibility.jumps,
+            diag.KEY_PLAUSIBILITY_FROZEN_TOTAL: self._plausibility.frozen_total,
             **(
                 {
                     diag.KEY_STALE_RECHECKS_TOTAL: watchdog.stale_rechecks,

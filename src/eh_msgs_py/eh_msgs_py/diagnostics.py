@@ -107,6 +107,18 @@ KEY_LAST_SAMPLE = "last_sample_steady_s"
 spool) arrived (-1: none yet)."""
 KEY_TICK_GAP_MAX = "tick_gap_max_s"
 """Plant (real time): longest interval [s] between two ticks of its loop in the reporting window."""
+KEY_ESTOP = "estop"
+"""Controller: the e-stop latch, ``clear``, ``engaged`` (the panel says true) or ``latched`` (released on
+the panel, waiting for ``~/reset_estop``); every transition is reported at once, between the periodic
+reports."""
+KEY_ESTOP_ENGAGED_TOTAL = "estop_engaged_total"
+"""Controller: e-stop engagements so far."""
+KEY_ESTOP_RESETS_TOTAL = "estop_resets_total"
+"""Controller: accepted e-stop resets so far."""
+KEY_PLAUSIBILITY_JUMPS_TOTAL = "plausibility_jumps_total"
+"""Controller: piston samples that moved farther than the velocity limit allows (a sensor fault)."""
+KEY_PLAUSIBILITY_FROZEN_TOTAL = "plausibility_frozen_total"
+"""Controller: stretches of a bit-identical piston position with the valve open (a sensor fault)."""
 COMMAND_DELAY_KEYS = (
     "command_delay_0_total",
     "command_delay_1_total",

@@ -74,3 +74,13 @@ CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+ESTOP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""``estop`` (std_msgs/Bool): reliable and transient local, depth 1. The panel's newest state reaches a
+controller that (re)subscribes later (a restart, a configure); both sides must use it (a volatile reader
+matches too but gets no history; a volatile writer leaves a late reader without the state)."""

@@ -26,6 +26,10 @@ Message encodings (standard common_interfaces types only):
 - ``reference`` sensor_msgs/msg/JointState,
   ``name=['r', 'r_d1', 'r_d2', 'r_d3', 'r_d4']``, ``position`` the reference
   piston position [m] and its first to fourth time derivatives [m/s^k].
+- ``estop`` std_msgs/msg/Bool, ``data`` true = e-stop engaged; published by the
+  operator's panel (any process) reliable and transient local
+  (:data:`eh_msgs_py.qos.ESTOP_QOS`), on every change and at start; the
+  controller latches it (docs/contract.md, "E-stop").
 - ``/diagnostics`` diagnostic_msgs/msg/DiagnosticArray.
 - ``/clock`` rosgraph_msgs/msg/Clock (lockstep simulation only).
 """
@@ -115,5 +119,17 @@ CLOCK = Topic(
     "simulation time",
 )
 
+ESTOP = Topic(
+    "estop",
+    "std_msgs/msg/Bool",
+    0.0,
+    "operator's panel",
+    "e-stop: true = engaged (latched by the controller until ~/reset_estop)",
+)
+"""Event-driven (rate 0: on change), transient local; not in :data:`ALL_TOPICS` (the 1 kHz loop's and the
+bags' of before), recorded as part of :data:`RECORDED_TOPICS`."""
+
 SENSOR_TOPICS = (JOINT_STATES, LOAD_PRESSURE, SPOOL)
 ALL_TOPICS = (JOINT_STATES, LOAD_PRESSURE, SPOOL, SERVOVALVE_COMMAND, REFERENCE, DIAGNOSTICS, CLOCK)
+RECORDED_TOPICS = (*ALL_TOPICS, ESTOP)
+"""What the recorder records (/clock only when asked): the loop's topics and the e-stop."""

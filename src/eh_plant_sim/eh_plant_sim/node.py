@@ -6,7 +6,8 @@ Subscribes to ``servovalve_command``; publishes ``joint_states``,
 :mod:`eh_plant_sim.sensors` (``sensors_preset`` ideal / rig / poor, each
 ``sensors.*`` parameter overriding it; one reading per step, as ``eh-sim
 --sensors``); ``publish_piston_velocity: false`` leaves the piston velocity
-empty, a rig without a velocity sensor. Two time modes (parameter ``mode``):
+empty, a rig without a velocity sensor; ``sensor_fault.*`` injects a frozen or
+jumping piston position (:mod:`eh_plant_sim.faults`). Two time modes (parameter ``mode``):
 
 - ``lockstep``: the simulator owns time. It publishes /clock t_k, then the
   sensors stamped t_k (so a follower's TimeSource, ``use_sim_time``, is at
@@ -102,6 +103,7 @@ from eh_msgs_py.validation import (
     time_mode_of,
 )
 from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
+from eh_plant_sim.faults import PistonSensorFault, SensorFaultConfig
 from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
 
 COMMAND_TIMINGS = ("arrival", "next_period")
@@ -143,6 +145,10 @@ class PlantSimNode(LifecycleNode):
             )
         )
         self._pressure_variance = self._sensors.model.load_pressure_variance
+        # Fault injection on the piston position (tests, benchmarks): none unless sensor_fault.kind is set.
+        self._sensor_fault = PistonSensorFault(
+            declare_dataclass(self, "sensor_fault.", SensorFaultConfig(), read_only=True)
+        )
         self._publish_piston_velocity: bool = p["publish_piston_velocity"]
         self._limits = conv.SensorLimits()
         self._period_ns = round(config.control_period * 1e9)
@@ -386,6 +392,8 @@ class PlantSimNode(LifecycleNode):
         x1, x2, x3, x4, x5 = self._plant.state.tolist()
         # One reading per step (a re-sent sample repeats it), the same as eh-sim's loop.
         m1, m2, m3, m4 = self._sensors.read(self._steps, x1, x2, x3, x4)
+        if self._sensor_fault.config.kind != "none":
+            m1 = self._sensor_fault.apply(self._steps * self._period_ns * 1e-9, m1)
         piston_velocity = m2 if self._publish_piston_velocity else None
         self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, piston_velocity), out[0]))
         pressure = conv.PressureSample(stamp, m3)
