@@ -35,10 +35,11 @@ from dataclasses import dataclass
 
 from eh_msgs_py.params import spec, validate_fields
 
-PAPER_MAX_VELOCITY = 3.0
-"""Default velocity limit of the piston [m/s]: the paper's cylinder (Sec. IV) at full valve opening
-u_max = 0.02 without load, v = Ka u_max gamma sqrt(Ps) / alpha = 0.947 * 0.02 * 7.28e8 * sqrt(1.03e7) /
-1.51e10 = 2.93 m/s (eq. (8) at steady state, x3 = 0, beta x3 neglected), rounded up."""
+PAPER_MAX_VELOCITY = 5.0
+"""Default velocity limit of the piston [m/s]: the paper's cylinder (Sec. IV, eq. (8) at steady state) at
+full valve opening u_max = 0.02 with a load that assists the motion up to |x3| = Ps,
+v = Ka u_max gamma sqrt(2 Ps) / alpha = 0.947 * 0.02 * 7.28e8 * sqrt(2.06e7) / 1.51e10 = 4.1 m/s, rounded up
+for the servovalve's overshoot (the simulated piston reached 3.1 m/s in real-time runs after a law reset)."""
 
 
 @dataclass(frozen=True)

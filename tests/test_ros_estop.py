@@ -1,0 +1,200 @@
+"""The latched e-stop and the plausibility faults with real processes (issue 29).
+
+E-stop: the real-time loop (controller, reference, simulator: three
+processes); the operator's panel is another process (tests/estop_panel.py)
+that publishes ``/eh/estop`` and calls ``~/reset_estop``. Engaged, every
+command is 0 until the reset; the reset is refused while the panel still
+says true; the latch holds when the panel's process dies, when it says
+false, across a lifecycle deactivate/activate of the controller; after the
+reset the law commands again.
+
+Plausibility: lockstep runs (deterministic) with the simulator's
+``sensor_fault.*`` freezing the piston position or making it jump, with the
+``rig`` sensors: the fault is found and named, and it is the run's only
+fault (no false one before it).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition  # type: ignore[import-untyped]
+from lifecycle_msgs.srv import ChangeState  # type: ignore[import-untyped]
+from sensor_msgs.msg import JointState
+
+from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, build_params, run_stack
+from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics
+from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+PANEL = Path(__file__).resolve().parent / "estop_panel.py"
+NODE = topics.DEFAULT_NAMESPACE + "/controller_node"
+CONTROLLER_PARAMS = {"stale_timeout_s": 0.05, "reset_after_s": 0.1, "fifo_priority": 0}
+SETTLE = 0.05
+"""A command received this long after the report of a transition was published after it [s] (1 kHz)."""
+
+
+def _statuses(received: Any, since: float = 0.0) -> list[diag.StatusReport]:
+    return [
+        s for msg in received.since(since) for s in diag.parse_diagnostics(msg) if s.name == diag.CONTROLLER_STATUS
+    ]
+
+
+def _first_report(received: Any, since: float, estop: str, timeout: float = 30.0) -> float:
+    """Receive time [s] of the first controller report after ``since`` with ``estop`` in that state."""
+    found: list[float] = []
+
+    def seen() -> bool:
+        messages, times = received.snapshot()
+        for msg, t in zip(messages, times, strict=True):
+            if t < since:
+                continue
+            for s in diag.parse_diagnostics(msg):
+                if s.name == diag.CONTROLLER_STATUS and s.values.get(diag.KEY_ESTOP) == estop:
+                    found.append(t)
+                    return True
+        return False
+
+    assert wait_until(seen, timeout), f"no controller report with estop={estop} in {timeout} s"
+    return found[0]
+
+
+def _efforts(received: Any, since: float) -> list[float]:
+    return [float(m.effort[0]) for m in received.since(since)]
+
+
+def _panel(group: ProcessGroup, name: str, *args: str) -> Any:
+    return group.start(name, [sys.executable, str(PANEL), *args])
+
+
+def _reset(group: ProcessGroup, name: str) -> dict[str, Any]:
+    proc = _panel(group, name, "reset", "--node", NODE)
+    proc.popen.wait(timeout=60)
+    lines = [line for line in proc.log_text().splitlines() if line.startswith("{")]
+    assert lines, proc.log_text()
+    return dict(json.loads(lines[-1]))
+
+
+def _change(probe: RosProbe, transition: int) -> bool:
+    client = probe.node.create_client(ChangeState, f"{NODE}/change_state")
+    assert client.wait_for_service(timeout_sec=30.0)
+    request = ChangeState.Request()
+    request.transition.id = transition
+    future = client.call_async(request)
+    assert wait_until(future.done, 30.0), "change_state timed out"
+    return bool(future.result().success)
+
+
+def test_estop_latches_until_a_deliberate_reset(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    params = build_params(
+        RunOptions(mode="realtime", record=False, node_params={CONTROLLER.name: CONTROLLER_PARAMS}),
+        tmp_path,
+        None,
+    )
+    path = write_params_file(tmp_path / "params.yaml", params)
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+    for node in (CONTROLLER, REFERENCE, SIMULATOR):
+        ros_processes.start(node.name, ros_argv(node.executable, [path]))
+    assert wait_until(lambda: any(u != 0.0 for u in _efforts(commands, 0.0)), 90.0), "the law never commanded"
+    assert _statuses(status)[-1].values[diag.KEY_ESTOP] == "clear"
+
+    # Engaged by another process: from the report of the transition on, every command is 0.
+    start = time.monotonic()
+    panel = _panel(ros_processes, "panel_on", "publish", "true")
+    engaged = _first_report(status, start, "engaged")
+    # The refusal while the panel still says true, from yet another process.
+    refused = _reset(ros_processes, "reset_refused")
+    assert refused["success"] is False and "still engaged" in refused["message"], refused
+
+    # The panel's process dies: the latch holds.
+    panel.kill()
+    time.sleep(1.0)
+    # The panel says false: still latched, waiting for the reset.
+    released_at = time.monotonic()
+    _panel(ros_processes, "panel_off", "publish", "false")
+    _first_report(status, released_at, "latched")
+    time.sleep(0.5)
+
+    # A lifecycle deactivate / activate does not reset it.
+    assert _change(ros_probe, Transition.TRANSITION_DEACTIVATE)
+    assert _change(ros_probe, Transition.TRANSITION_ACTIVATE)
+    reactivated = time.monotonic()
+    assert wait_until(lambda: len(_efforts(commands, reactivated)) >= 200, 30.0), "no commands after activate"
+    latched = _efforts(commands, engaged + SETTLE)
+    assert len(latched) > 1000, len(latched)
+    assert all(u == 0.0 for u in latched), [u for u in latched if u != 0.0][:5]
+    assert _statuses(status, reactivated)[-1].values[diag.KEY_ESTOP] == "latched"
+
+    # The deliberate reset: accepted, the law commands again.
+    reset_at = time.monotonic()
+    accepted = _reset(ros_processes, "reset_ok")
+    assert accepted["success"] is True, accepted
+    cleared = _first_report(status, reset_at, "clear")
+    assert wait_until(lambda: any(u != 0.0 for u in _efforts(commands, cleared)), 10.0), "no command after reset"
+    last = _statuses(status, cleared)[-1]
+    assert last.number(diag.KEY_ESTOP_ENGAGED_TOTAL) == 1
+    assert last.number(diag.KEY_ESTOP_RESETS_TOTAL) == 1
+
+
+def _faulty_run(tmp_path: Path, ros_domain: int, **fault: Any) -> tuple[diag.StatusReport, np.ndarray, str]:
+    node_params = {
+        SIMULATOR.name: {"sensors_preset": "rig", **{f"sensor_fault.{k}": v for k, v in fault.items()}},
+    }
+    result = run_stack(
+        RunOptions(
+            mode="lockstep",
+            duration=2.0,
+            record=False,
+            run_dir=tmp_path,
+            progress=False,
+            domain_id=ros_domain,
+            node_params=node_params,
+        )
+    )
+    assert result.completed, f"lockstep run did not complete; logs in {tmp_path}"
+    logs = "".join(p.read_text(errors="replace") for p in tmp_path.glob("*.log"))
+    log = np.genfromtxt(result.controller_log, delimiter=",", names=True)
+    return result.statuses[diag.CONTROLLER_STATUS], log, logs
+
+
+def test_a_frozen_position_with_the_valve_open_is_a_sensor_fault(tmp_path: Path, ros_domain: int) -> None:
+    final, log, logs = _faulty_run(tmp_path, ros_domain, kind="freeze", start_s=1.0, duration_s=0.3)
+    assert final.number(diag.KEY_PLAUSIBILITY_FROZEN_TOTAL) == 1
+    # The reading's return to the true position may itself jump (the piston moved while it was frozen):
+    # the same fault, not a second one.
+    assert final.number(diag.KEY_PLAUSIBILITY_JUMPS_TOTAL) in (0, 1)
+    assert final.number("faults_total") == 1
+    assert "position frozen at" in logs, logs[-2000:]
+    # Found within 50 ms of the freeze (the valve is open: the law chases the reference), the safe
+    # command while it lasts, and not before it (no false fault with the rig's quantised sensor).
+    t = log["t"] - log["t"][0]
+    safe = t[(log["ok"] == 0) & (t > 0.5)]
+    assert safe.size and 1.0 < safe[0] <= 1.05, safe[:3]
+    assert log["ok"][(t > 0.5) & (t < 1.0)].all()
+    assert (log["u"][(t >= safe[0]) & (t < 1.3)] == 0.0).all()
+
+
+def test_a_position_jump_beyond_the_velocity_limit_is_a_sensor_fault(tmp_path: Path, ros_domain: int) -> None:
+    final, log, logs = _faulty_run(tmp_path, ros_domain, kind="jump", start_s=1.0, duration_s=0.2, jump_m=0.01)
+    # Out at 1.0 s and back at 1.2 s: two jumps, each a (brief) fault of its own.
+    assert final.number(diag.KEY_PLAUSIBILITY_JUMPS_TOTAL) == 2
+    assert final.number(diag.KEY_PLAUSIBILITY_FROZEN_TOTAL) == 0
+    assert final.number("faults_total") == 2
+    assert "position jumped" in logs, logs[-2000:]
+    t = log["t"] - log["t"][0]
+    unsafe = np.flatnonzero((log["ok"] == 0) & (t > 0.5))
+    assert [round(t[i], 3) for i in unsafe] == [1.0, 1.2], t[unsafe]
