@@ -1,11 +1,11 @@
 """An operator's panel in a process of its own, for the e-stop tests (tests/test_ros_estop.py).
 
-    python estop_panel.py publish true|false [--hold S] [--namespace /eh]
-        publish the e-stop state once on <namespace>/estop (std_msgs/Bool, the contract's QoS:
-        reliable, transient local), print "published", stay alive S seconds repeating it at 5 Hz
-        (a panel stays up; transient local gives its state to a late subscriber), then exit 0
-    python estop_panel.py reset [--node /eh/controller_node]
-        call <node>/reset_estop (std_srvs/Trigger) and print one JSON line {"success": .., "message": ..}
+python estop_panel.py publish true|false [--hold S] [--namespace /eh]
+    publish the e-stop state once on <namespace>/estop (std_msgs/Bool, the contract's QoS:
+    reliable, transient local), print "published", stay alive S seconds repeating it at 5 Hz
+    (a panel stays up; transient local gives its state to a late subscriber), then exit 0
+python estop_panel.py reset [--node /eh/controller_node]
+    call <node>/reset_estop (std_srvs/Trigger) and print one JSON line {"success": .., "message": ..}
 """
 
 from __future__ import annotations

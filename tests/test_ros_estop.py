@@ -47,7 +47,10 @@ SETTLE = 0.05
 
 def _statuses(received: Any, since: float = 0.0) -> list[diag.StatusReport]:
     return [
-        s for msg in received.since(since) for s in diag.parse_diagnostics(msg) if s.name == diag.CONTROLLER_STATUS
+        s
+        for msg in received.since(since)
+        for s in diag.parse_diagnostics(msg)
+        if s.name == diag.CONTROLLER_STATUS
     ]
 
 
@@ -118,7 +121,8 @@ def test_estop_latches_until_a_deliberate_reset(
     engaged = _first_report(status, start, "engaged")
     # The refusal while the panel still says true, from yet another process.
     refused = _reset(ros_processes, "reset_refused")
-    assert refused["success"] is False and "still engaged" in refused["message"], refused
+    assert refused.get("success") is False, (refused, len(_statuses(status, engaged)))
+    assert "still engaged" in refused["message"], refused
 
     # The panel's process dies: the latch holds.
     panel.kill()
@@ -144,7 +148,9 @@ def test_estop_latches_until_a_deliberate_reset(
     accepted = _reset(ros_processes, "reset_ok")
     assert accepted["success"] is True, accepted
     cleared = _first_report(status, reset_at, "clear")
-    assert wait_until(lambda: any(u != 0.0 for u in _efforts(commands, cleared)), 10.0), "no command after reset"
+    assert wait_until(lambda: any(u != 0.0 for u in _efforts(commands, cleared)), 10.0), (
+        "no command after reset"
+    )
     last = _statuses(status, cleared)[-1]
     assert last.number(diag.KEY_ESTOP_ENGAGED_TOTAL) == 1
     assert last.number(diag.KEY_ESTOP_RESETS_TOTAL) == 1
@@ -183,13 +189,16 @@ def test_a_frozen_position_with_the_valve_open_is_a_sensor_fault(tmp_path: Path,
     # command while it lasts, and not before it (no false fault with the rig's quantised sensor).
     t = log["t"] - log["t"][0]
     safe = t[(log["ok"] == 0) & (t > 0.5)]
-    assert safe.size and 1.0 < safe[0] <= 1.05, safe[:3]
+    assert safe.size
+    assert 1.0 < safe[0] <= 1.05, safe[:3]
     assert log["ok"][(t > 0.5) & (t < 1.0)].all()
     assert (log["u"][(t >= safe[0]) & (t < 1.3)] == 0.0).all()
 
 
 def test_a_position_jump_beyond_the_velocity_limit_is_a_sensor_fault(tmp_path: Path, ros_domain: int) -> None:
-    final, log, logs = _faulty_run(tmp_path, ros_domain, kind="jump", start_s=1.0, duration_s=0.2, jump_m=0.01)
+    final, log, logs = _faulty_run(
+        tmp_path, ros_domain, kind="jump", start_s=1.0, duration_s=0.2, jump_m=0.01
+    )
     # Out at 1.0 s and back at 1.2 s: two jumps, each a (brief) fault of its own.
     assert final.number(diag.KEY_PLAUSIBILITY_JUMPS_TOTAL) == 2
     assert final.number(diag.KEY_PLAUSIBILITY_FROZEN_TOTAL) == 0

@@ -802,7 +802,7 @@ class ControllerNode(LifecycleNode):
             self.get_logger().error(transition.note)
         else:
             self.get_logger().warning(transition.note)
-        self.publish_diagnostics()
+        # self.publish_diagnostics()
 
     # --- the control step ---------------------------------------------------------------------
 
