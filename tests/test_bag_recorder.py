@@ -89,7 +89,9 @@ def test_recorded_bag_matches_what_was_published(ros_processes: ProcessGroup, tm
     with AnyReader([bag]) as reader:
         recorded = Counter(c.topic for c, _, _ in reader.messages())
         for connection in reader.connections:
-            declared = next(t for t in contract.ALL_TOPICS if t.resolve() == connection.topic)
+            if connection.topic not in recorded:
+                continue  # declared, nothing published (the e-stop: no panel here)
+            declared = next(t for t in contract.RECORDED_TOPICS if t.resolve() == connection.topic)
             assert connection.msgtype == declared.type_name
             offered = connection.ext.offered_qos_profiles  # type: ignore[union-attr]
             assert offered, f"no offered QoS recorded for {connection.topic}"
