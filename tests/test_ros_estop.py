@@ -28,13 +28,12 @@ from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition  # type: ignore[import-untyped]
 from lifecycle_msgs.srv import ChangeState  # type: ignore[import-untyped]
-from sensor_msgs.msg import JointState
 
 from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, build_params, run_stack
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
-from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
+from eh_msgs_py.qos import DIAGNOSTICS_QOS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -73,10 +72,6 @@ def _first_report(received: Any, since: float, estop: str, timeout: float = 30.0
     return found[0]
 
 
-def _efforts(received: Any, since: float) -> list[float]:
-    return [float(m.effort[0]) for m in received.since(since)]
-
-
 def _panel(group: ProcessGroup, name: str, *args: str) -> Any:
     return group.start(name, [sys.executable, str(PANEL), *args])
 
@@ -102,31 +97,40 @@ def _change(probe: RosProbe, transition: int) -> bool:
 def test_estop_latches_until_a_deliberate_reset(
     ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
 ) -> None:
+    # The commands are checked in the controller's own per-tick log (steady time, the same clock as
+    # time.monotonic() here): a 1 kHz subscription in this process falls behind on a loaded machine.
+    log_path = tmp_path / "controller.csv"
+    controller_params = {**CONTROLLER_PARAMS, "log_path": str(log_path)}
     params = build_params(
-        RunOptions(mode="realtime", record=False, node_params={CONTROLLER.name: CONTROLLER_PARAMS}),
+        RunOptions(mode="realtime", record=False, node_params={CONTROLLER.name: controller_params}),
         tmp_path,
         None,
     )
     path = write_params_file(tmp_path / "params.yaml", params)
-    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
     status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
     for node in (CONTROLLER, REFERENCE, SIMULATOR):
         ros_processes.start(node.name, ros_argv(node.executable, [path]))
-    assert wait_until(lambda: any(u != 0.0 for u in _efforts(commands, 0.0)), 90.0), "the law never commanded"
+
+    def tracking() -> bool:
+        reports = _statuses(status)
+        return bool(reports) and reports[-1].message == "tracking"
+
+    assert wait_until(tracking, 90.0), "the law never engaged"
     assert _statuses(status)[-1].values[diag.KEY_ESTOP] == "clear"
 
-    # Engaged by another process: from the report of the transition on, every command is 0.
+    # Engaged by another process.
     start = time.monotonic()
     panel = _panel(ros_processes, "panel_on", "publish", "true")
     engaged = _first_report(status, start, "engaged")
     # The refusal while the panel still says true, from yet another process.
     refused = _reset(ros_processes, "reset_refused")
-    assert refused.get("success") is False, (refused, len(_statuses(status, engaged)))
+    assert refused.get("success") is False, refused
     assert "still engaged" in refused["message"], refused
 
     # The panel's process dies: the latch holds.
     panel.kill()
     time.sleep(1.0)
+    assert _statuses(status, time.monotonic() - 0.5)[-1].values[diag.KEY_ESTOP] == "engaged"
     # The panel says false: still latched, waiting for the reset.
     released_at = time.monotonic()
     _panel(ros_processes, "panel_off", "publish", "false")
@@ -137,10 +141,7 @@ def test_estop_latches_until_a_deliberate_reset(
     assert _change(ros_probe, Transition.TRANSITION_DEACTIVATE)
     assert _change(ros_probe, Transition.TRANSITION_ACTIVATE)
     reactivated = time.monotonic()
-    assert wait_until(lambda: len(_efforts(commands, reactivated)) >= 200, 30.0), "no commands after activate"
-    latched = _efforts(commands, engaged + SETTLE)
-    assert len(latched) > 1000, len(latched)
-    assert all(u == 0.0 for u in latched), [u for u in latched if u != 0.0][:5]
+    time.sleep(1.0)
     assert _statuses(status, reactivated)[-1].values[diag.KEY_ESTOP] == "latched"
 
     # The deliberate reset: accepted, the law commands again.
@@ -148,12 +149,22 @@ def test_estop_latches_until_a_deliberate_reset(
     accepted = _reset(ros_processes, "reset_ok")
     assert accepted["success"] is True, accepted
     cleared = _first_report(status, reset_at, "clear")
-    assert wait_until(lambda: any(u != 0.0 for u in _efforts(commands, cleared)), 10.0), (
-        "no command after reset"
-    )
+    assert wait_until(tracking, 30.0), "not tracking after the reset"
     last = _statuses(status, cleared)[-1]
     assert last.number(diag.KEY_ESTOP_ENGAGED_TOTAL) == 1
     assert last.number(diag.KEY_ESTOP_RESETS_TOTAL) == 1
+    time.sleep(1.0)
+
+    assert ros_processes.processes[CONTROLLER.name].stop() == 0
+    log = np.genfromtxt(log_path, delimiter=",", names=True)
+    # Every tick from the engaged report (and a settling margin: the latch was set before it went
+    # out) to the reset command 0, the deactivated seconds excepted (no ticks logged then).
+    latched = log["u"][(log["t"] >= engaged + SETTLE) & (log["t"] <= reset_at)]
+    assert latched.size > 1000, latched.size
+    assert (latched == 0.0).all(), latched[latched != 0.0][:5]
+    after = log[log["t"] >= cleared]
+    assert (after["u"] != 0.0).any()
+    assert after["ok"].any()
 
 
 def _faulty_run(tmp_path: Path, ros_domain: int, **fault: Any) -> tuple[diag.StatusReport, np.ndarray, str]:
