@@ -13,24 +13,37 @@ PERIOD = 1e-3
 
 def test_the_latch_holds_across_release_until_a_reset_refused_while_engaged() -> None:
     latch = EStopLatch()
-    assert not latch.latched and latch.state is EStopState.CLEAR
+    assert not latch.latched
+    assert latch.state is EStopState.CLEAR
     assert latch.input(False, 0.0) is None  # a released panel at start changes nothing
     engaged = latch.input(True, 1.0)
-    assert engaged is not None and engaged.state is EStopState.ENGAGED
-    assert latch.latched and latch.since == 1.0
+    assert engaged is not None
+    assert engaged.state is EStopState.ENGAGED
+    assert latch.latched
+    assert latch.since == 1.0
     assert latch.input(True, 1.1) is None  # repeats change nothing
     ok, reason = latch.reset()
-    assert not ok and "still engaged" in reason and latch.latched and latch.refused == 1
+    assert not ok
+    assert "still engaged" in reason
+    assert latch.latched
+    assert latch.refused == 1
     released = latch.input(False, 2.0)
-    assert released is not None and released.state is EStopState.LATCHED
+    assert released is not None
+    assert released.state is EStopState.LATCHED
     assert latch.latched  # released on the panel: still latched
-    assert latch.input(False, 2.1) is None and latch.latched
+    assert latch.input(False, 2.1) is None
+    assert latch.latched
     assert not latch.take_reset()
     ok, _ = latch.reset()
-    assert ok and not latch.latched and latch.resets == 1
-    assert latch.take_reset() and not latch.take_reset()  # the law is reset once
+    assert ok
+    assert not latch.latched
+    assert latch.resets == 1
+    assert latch.take_reset()
+    assert not latch.take_reset()
     ok, reason = latch.reset()
-    assert ok and "nothing" in reason and latch.resets == 1
+    assert ok
+    assert "nothing" in reason
+    assert latch.resets == 1
     # Engaged again from latched-and-released: counted again.
     latch.input(True, 3.0)
     assert latch.engagements == 2
@@ -45,7 +58,8 @@ def test_a_jump_beyond_the_velocity_limit_is_one_faulty_sample() -> None:
     # 1 m/s allows 1 mm per period plus 0.1 mm: 1.05 mm passes, 1.2 mm does not.
     reasons = _feed(check, [0.0, 1.05e-3, 2.25e-3, 2.3e-3], 0.0)
     assert reasons[:2] == ["", ""]
-    assert "jumped" in reasons[2] and reasons[3] == ""
+    assert "jumped" in reasons[2]
+    assert reasons[3] == ""
     assert check.jumps == 1
     # A lost sample doubles the bound: 2 ms between the stamps.
     assert check.observe(0.005, 2.3e-3 + 2.0e-3, 0.0) == ""

@@ -218,3 +218,50 @@ def test_a_position_jump_beyond_the_velocity_limit_is_a_sensor_fault(tmp_path: P
     t = log["t"] - log["t"][0]
     unsafe = np.flatnonzero((log["ok"] == 0) & (t > 0.5))
     assert [round(t[i], 3) for i in unsafe] == [1.0, 1.2], t[unsafe]
+
+
+def _report_stamp(received: Any, since: float, estop: str) -> float:
+    """Header stamp [s] (ROS time: sim time in lockstep) of the first report after ``since`` in ``estop``."""
+    _first_report(received, since, estop)
+    messages, times = received.snapshot()
+    for msg, t in zip(messages, times, strict=True):
+        reports = [s for s in diag.parse_diagnostics(msg) if s.name == diag.CONTROLLER_STATUS]
+        if t >= since and reports and reports[0].values.get(diag.KEY_ESTOP) == estop:
+            return float(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+    raise AssertionError("report vanished")
+
+
+def test_estop_in_the_containers_lockstep_cycle(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    """The composed layout's cycle takes the e-stop itself each period: eh-bringup as a user runs it."""
+    run_dir = tmp_path / "run"
+    script = str(Path(sys.executable).parent / "eh-bringup")
+    argv = [script, "run", "--mode", "lockstep", "--duration", "1000", "--no-record", "--quiet"]
+    ros_processes.start("eh-bringup", [*argv, "--run-dir", str(run_dir)])
+    status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+    assert wait_until(lambda: any(s.message == "tracking" for s in _statuses(status)), 120.0)
+    start = time.monotonic()
+    _panel(ros_processes, "panel_on", "publish", "true")
+    engaged = _report_stamp(status, start, "engaged")
+    time.sleep(2.0)
+    refused = _reset(ros_processes, "reset_refused")
+    assert refused.get("success") is False, refused
+    released = time.monotonic()
+    ros_processes.processes["panel_on"].kill()
+    _panel(ros_processes, "panel_off", "publish", "false")
+    _first_report(status, released, "latched")
+    time.sleep(1.0)
+    reset_at = time.monotonic()
+    assert _reset(ros_processes, "reset_ok").get("success") is True
+    cleared = _report_stamp(status, reset_at, "clear")
+    time.sleep(2.0)
+    assert ros_processes.processes["eh-bringup"].stop(timeout=60.0) in (0, 130), "eh-bringup did not stop"
+    log = np.genfromtxt(run_dir / "controller.csv", delimiter=",", names=True)
+    # The periodic report comes at most 0.1 s (sim time) after the transition: the ticks in between are
+    # the latched ones, all 0; after the reset the law commands again.
+    latched = log["u"][(log["t"] >= engaged) & (log["t"] <= cleared - 0.1)]
+    assert latched.size > 100, latched.size
+    assert (latched == 0.0).all(), latched[latched != 0.0][:5]
+    after = log[log["t"] > cleared + 0.1]
+    assert (after["u"] != 0.0).any()
