@@ -797,12 +797,12 @@ class ControllerNode(LifecycleNode):
         return response
 
     def _estop_changed(self, transition: EStopTransition) -> None:
-        """Log a transition of the latch and report it on /diagnostics at once."""
+        """Log a transition of the latch; /diagnostics reports it in the next periodic report (the state,
+        and the engagement and reset counters, so that a state shorter than a report period shows)."""
         if transition.state == "engaged":
             self.get_logger().error(transition.note)
         else:
             self.get_logger().warning(transition.note)
-        # self.publish_diagnostics()
 
     # --- the control step ---------------------------------------------------------------------
 

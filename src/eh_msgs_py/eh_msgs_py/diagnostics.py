@@ -109,8 +109,7 @@ KEY_TICK_GAP_MAX = "tick_gap_max_s"
 """Plant (real time): longest interval [s] between two ticks of its loop in the reporting window."""
 KEY_ESTOP = "estop"
 """Controller: the e-stop latch, ``clear``, ``engaged`` (the panel says true) or ``latched`` (released on
-the panel, waiting for ``~/reset_estop``); every transition is reported at once, between the periodic
-reports."""
+the panel, waiting for ``~/reset_estop``), as of the report."""
 KEY_ESTOP_ENGAGED_TOTAL = "estop_engaged_total"
 """Controller: e-stop engagements so far."""
 KEY_ESTOP_RESETS_TOTAL = "estop_resets_total"
