@@ -16,6 +16,7 @@ import sys
 import time
 
 import rclpy
+import rclpy.utilities
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger  # type: ignore[import-untyped]
 
@@ -43,7 +44,7 @@ def main() -> int:
             print("published", flush=True)
             end = time.monotonic() + args.hold
             # A panel repeats its state (5 Hz here): repeats change nothing at the controller.
-            while time.monotonic() < end and rclpy.ok():
+            while time.monotonic() < end and rclpy.utilities.ok():
                 rclpy.spin_once(node, timeout_sec=0.2)
                 publisher.publish(msg)
             return 0
@@ -69,7 +70,7 @@ def main() -> int:
         return 0
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.utilities.try_shutdown()
 
 
 if __name__ == "__main__":
