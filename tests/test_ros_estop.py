@@ -129,8 +129,9 @@ def test_estop_latches_until_a_deliberate_reset(
 
     # The panel's process dies: the latch holds.
     panel.kill()
+    killed = time.monotonic()
     time.sleep(1.0)
-    assert _statuses(status, time.monotonic() - 0.5)[-1].values[diag.KEY_ESTOP] == "engaged"
+    _first_report(status, killed + 0.5, "engaged")
     # The panel says false: still latched, waiting for the reset.
     released_at = time.monotonic()
     _panel(ros_processes, "panel_off", "publish", "false")
@@ -142,7 +143,7 @@ def test_estop_latches_until_a_deliberate_reset(
     assert _change(ros_probe, Transition.TRANSITION_ACTIVATE)
     reactivated = time.monotonic()
     time.sleep(1.0)
-    assert _statuses(status, reactivated)[-1].values[diag.KEY_ESTOP] == "latched"
+    _first_report(status, reactivated + 0.5, "latched")
 
     # The deliberate reset: accepted, the law commands again.
     reset_at = time.monotonic()
