@@ -6,13 +6,13 @@
 Parts (``--parts``, comma-separated):
 
 - ``estop``: the real-time loop (``eh-bringup``'s run, composed layout and ``--layout driver``), this
-  process publishing ``/eh/estop`` and calling ``~/reset_estop`` as an operator's panel would. Per
-  layout and engagement: the time from the e-stop's publication to the first command u = 0 after
-  which no other command came (an upper bound of "centred within 2 periods of the message's
-  arrival": it includes the DDS trip to the controller and the command's trip back); the commands
-  other than 0 between that and the reset (goal 0), also across the panel's release; the time from
-  the reset to tracking again (|x1 - r| below 1 mm for 0.2 s, from the joint_states and reference
-  messages matched by stamp; goal 1 s).
+  process publishing ``/eh/estop`` and calling ``~/reset_estop`` as an operator's panel would, the
+  figures from the controller's own tick log (``controller.csv``: steady time, the clock of this
+  process's ``time.monotonic``). Per layout and engagement: the time from the e-stop's publication
+  to the first tick with u = 0 (an upper bound of "centred within 2 periods of the message's
+  arrival": it includes the DDS trip to the controller); the ticks other than 0 after it and before
+  the reset (goal 0), the panel's release included; the time from
+  the reset to tracking again (|x1 - r| below 1 mm for 0.2 s; goal 1 s).
 - ``frozen``: lockstep runs (deterministic; rig sensors) with the simulator's position frozen at
   several instants of the Chen run: the time from the freeze to the controller's first safe command
   (goal 50 ms), and whether |u| was above ``plausibility.frozen_min_command`` at the freeze.
@@ -33,17 +33,17 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger  # type: ignore[import-untyped]
 
 from eh_bringup.bringup import SIMULATOR, RunOptions, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
-from eh_msgs_py.qos import CONTROL_QOS, ESTOP_QOS, SENSOR_REALTIME_QOS
+from eh_msgs_py.qos import DIAGNOSTICS_QOS, ESTOP_QOS
 from eh_msgs_py.rosenv import lease_domain
 
 TRACK_MM = 1.0
@@ -105,44 +105,21 @@ def _rig60(tmp: Path) -> None:
 
 
 class _Panel:
-    """This process as the operator's panel and an observer of the loop (a probe node of its own)."""
+    """This process as the operator's panel (a node of its own); it watches only /diagnostics (10 Hz)."""
 
     def __init__(self, domain: int) -> None:
-        self._bool, self._trigger = Bool, Trigger
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("estop_bench_panel", context=self.context)
-        self.commands: list[tuple[float, float]] = []
-        self.positions: dict[int, float] = {}
-        self.references: dict[int, float] = {}
-        self.position_times: list[tuple[float, int]] = []
-        self._lock = threading.Lock()
+        self.tracking = threading.Event()
 
-        def on_command(msg: Any) -> None:
-            with self._lock:
-                self.commands.append((time.monotonic(), float(msg.effort[0])))
-
-        def stamp(msg: Any) -> int:
-            return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-
-        def on_piston(msg: Any) -> None:
-            with self._lock:
-                k = stamp(msg)
-                self.positions[k] = float(msg.position[0])
-                self.position_times.append((time.monotonic(), k))
-
-        def on_reference(msg: Any) -> None:
-            with self._lock:
-                self.references[stamp(msg)] = float(msg.position[0])
+        def on_diag(msg: Any) -> None:
+            for status in diag.parse_diagnostics(msg):
+                if status.name == diag.CONTROLLER_STATUS and status.message == "tracking":
+                    self.tracking.set()
 
         ns = topics.DEFAULT_NAMESPACE
-        self.node.create_subscription(
-            JointState, topics.SERVOVALVE_COMMAND.resolve(ns), on_command, CONTROL_QOS
-        )
-        self.node.create_subscription(
-            JointState, topics.JOINT_STATES.resolve(ns), on_piston, SENSOR_REALTIME_QOS
-        )
-        self.node.create_subscription(JointState, topics.REFERENCE.resolve(ns), on_reference, CONTROL_QOS)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, DIAGNOSTICS_QOS)
         self.pub = self.node.create_publisher(Bool, topics.ESTOP.resolve(ns), ESTOP_QOS)
         self.client = self.node.create_client(Trigger, f"{ns}/controller_node/reset_estop")
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -156,41 +133,22 @@ class _Panel:
             self.executor.spin_once(timeout_sec=0.01)
 
     def publish(self, engaged: bool) -> float:
+        """Publish the e-stop state; the steady time [s] of the publication (the controller's clock)."""
         sent = time.monotonic()
-        self.pub.publish(self._bool(data=engaged))
+        self.pub.publish(Bool(data=engaged))
         return sent
 
-    def reset(self) -> tuple[bool, str, float]:
+    def reset(self) -> tuple[bool, float]:
+        """Call ~/reset_estop: (accepted, steady time of the answer)."""
         self.client.wait_for_service(timeout_sec=30.0)
         for _ in range(10):
-            sent = time.monotonic()
-            future = self.client.call_async(self._trigger.Request())
+            future = self.client.call_async(Trigger.Request())
             end = time.monotonic() + 3.0
             while not future.done() and time.monotonic() < end:
-                time.sleep(0.005)
+                time.sleep(0.002)
             if future.done():
-                result = future.result()
-                return bool(result.success), str(result.message), sent
-        return False, "no answer", math.nan
-
-    def commands_since(self, t0: float) -> list[tuple[float, float]]:
-        with self._lock:
-            return [c for c in self.commands if c[0] >= t0]
-
-    def tracking_since(self, t0: float) -> float:
-        """Seconds from ``t0`` until |x1 - r| < TRACK_MM for TRACK_HOLD_S (nan: never)."""
-        with self._lock:
-            samples = [(t, k) for t, k in self.position_times if t >= t0 and k in self.references]
-            errors = [(t, abs(self.positions[k] - self.references[k]) * 1e3) for t, k in samples]
-        good_since: float | None = None
-        for t, e in errors:
-            if e < TRACK_MM:
-                good_since = t if good_since is None else good_since
-                if t - good_since >= TRACK_HOLD_S:
-                    return good_since - t0
-            else:
-                good_since = None
-        return math.nan
+                return bool(future.result().success), time.monotonic()
+        return False, math.nan
 
     def close(self) -> None:
         self._stop.set()
@@ -200,65 +158,82 @@ class _Panel:
         self.context.try_shutdown()
 
 
-def _centred_after(commands: list[tuple[float, float]], sent: float) -> float:
-    """Seconds from ``sent`` to the first command 0 after which every command is 0 (nan: none)."""
-    last_nonzero = max((t for t, u in commands if u != 0.0), default=sent)
-    zero = [t for t, u in commands if u == 0.0 and t >= last_nonzero]
-    return zero[0] - sent if zero else math.nan
+def _tracking_after(log: np.ndarray, t0: float) -> float:
+    """Seconds from ``t0`` until |x1 - r| < TRACK_MM for TRACK_HOLD_S in the controller's log (nan: never)."""
+    rows = log[(log["t"] >= t0) & np.isfinite(log["x1"])]
+    good_since: float | None = None
+    for t, x1, r in zip(rows["t"], rows["x1"], rows["r"], strict=True):
+        if abs(x1 - r) * 1e3 < TRACK_MM:
+            good_since = t if good_since is None else good_since
+            if t - good_since >= TRACK_HOLD_S:
+                return float(good_since - t0)
+        else:
+            good_since = None
+    return math.nan
 
 
 def _estop_layout(layout: str, tmp: Path, engagements: int) -> None:
+    run_dir = tmp / f"estop-{layout}"
+    events: list[tuple[float, float, bool, float]] = []
     with lease_domain() as lease:
-        domain = lease.domain_id
-        panel = _Panel(domain)
+        panel = _Panel(lease.domain_id)
         options = RunOptions(
             mode="realtime",
-            duration=8.0 + 6.0 * engagements,
+            duration=10.0 + 6.0 * engagements,
             record=False,
-            run_dir=tmp / f"estop-{layout}",
+            run_dir=run_dir,
             progress=False,
             layout=layout,
-            domain_id=domain,
+            domain_id=lease.domain_id,
         )
         runner = threading.Thread(target=run_stack, args=(options,), daemon=True)
         runner.start()
         try:
-            end = time.monotonic() + 120.0
-            while time.monotonic() < end and not any(u != 0.0 for _, u in panel.commands_since(0.0)):
-                time.sleep(0.1)
+            panel.tracking.wait(timeout=120.0)
             time.sleep(3.0)
-            for n in range(engagements):
+            for _ in range(engagements):
                 sent = panel.publish(True)
                 time.sleep(1.0)
                 released = panel.publish(False)
                 time.sleep(1.0)
-                ok, _message, reset_at = panel.reset()
-                latched = [u for t, u in panel.commands_since(sent) if t < reset_at]
-                centred = _centred_after([c for c in panel.commands_since(sent) if c[0] < released], sent)
-                nonzero = sum(1 for t, u in panel.commands_since(sent + centred) if t < reset_at and u != 0.0)
-                time.sleep(2.0)
-                back = panel.tracking_since(reset_at)
-                print(
-                    f"{layout:>9} {n + 1:>3} {centred * 1e3:14.2f} {centred / 1e-3:13.1f} "
-                    f"{nonzero:>8} of {len(latched):<6} {ok!s:>6} {back:12.3f}"
-                )
-                time.sleep(1.0)
+                ok, reset_at = panel.reset()
+                events.append((sent, released, ok, reset_at))
+                time.sleep(3.0)
         finally:
-            runner.join(timeout=120.0)
+            runner.join(timeout=180.0)
             panel.close()
+    log = np.genfromtxt(run_dir / "controller.csv", delimiter=",", names=True)
+    period = 1e-3
+    for n, (sent, _released, ok, reset_at) in enumerate(events):
+        window = log[(log["t"] >= sent) & (log["t"] <= reset_at)]
+        zero = window["t"][window["u"] == 0.0]
+        centred_at = zero[0] if zero.size else math.nan
+        centred = centred_at - sent
+        after = window[window["t"] > centred_at]
+        bad = int((after["u"] != 0.0).sum())
+        back = _tracking_after(log, reset_at)
+        print(
+            f"{layout:>9} {n + 1:>3} {centred * 1e3:14.2f} {centred / period:9.1f} "
+            f"{bad:>8} of {after.size:<6} {ok!s:>6} {back:12.3f}"
+        )
 
 
 def _estop(tmp: Path, engagements: int) -> None:
-    print("e-stop in real time: publication -> centred (the round trip included), latched, reset -> tracking")
     print(
-        f"{'layout':>9} {'#':>3} {'centred [ms]':>14} {'periods':>13} {'u != 0':>8}    {'reset':>6} "
+        "e-stop in real time (the controller's tick log): publication -> every tick 0 until the reset; "
+        "reset -> tracking"
+    )
+    print(
+        f"{'layout':>9} {'#':>3} {'centred [ms]':>14} {'periods':>9} {'u != 0':>8}    {'reset':>6} "
         f"{'tracking [s]':>12}"
     )
     for layout in ("composed", "driver"):
         _estop_layout(layout, tmp, engagements)
     print(
-        "goals: centred within 2 periods of the message's arrival; 0 commands other than 0 until the reset; "
-        f"tracking (|e| < {TRACK_MM:g} mm for {TRACK_HOLD_S:g} s) within 1 s of the reset\n"
+        "centred: from this process's publication (the DDS trip included) to the first tick with u = 0;\n"
+        "u != 0: the ticks after it up to the reset that were not 0. Goals: centred within 2 periods of the\n"
+        "message's arrival; 0 ticks other than 0 until the reset; tracking (|x1 - r| < "
+        f"{TRACK_MM:g} mm for {TRACK_HOLD_S:g} s) within 1 s of the reset\n"
     )
 
 
