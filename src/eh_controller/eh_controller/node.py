@@ -778,7 +778,8 @@ class ControllerNode(LifecycleNode):
 
     def _poll_estop(self) -> None:
         """The container's cycle: take the e-stop messages now, at the start of the period (its executor
-        is polled only every few periods, which would delay an e-stop by as many)."""
+        is polled only every few periods, which would delay an e-stop by as many). A take from the empty
+        subscription costs 15-20 us a period (measured on the loaded 2-core VM, 2026-12-21)."""
         handle = self._estop_sub.handle
         with handle:
             while (taken := handle.take_message(Bool, False)) is not None:
