@@ -139,15 +139,17 @@ class _Panel:
         return sent
 
     def reset(self) -> tuple[bool, float]:
-        """Call ~/reset_estop: (accepted, steady time of the answer)."""
+        """Call ~/reset_estop: (accepted, steady time the answered request was sent: the reset acts
+        between that and the answer)."""
         self.client.wait_for_service(timeout_sec=30.0)
         for _ in range(10):
+            sent = time.monotonic()
             future = self.client.call_async(Trigger.Request())
             end = time.monotonic() + 3.0
             while not future.done() and time.monotonic() < end:
                 time.sleep(0.002)
             if future.done():
-                return bool(future.result().success), time.monotonic()
+                return bool(future.result().success), sent
         return False, math.nan
 
     def close(self) -> None:
