@@ -83,3 +83,13 @@ VIEW_QOS = QoSProfile(
 )
 """The decimated views (eh_msgs_py.views): best effort, so that no reader (eh-live, a bridge, a tool) can
 ever hold the loop's writer back; a lost view message is replaced by the next one."""
+
+ESTOP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""``estop`` (std_msgs/Bool): reliable and transient local, depth 1. The panel's newest state reaches a
+controller that (re)subscribes later (a restart, a configure); both sides must use it (a volatile reader
+matches too but gets no history; a volatile writer leaves a late reader without the state)."""

@@ -44,6 +44,7 @@ BENCHMARKS: dict[str, str] = {
     "faults": "SIGKILL of each loop process: survivors' reaction, profile vs none, DDS CPU (issue 11)",
     "gaps": "sensor gaps with a separate driver: safe at once, or step/hold for a while (issue 13)",
     "live": "watching live: decimator cost; the loop with eh-live and a (stalled) client (issue 32)",
+    "estop": "latched e-stop per layout (centred, latched, back to tracking); plausibility faults (issue 29)",
 }
 
 
