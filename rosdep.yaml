@@ -21,3 +21,10 @@ python3-backports-zstd-pip:
   ubuntu:
     pip:
       packages: [backports.zstd]
+python3-urdfdom-py:
+  debian:
+    pip:
+      packages: [urdfdom-py]
+  ubuntu:
+    pip:
+      packages: [urdfdom-py]

@@ -70,6 +70,7 @@ IMPORT_KEYS = {
     # the workspace's rosdep.yaml (no rosdistro key)
     "mcap": "python3-mcap-pip",
     "backports.zstd": "python3-backports-zstd-pip",
+    "urdf_parser_py": "python3-urdfdom-py",
 }
 """Import name (top-level module, or the dotted name of a namespace package) -> rosdep key."""
 NAMESPACE_PACKAGES = ("backports",)

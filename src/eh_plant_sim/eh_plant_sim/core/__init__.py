@@ -3,6 +3,7 @@
 from eh_plant_sim.core.parameters import (
     STATE_NAMES,
     DisturbanceParameters,
+    EndStops,
     PlantParameters,
     SimulationConfig,
     default_config_path,
@@ -20,6 +21,7 @@ __all__ = [
     "STATE_NAMES",
     "DesignModelPlant",
     "DisturbanceParameters",
+    "EndStops",
     "PlantParameters",
     "SimulationConfig",
     "SimulationPlant",

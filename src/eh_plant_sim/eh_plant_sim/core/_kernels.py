@@ -35,7 +35,12 @@ P_TAU = 9
 P_AN = 10
 P_BN = 11
 P_CN = 12
-P_SIZE = 13
+P_STOPS_ON = 13
+P_STOP_LOWER = 14
+P_STOP_UPPER = 15
+P_STOP_STIFFNESS = 16
+P_STOP_DAMPING = 17
+P_SIZE = 18
 
 # Disturbance parameter array layout (switches as 0.0/1.0; scales already applied).
 D_LOAD_ON = 0
@@ -107,6 +112,11 @@ def rhs(
         head = p[P_SUPPLY]
     flow = p[P_GAMMA] * math.sqrt(max(head, 0.0)) * x4
     dx1 = x2
+    if p[P_STOPS_ON] != 0.0 and (x1 > p[P_STOP_UPPER] or x1 < p[P_STOP_LOWER]):
+        # The end caps: a stiff, damped contact that only pushes (no pull while the piston leaves).
+        beyond = x1 - p[P_STOP_UPPER] if x1 > p[P_STOP_UPPER] else x1 - p[P_STOP_LOWER]
+        contact = p[P_STOP_STIFFNESS] * beyond + p[P_STOP_DAMPING] * x2
+        w += max(contact, 0.0) if beyond > 0.0 else min(contact, 0.0)
     dx2 = (-p[P_SPRING] * x1 - p[P_DAMPING] * x2 + p[P_AREA] * x3 - w) / p[P_MASS]
     dx3 = -p[P_ALPHA] * x2 - p[P_BETA] * x3 + flow
     if design_model:

@@ -156,6 +156,27 @@ class DisturbanceParameters:
 
 
 @dataclass(frozen=True)
+class EndStops:
+    """The cylinder's end caps: a stiff, damped contact at ``lower`` / ``upper`` (the URDF's joint limit).
+
+    Defaults: the shipped URDF (eh_bringup/urdf/eh_rig.urdf, -/+75 mm). Stiffness 1e8 N/m (a steel end
+    cap through the rod and its mounts: 0.03 mm under the largest pressure force La Ps), damping 2.4e4
+    N s/m (a damping ratio of 0.25 with the 24 kg mass, so an impact rebounds as a hard stop does).
+    """
+
+    enabled: bool = spec(True, description="the piston meets end stops at lower / upper")
+    lower: float = spec(-0.075, unit="m", low=-1.0, high=1.0, description="lower end stop (URDF limit lower)")
+    upper: float = spec(0.075, unit="m", low=-1.0, high=1.0, description="upper end stop (URDF limit upper)")
+    stiffness: float = spec(1e8, unit="N/m", low=0.0, low_inclusive=False, description="contact stiffness")
+    damping: float = spec(2.4e4, unit="N/(m/s)", low=0.0, description="contact damping")
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        if not self.lower < self.upper:
+            raise ParameterError(f"lower: {self.lower:g} m must be below upper {self.upper:g} m")
+
+
+@dataclass(frozen=True)
 class SimulationConfig:
     """Plant, disturbance and the time grid of one simulation.
 

@@ -31,6 +31,11 @@ Stribeck branch is a negative damping, so motions that dwell in the stick
 band are sensitive to tiny perturbations: a +-17 mm multisine measured a
 1.2e-3 step-halving change in position, against 2e-4 for +-40 mm.
 
+End stops (:class:`EndStops`, on by default at the shipped URDF's -/+75 mm): beyond ``lower`` or
+``upper`` the piston meets a stiff, damped contact, F = k (x1 - stop) + c x2, which only pushes
+(clipped at 0 while the piston leaves the stop), added to w. Inside the stroke the branch is not
+taken, so a run that never reaches a stop integrates bit for bit as without stops.
+
 Physical limits: the orifice term uses sqrt(max(0, Ps - sgn(x4) x3)), so no
 flow enters a chamber whose pressure has reached the supply pressure, and
 after every sub-step the load pressure is projected onto [-Ps, Ps] (the
@@ -46,7 +51,7 @@ from types import ModuleType
 import numpy as np
 import numpy.typing as npt
 
-from eh_plant_sim.core.parameters import DisturbanceParameters, PlantParameters, SimulationConfig
+from eh_plant_sim.core.parameters import DisturbanceParameters, EndStops, PlantParameters, SimulationConfig
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,10 +63,16 @@ def _kernels() -> ModuleType:
     return kernels
 
 
-def plant_array(plant: PlantParameters) -> FloatArray:
-    """Pack ``plant`` in the kernels' parameter layout."""
+def plant_array(plant: PlantParameters, end_stops: EndStops | None = None) -> FloatArray:
+    """Pack ``plant`` (and its ``end_stops``; None: none, x1 unbounded) in the kernels' parameter layout."""
     k = _kernels()
-    out = np.empty(k.P_SIZE)
+    out = np.zeros(k.P_SIZE)
+    if end_stops is not None and end_stops.enabled:
+        out[k.P_STOPS_ON] = 1.0
+        out[k.P_STOP_LOWER] = end_stops.lower
+        out[k.P_STOP_UPPER] = end_stops.upper
+        out[k.P_STOP_STIFFNESS] = end_stops.stiffness
+        out[k.P_STOP_DAMPING] = end_stops.damping
     out[k.P_MASS] = plant.mass
     out[k.P_SPRING] = plant.spring_stiffness
     out[k.P_DAMPING] = plant.viscous_damping
@@ -129,11 +140,12 @@ class _FixedStepPlant:
     _design_model: bool
     _state_size: int
 
-    def __init__(self, config: SimulationConfig) -> None:
+    def __init__(self, config: SimulationConfig, end_stops: EndStops | None = None) -> None:
         self._config = config
         self._kernels = _kernels()
         self._kernel = self._kernels.advance
-        self._plant = plant_array(config.plant)
+        self.end_stops = EndStops() if end_stops is None else end_stops
+        self._plant = plant_array(config.plant, self.end_stops)
         self._disturbance = disturbance_array(config.disturbance)
         self._substeps = config.substeps
         self._substep = config.substep
