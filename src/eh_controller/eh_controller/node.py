@@ -99,8 +99,10 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import String
 
 from eh_controller.core.base import SAFE_COMMAND, Controller
+from eh_controller.core.envelope import Envelope, EnvelopeConfig, EnvelopeState
 from eh_controller.core.registry import CONTROLLER_KINDS, build_controller, load_controller_config
 from eh_controller.core.watchdog import Action, Event, State, Watchdog, WatchdogConfig
 from eh_msgs_py import conversions as conv
@@ -121,7 +123,8 @@ from eh_msgs_py.executors import (
     steady_now,
 )
 from eh_msgs_py.params import ParameterError
-from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
+from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS, ROBOT_DESCRIPTION_QOS, sensor_subscription_qos
+from eh_msgs_py.robot_description import ROBOT_DESCRIPTION_TOPIC, JointLimits, parse_robot_description
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.validation import (
     ParamSpecs,
@@ -201,6 +204,7 @@ class ControllerNode(LifecycleNode):
 
     _law: Controller
     _watchdog: Watchdog
+    _envelope: Envelope
 
     def __init__(
         self, *, cycle: bool = False, reference_source: Callable[[float, Any], Any] | None = None
@@ -240,6 +244,10 @@ class ControllerNode(LifecycleNode):
             self._limits = dataclass_from_parameters(
                 conv.SensorLimits, "limits.", conv.SensorLimits(), limits
             )
+            self._joint_limits, self._limits_source = self._joint_limits_param, "joint_limits parameters"
+            if values["robot_description"]:
+                self._joint_limits = parse_robot_description(values["robot_description"])
+                self._limits_source = "robot_description parameter"
             self._open(values)
         except (ParameterError, ValueError) as err:
             self.get_logger().error(f"configure failed: {err}")
@@ -253,6 +261,7 @@ class ControllerNode(LifecycleNode):
         with self._lock:
             self._law.reset()
             self._watchdog = Watchdog(self._watchdog.config)
+            self._envelope = Envelope(self._joint_limits, self._envelope.config, u_max=self._u_max)
             self._answered_ns = -1
             result = super().on_activate(state)
             self._active = True
@@ -319,6 +328,7 @@ class ControllerNode(LifecycleNode):
             self._kind, self._preset, p["controller_overrides"], self.period, self._design_from
         )
         self._watchdog = Watchdog(self._watchdog_config(p.__getitem__))
+        self._envelope = Envelope(self._joint_limits, self._envelope_config, u_max=self._u_max)
         self._max_lead: float = p["max_stamp_lead_s"]
         self._max_age: float = p["max_stamp_age_s"]
         self._log_path: str = p["log_path"]
@@ -353,6 +363,12 @@ class ControllerNode(LifecycleNode):
         )
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         entities: list[Any] = [self._pub_cmd, self._pub_diag]
+        # The URDF as ros2_control's controller manager takes it in Jazzy (robot_state_publisher's topic).
+        entities.append(
+            self.create_subscription(
+                String, ROBOT_DESCRIPTION_TOPIC, self._on_robot_description, ROBOT_DESCRIPTION_QOS
+            )
+        )
         # raw=True: the four 1 kHz inputs arrive as CDR bytes, which the parsers decode with
         # eh_msgs_py.cdr (about 19 us a message cheaper than rclpy's message objects: see that module).
         # Sensors best effort in real time (a SensorDataQoS driver matches too), reliable in lockstep.
@@ -500,6 +516,14 @@ class ControllerNode(LifecycleNode):
                 ),
             ),
             "log_path": ("", descriptor("CSV of every tick written at exit (empty: none)", read_only=True)),
+            "robot_description": (
+                "",
+                descriptor(
+                    "URDF of the rig (the piston joint's limit and safety_controller); empty: the "
+                    "robot_description topic when it comes, joint_limits.* until then",
+                    read_only=True,
+                ),
+            ),
             "timing": (
                 "timer",
                 descriptor(
@@ -540,6 +564,8 @@ class ControllerNode(LifecycleNode):
         }
         values = {name: self.declare_parameter(name, d, desc).value for name, (d, desc) in specs.items()}
         self._limits = declare_dataclass(self, "limits.", conv.SensorLimits())
+        self._joint_limits_param = declare_dataclass(self, "joint_limits.", JointLimits(), read_only=True)
+        self._envelope_config = declare_dataclass(self, "envelope.", EnvelopeConfig(), read_only=True)
         self._check_values(values)
         return values
 
@@ -741,6 +767,21 @@ class ControllerNode(LifecycleNode):
             )
         self.control_step(now)
 
+    def _on_robot_description(self, msg: String) -> None:
+        """A URDF on the robot_description topic: its piston joint's limits from the next step on."""
+        try:
+            limits = parse_robot_description(msg.data)
+        except ParameterError as err:
+            self.get_logger().error(f"robot_description topic ignored: {err}")
+            return
+        with self._lock:
+            self._joint_limits, self._limits_source = limits, "robot_description topic"
+            self._envelope.reconfigure(limits, self._envelope.config)
+        self.get_logger().info(
+            f"limits from the robot_description topic: stroke [{limits.lower:g}, {limits.upper:g}] m, soft "
+            f"[{limits.soft_lower:g}, {limits.soft_upper:g}] m, velocity {limits.velocity:g} m/s"
+        )
+
     # --- the control step ---------------------------------------------------------------------
 
     def realtime_tick(self) -> None:
@@ -847,11 +888,23 @@ class ControllerNode(LifecycleNode):
             if decision.reset:
                 self._law.reset()
             self._log_event(decision.event, decision.note)
-            out = self._law.step(*law_input)
-            good = out.ok and math.isfinite(out.u)
-            decision = self._watchdog.law_result(now, good, out.reason)
-            if good:
-                u, ok = out.u, True
+            limit = self._envelope.step(law_input[0], law_input[1], self.period)
+            if limit.event:
+                self.get_logger().warning(limit.event, throttle_duration_sec=1.0)
+                self._next_diagnostics = 0.0  # the state change on /diagnostics at once
+            if limit.reference is None:
+                # LIMIT: the envelope's braking command; the law's integrators held meanwhile.
+                self._law.hold()
+                decision = self._watchdog.law_result(now, True, "")
+                u, ok = limit.u, True
+            else:
+                if limit.reset:
+                    self._law.reset()
+                out = self._law.step(law_input[0], limit.reference)
+                good = out.ok and math.isfinite(out.u)
+                decision = self._watchdog.law_result(now, good, out.reason)
+                if good:
+                    u, ok = out.u, True
         if decision.action is Action.SAFE:
             self._log_event(decision.event, decision.note)
             if decision.hold:
@@ -973,6 +1026,8 @@ class ControllerNode(LifecycleNode):
             level, message = diag.ERROR, f"safe command: {watchdog.reason}"
         elif watchdog.state is State.INIT:
             level, message = diag.WARN, f"safe command: {watchdog.reason}"
+        elif self._envelope.state is EnvelopeState.LIMIT:
+            level, message = diag.WARN, f"LIMIT: {self._envelope.reason}"
         elif recent:
             level, message = diag.WARN, f"{recent} rejected messages"
         else:
@@ -1005,6 +1060,7 @@ class ControllerNode(LifecycleNode):
             ),
             **self.stats.window(),
             **rejected,
+            **self._envelope.diagnostics(self._limits_source),
         }
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values

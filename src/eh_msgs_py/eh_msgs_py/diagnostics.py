@@ -107,6 +107,22 @@ KEY_LAST_SAMPLE = "last_sample_steady_s"
 spool) arrived (-1: none yet)."""
 KEY_TICK_GAP_MAX = "tick_gap_max_s"
 """Plant (real time): longest interval [s] between two ticks of its loop in the reporting window."""
+KEY_ENVELOPE = "envelope"
+"""Controller: the envelope's state, ``tracking`` or ``limit`` (``off`` when disabled)."""
+KEY_LIMIT_ENTRIES_TOTAL = "limit_entries_total"
+"""Controller: times the envelope entered LIMIT (a position beyond a soft limit, a speed beyond the limit)."""
+KEY_LIMIT_TIME_TOTAL = "limit_time_total_s"
+"""Controller: time [s] spent in LIMIT (control periods in it times the period)."""
+KEY_LIMITS_SOURCE = "limits_source"
+"""Controller: where the stroke limits come from (robot_description topic or parameter, joint_limits.*)."""
+ENVELOPE_LIMIT_KEYS = ("limit_lower_m", "limit_upper_m", "soft_lower_m", "soft_upper_m", "velocity_limit_m_s")
+"""Controller: the limits in force: end stops, soft limits [m], velocity limit [m/s]."""
+KEY_POSITION_MIN = "position_min_m"
+"""Controller: the smallest measured piston position x1 so far [m] (closest approach to the lower stop)."""
+KEY_POSITION_MAX = "position_max_m"
+"""Controller: the largest measured piston position x1 so far [m] (the closest approach to the upper stop)."""
+KEY_SPEED_MAX = "speed_max_m_s"
+"""Controller: the largest measured piston speed |x2| so far [m/s]."""
 COMMAND_DELAY_KEYS = (
     "command_delay_0_total",
     "command_delay_1_total",

@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 from eh_controller.core.model import DesignModel
+from eh_msgs_py import diagnostics as diag
 from eh_msgs_py.params import spec, validate_fields
 from eh_msgs_py.robot_description import JointLimits
 from eh_msgs_py.samples import Measurement, ReferenceSample
@@ -202,6 +203,23 @@ class Envelope:
         self.limits, self.config = limits, config
         if u_max is not None:
             self._u_max = u_max
+
+    def diagnostics(self, source: str) -> dict[str, object]:
+        """The /diagnostics values of the envelope (keys of :mod:`eh_msgs_py.diagnostics`); ``source``:
+        where the limits come from."""
+        lim = self.limits
+        seen = self.min_position <= self.max_position
+        limit_values = (lim.lower, lim.upper, lim.soft_lower, lim.soft_upper, lim.velocity)
+        return {
+            diag.KEY_ENVELOPE: self.state.value if self.config.enabled else "off",
+            diag.KEY_LIMIT_ENTRIES_TOTAL: self.limit_entries,
+            diag.KEY_LIMIT_TIME_TOTAL: self.limit_time_s,
+            diag.KEY_LIMITS_SOURCE: source,
+            **dict(zip(diag.ENVELOPE_LIMIT_KEYS, limit_values, strict=True)),
+            diag.KEY_POSITION_MIN: self.min_position if seen else math.nan,
+            diag.KEY_POSITION_MAX: self.max_position if seen else math.nan,
+            diag.KEY_SPEED_MAX: self.max_speed,
+        }
 
     def _speed(self, m: Measurement) -> float:
         """The measured speed [m/s]: x2, or without a velocity sensor the position's difference."""
