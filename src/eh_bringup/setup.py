@@ -30,6 +30,7 @@ setup(
             'eh-sim = eh_bringup.offline:main',
             'eh-bringup = eh_bringup.bringup:main',
             'container = eh_bringup.container:main',
+            'robot_description_publisher = eh_bringup.robot_description_publisher:main',
         ],
     },
 )

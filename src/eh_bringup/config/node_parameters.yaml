@@ -76,6 +76,11 @@ plant_sim_node:
 - cpus
 - diagnostics_period_s
 - duration_s
+- end_stops.damping
+- end_stops.enabled
+- end_stops.lower
+- end_stops.stiffness
+- end_stops.upper
 - executor
 - fifo_priority
 - flush_timeout_s

@@ -41,7 +41,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -55,7 +55,8 @@ from eh_bringup.processes import STOP_TIMEOUT_S, ProcessGroup, executable, ros_a
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
-from eh_msgs_py.params import ParameterError
+from eh_msgs_py.params import ParameterError, from_mapping, load_yaml
+from eh_msgs_py.robot_description import JointLimits, parse_robot_description, read_robot_description
 from eh_msgs_py.rosenv import DomainLease, dds_profile_env, lease_domain, local_ros_env
 
 PROG = "eh-bringup"
@@ -100,6 +101,8 @@ DRIVER_PARAMS = "driver.yaml"
 stand-in simulator, separate processes): the bcsm-hinf 'driver' law, which predicts over the period the
 command waits (docs/controller.md). The launch file loads it in the same cases."""
 CONTAINER = "container"
+URDF_PUBLISHER = "robot_description_publisher"
+"""Process name and console script of the URDF publisher (``--urdf``)."""
 """Process name (log file, exit code) and console script of the container."""
 CONTAINER_KINDS = {
     RECORDER.name: "recorder",
@@ -205,6 +208,9 @@ class RunOptions:
     namespace: str = topics.DEFAULT_NAMESPACE
     """Namespace of the loop's topics, pushed on every process (``-r __ns:=``); several loops in one
     ROS domain run side by side in namespaces of their own (/clock and /diagnostics stay global)."""
+    urdf: Path | None = None
+    """The rig's URDF: published on ``robot_description`` (latched) for the controller, and the
+    simulator's end stops at its piston joint's limit (None: the joint_limits.* parameters)."""
 
 
 @dataclass
@@ -262,11 +268,54 @@ def check_params(options: RunOptions) -> None:
     except ParameterError as err:
         raise ParameterError(f"{source}: {err}") from None
     check_run_parameters(options.node_params, nodes, known)
+    check_envelope(options)
     if options.record and options.bag_dir is not None and options.bag_dir.exists():
         # The recorder never overwrites a bag: it would refuse at start, and the report would be the
         # old bag's.
         raise ParameterError(
             f"--bag {options.bag_dir}: exists (a bag is never overwritten); choose a new folder"
+        )
+
+
+def run_joint_limits(options: RunOptions) -> tuple[JointLimits, str]:
+    """The piston's limits of a run and where they come from: the URDF (``--urdf``), else the
+    controller's ``joint_limits.*`` parameters (params file, ``--param``) over the paper's cylinder."""
+    if options.urdf is not None:
+        return parse_robot_description(read_robot_description(options.urdf)), str(options.urdf)
+    sections = [load_params_file(options.params_file or preset_file(options.mode)), options.node_params]
+    values: dict[str, Any] = {}
+    for section in sections:
+        for key, value in section.get(CONTROLLER.name, {}).items():
+            if key.startswith("joint_limits."):
+                values[key.removeprefix("joint_limits.")] = float(value)
+    defaults = {name: getattr(JointLimits(), name) for name in JointLimits.__dataclass_fields__}
+    return from_mapping(
+        JointLimits, {**defaults, **values}, prefix="joint_limits."
+    ), "the joint_limits parameters"
+
+
+def check_envelope(options: RunOptions) -> None:
+    """ParameterError (one line) for a reference profile whose bound leaves the soft limits.
+
+    Only where the bound is known before the run (hold, step, sine, multisine, excitation; the Chen
+    attractor's is not: the controller's envelope limits it at run time).
+    """
+    from eh_reference.core import ReferenceConfig  # noqa: PLC0415 - the reference core only here
+    from eh_reference.core.factory import profile_bounds  # noqa: PLC0415
+
+    limits, source = run_joint_limits(options)
+    sections = [load_params_file(options.params_file or preset_file(options.mode)), options.node_params]
+    reference: dict[str, Any] = {}
+    for section in sections:
+        reference.update(section.get(REFERENCE.name, {}))
+    path = reference.get("config_file") or config_file("eh_reference", "reference.yaml")
+    config = load_yaml(ReferenceConfig, path)
+    kind = options.reference or reference.get("kind") or config.kind
+    bounds = profile_bounds(replace(config, kind=str(kind)))
+    if bounds is not None and not (limits.inside_soft(bounds[0]) and limits.inside_soft(bounds[1])):
+        raise ParameterError(
+            f"reference {kind}: reaches [{bounds[0]:g}, {bounds[1]:g}] m, outside the soft limits "
+            f"[{limits.soft_lower:g}, {limits.soft_upper:g}] m of {source}"
         )
 
 
@@ -306,6 +355,11 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
         params[CONTROLLER.name]["controller_overrides"] = options.overrides
     if options.reference:
         params[REFERENCE.name]["kind"] = options.reference
+    if options.urdf is not None and options.simulator:
+        limits = parse_robot_description(read_robot_description(options.urdf))
+        params.setdefault(SIMULATOR.name, {}).update(
+            {"end_stops.lower": limits.lower, "end_stops.upper": limits.upper}
+        )
     if bag_dir is not None:
         params.setdefault(RECORDER.name, {})["output"] = str(bag_dir)
         params[RECORDER.name]["record_clock"] = options.mode == "lockstep"
@@ -461,6 +515,10 @@ def run_stack(options: RunOptions) -> RunResult:
         )
         # The process that owns time: its exit ends a lockstep run.
         timekeeper = next((p.name for p in processes if SIMULATOR in p.nodes), None)
+        if options.urdf is not None:
+            # First, as robot_state_publisher would be: the controller takes the URDF from its topic.
+            urdf = ["-p", f"urdf_file:={options.urdf.resolve()}"]
+            group.start(URDF_PUBLISHER, ros_argv(URDF_PUBLISHER, extra=urdf, namespace=options.namespace))
         for proc in processes:
             argv = ros_argv(proc.executable, [params_path], args=proc.args, namespace=options.namespace)
             group.start(proc.name, argv)
@@ -717,6 +775,12 @@ def build_parser() -> argparse.ArgumentParser:
             "a fixed read-update-write order each period; processes: every node a process of its own",
         )
         p.add_argument(
+            "--urdf",
+            type=Path,
+            help="URDF of the rig: published on robot_description for the controller's limits, and the "
+            "simulator's end stops (default: the joint_limits parameters, the paper's cylinder)",
+        )
+        p.add_argument(
             "--namespace",
             default=topics.DEFAULT_NAMESPACE,
             help=f"namespace of the loop's topics, pushed on every node (default {topics.DEFAULT_NAMESPACE})",
@@ -780,6 +844,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         progress=not args.quiet,
         layout=args.layout,
         namespace=args.namespace,
+        urdf=args.urdf,
     )
     try:
         check_params(options)  # before anything starts (run_stack checks again, for its other callers)

@@ -101,7 +101,7 @@ from eh_msgs_py.validation import (
     node_specs,
     time_mode_of,
 )
-from eh_plant_sim.core import SimulationConfig, SimulationPlant, load_simulation_config
+from eh_plant_sim.core import EndStops, SimulationConfig, SimulationPlant, load_simulation_config
 from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
 
 COMMAND_TIMINGS = ("arrival", "next_period")
@@ -131,7 +131,9 @@ class PlantSimNode(LifecycleNode):
             ),
         )
         self._config: SimulationConfig = config
-        self._plant = SimulationPlant(config)
+        # The cylinder's end caps (eh-bringup --urdf sets them from the URDF's joint limit).
+        self._end_stops = declare_dataclass(self, "end_stops.", EndStops(), read_only=True)
+        self._plant = SimulationPlant(config, self._end_stops)
         # One throwaway step compiles the numba kernel now, not in the first period of the run.
         self._plant.step(0.0)
         self._plant.reset()

@@ -66,4 +66,23 @@ def make_reference(
     return EngagedReference(inner, start_position, config.blend_time, start_time)
 
 
-__all__ = ["make_inner_reference", "make_reference"]
+def profile_bounds(config: ReferenceConfig) -> tuple[float, float] | None:
+    """The least and greatest position [m] the profile ``config.kind`` can reach (its bound as
+    configured, the engagement blend aside: it starts at the actuator's position); None when it is
+    not known in advance (the Chen attractor: chaotic, its peak grows with the record's length)."""
+    offset = config.offset
+    if config.kind == "hold":
+        return offset, offset
+    if config.kind == "step":
+        return offset + min(0.0, config.step_size), offset + max(0.0, config.step_size)
+    if config.kind == "sine":
+        return offset - config.amplitude, offset + config.amplitude
+    if config.kind == "multisine":
+        total = sum(abs(a) for a in config.multisine_amplitudes)
+        return offset - total, offset + total
+    if config.kind == "excitation":
+        return offset - config.excitation_amplitude, offset + config.excitation_amplitude
+    return None
+
+
+__all__ = ["make_inner_reference", "make_reference", "profile_bounds"]
