@@ -66,6 +66,7 @@ class Report:
     loop_timing: dict[str, dict[str, float]]
     totals: dict[str, float]
     watchdog: list[dict[str, Any]]
+    envelope: dict[str, Any] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
 
     def document(self) -> dict[str, Any]:
@@ -83,6 +84,7 @@ class Report:
             "loop_timing": self.loop_timing,
             "totals": self.totals,
             "watchdog_events": self.watchdog,
+            "envelope": self.envelope,
         }
 
 
@@ -140,6 +142,39 @@ def watchdog_events(run: RunData, origin: float = 0.0) -> list[dict[str, Any]]:
     return events
 
 
+def envelope_summary(run: RunData, trace: dict[str, FloatArray]) -> dict[str, Any]:
+    """The controller's envelope over the run: time in LIMIT and its entries (its last status), the limits
+    in force, and the closest approach of the piston to each end stop and soft limit (from the trace's
+    x1, else the controller's own running minimum and maximum); empty without an envelope status."""
+    records = run.controller_status()
+    last = next(
+        (r.report for r in reversed(records) if r.report.number(diag.KEY_LIMIT_TIME_TOTAL) is not None), None
+    )
+    if last is None:
+        return {}
+    lower, upper, soft_lower, soft_upper, _velocity = (last.number(k) for k in diag.ENVELOPE_LIMIT_KEYS)
+    x1 = trace["x1"][np.isfinite(trace["x1"])] if trace["x1"].size else np.empty(0)
+    low = float(x1.min()) if x1.size else last.number(diag.KEY_POSITION_MIN)
+    high = float(x1.max()) if x1.size else last.number(diag.KEY_POSITION_MAX)
+    out: dict[str, Any] = {
+        "state": last.values.get(diag.KEY_ENVELOPE, ""),
+        "limits_source": last.values.get(diag.KEY_LIMITS_SOURCE, ""),
+        "limit_time_s": last.number(diag.KEY_LIMIT_TIME_TOTAL),
+        "limit_entries": last.number(diag.KEY_LIMIT_ENTRIES_TOTAL),
+        "position_min_m": low,
+        "position_max_m": high,
+        "speed_max_m_s": last.number(diag.KEY_SPEED_MAX),
+    }
+    for key, value in zip(
+        diag.ENVELOPE_LIMIT_KEYS, (lower, upper, soft_lower, soft_upper, _velocity), strict=True
+    ):
+        out[key] = value
+    if low is not None and high is not None and lower is not None and upper is not None:
+        out["lower_stop_clearance_m"] = low - lower
+        out["upper_stop_clearance_m"] = upper - high
+    return out
+
+
 def _u_max(run: RunData) -> float:
     text = run.latest_value("u_max")
     try:
@@ -194,6 +229,7 @@ def make_report(bag: Path | str, out: Path | None, t_start: float = 2.0, progres
         loop_timing=timing,
         totals=totals,
         watchdog=watchdog_events(run, time_origin(run, trace)),
+        envelope=envelope_summary(run, trace),
     )
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -246,6 +282,22 @@ def format_report(report: Report) -> str:
     if report.watchdog:
         lines.append("watchdog (controller level changes):")
         lines.extend(f"  t={e['t_s']:.3f} s {e['level']}: {e['message']}" for e in report.watchdog)
+    env = report.envelope
+    if env:
+        lines.append(
+            f"envelope ({env['state']}, limits from {env['limits_source']}): "
+            f"time in LIMIT {env['limit_time_s']:.3f} s, {env['limit_entries']:g} entries, "
+            f"peak speed {env['speed_max_m_s']:.3f} m/s"
+        )
+        if "lower_stop_clearance_m" in env:
+            lines.append(
+                f"  closest approach: lower stop {env['lower_stop_clearance_m'] * 1e3:.2f} mm "
+                f"(x1 min {env['position_min_m'] * 1e3:.2f} mm, soft {env['soft_lower_m'] * 1e3:g}, "
+                f"stop {env['limit_lower_m'] * 1e3:g}), "
+                f"upper stop {env['upper_stop_clearance_m'] * 1e3:.2f} mm "
+                f"(x1 max {env['position_max_m'] * 1e3:.2f} mm, soft {env['soft_upper_m'] * 1e3:g}, "
+                f"stop {env['limit_upper_m'] * 1e3:g})"
+            )
     for path in report.files:
         lines.append(f"wrote {path}")
     return "\n".join(lines)
