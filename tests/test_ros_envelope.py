@@ -1,0 +1,86 @@
+"""The envelope as a user meets it: eh-bringup with a URDF, real processes over real DDS (issue 29).
+
+- the URDF is read from the ``robot_description`` topic, published latched by another process
+  (``robot_description_publisher``, started by ``eh-bringup run --urdf``);
+- a reference profile whose bound leaves the soft limits is refused before anything starts (exit 2);
+- a run whose piston goes faster than the URDF's velocity limit enters LIMIT and leaves it by itself,
+  as /diagnostics and the bag's report show.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+URDF = ROOT / "src" / "eh_bringup" / "urdf" / "eh_rig.urdf"
+BIN = Path(sys.executable).parent
+
+
+def _urdf(tmp_path: Path, old: str, new: str) -> Path:
+    text = URDF.read_text(encoding="utf-8")
+    assert old in text
+    path = tmp_path / "rig.urdf"
+    path.write_text(text.replace(old, new), encoding="utf-8")
+    return path
+
+
+def test_a_reference_beyond_the_soft_limits_is_refused_before_the_start(
+    tmp_path: Path, ros_env: dict[str, str]
+) -> None:
+    urdf = _urdf(tmp_path, 'soft_upper_limit="0.070"', 'soft_upper_limit="0.005"')
+    done = subprocess.run(
+        [
+            str(BIN / "eh-bringup"),
+            "run",
+            "--urdf",
+            str(urdf),
+            "--reference",
+            "sine",
+            "--run-dir",
+            str(tmp_path),
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 2, done.stdout + done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert "reference sine: reaches [-0.01, 0.01] m, outside the soft limits [-0.07, 0.005] m" in lines[0]
+    assert not (tmp_path / "container.log").exists(), "nothing may start"
+
+
+def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_topic(
+    tmp_path: Path, ros_env: dict[str, str]
+) -> None:
+    urdf = _urdf(tmp_path, 'velocity="2.0"', 'velocity="0.5"')  # the Chen reference peaks near 0.8 m/s
+    bag = tmp_path / "bag"
+    done = subprocess.run(
+        [
+            *(str(BIN / "eh-bringup"), "run", "--mode", "lockstep", "--duration", "6", "--quiet"),
+            *("--urdf", str(urdf), "--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=240,
+        check=False,
+    )
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    report = json.loads((tmp_path / "run" / "report" / "report.json").read_text(encoding="utf-8"))
+    envelope = report["envelope"]
+    assert envelope["limits_source"] == "robot_description topic"
+    assert envelope["velocity_limit_m_s"] == 0.5
+    assert envelope["limit_entries"] >= 1
+    assert 0.0 < envelope["limit_time_s"] < 3.0
+    events = [e["message"] for e in report["watchdog_events"]]
+    entered = [i for i, m in enumerate(events) if m.startswith("LIMIT: speed")]
+    assert entered, events
+    assert any(m == "tracking" for m in events[entered[0] + 1 :]), f"LIMIT never left: {events}"
+    assert "envelope (" in done.stdout
+    assert "closest approach" in done.stdout
