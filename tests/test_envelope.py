@@ -103,7 +103,7 @@ def test_limit_is_entered_beyond_a_soft_limit_brakes_inwards_and_resumes_once_in
     # Still beyond, or not yet hold_time in LIMIT: it stays.
     assert envelope.step(_measurement(0.05, 0.069, 0.0), inside, 1e-3).reference is None
     resumed = envelope.step(_measurement(0.2, 0.068, 0.0), inside, 1e-3)
-    assert envelope.state is EnvelopeState.TRACKING
+    assert envelope.state.value == "tracking"
     assert resumed.reset
     assert resumed.reference is not None
     assert resumed.reference.r == pytest.approx(0.068)
