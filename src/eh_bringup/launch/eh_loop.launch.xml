@@ -31,6 +31,11 @@
   <set_env name="FASTRTPS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
   <set_env name="FASTDDS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
 
+  <arg name="urdf" default="" description="URDF of the rig: published latched on robot_description (the controller's stroke and speed limits); empty: the controller's joint_limits parameters (the paper's cylinder)"/>
+  <node namespace="$(var namespace)" pkg="eh_bringup" exec="robot_description_publisher" name="robot_description_publisher" output="screen" on_exit="shutdown" unless="$(eval '\'$(var urdf)\' == \'\'')">
+    <param name="urdf_file" value="$(var urdf)"/>
+  </node>
+
   <arg name="layout" default="composed" description="composed: the loop's nodes in one container process (with the simulator, a fixed read-update-write order each period); processes: one process per node"/>
   <!-- The container hosts the loop's nodes; the recorder too when it hosts the simulator (lockstep: no
        step missed at several times real time; real time: the container publishes to no other process),
