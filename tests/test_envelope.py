@@ -95,7 +95,7 @@ def test_limit_is_entered_beyond_a_soft_limit_brakes_inwards_and_resumes_once_in
     envelope = Envelope(LIMITS, EnvelopeConfig(hold_time=0.1), u_max=0.02)
     inside = ReferenceSample(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     assert envelope.step(_measurement(0.0, 0.06, 0.5), inside, 1e-3).reference is inside
-    decision = envelope.step(_measurement(0.001, 0.0705, 0.5), inside, 1e-3)
+    decision = envelope.step(_measurement(0.001, 0.0705, 0.0), inside, 1e-3)  # at rest: position only
     assert envelope.state is EnvelopeState.LIMIT
     assert decision.reference is None
     assert "soft upper limit" in decision.event
