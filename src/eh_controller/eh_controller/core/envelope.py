@@ -35,6 +35,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from eh_controller.core.model import DesignModel
 from eh_msgs_py import diagnostics as diag
@@ -78,10 +79,10 @@ class EnvelopeState(enum.StrEnum):
     LIMIT = "limit"
 
 
-@dataclass(frozen=True, slots=True)
-class EnvelopeDecision:
+class EnvelopeDecision(NamedTuple):
     """What the step does: track ``reference`` (reset the law first when ``reset``), or, in LIMIT
-    (``reference`` None), publish ``u``. ``event``: a transition to log (empty: none)."""
+    (``reference`` None), publish ``u``. ``event``: a transition to log (empty: none). (A named tuple:
+    built every period, it costs a fifth of a frozen dataclass.)"""
 
     reference: ReferenceSample | None
     u: float = 0.0
@@ -197,12 +198,24 @@ class Envelope:
         self._blend_start = math.nan
         self._blend_from = 0.0
         self._last: tuple[float, float] | None = None
+        self._fast = (0.0, 0.0, 0.0, 0.0, 0.0)
+        self.reconfigure(limits, self.config)
 
     def reconfigure(self, limits: JointLimits, config: EnvelopeConfig, u_max: float | None = None) -> None:
         """New limits or settings (a robot_description received, a parameter change); the state stays."""
         self.limits, self.config = limits, config
         if u_max is not None:
             self._u_max = u_max
+        # The common step's bounds: piston inside the soft limits, slower than the limit, reference
+        # in the untouched zone.
+        band = config.band
+        self._fast = (
+            limits.soft_lower,
+            limits.soft_upper,
+            limits.velocity,
+            limits.soft_lower + band,
+            limits.soft_upper - band,
+        )
 
     def diagnostics(self, source: str) -> dict[str, object]:
         """The /diagnostics values of the envelope (keys of :mod:`eh_msgs_py.diagnostics`); ``source``:
@@ -257,13 +270,27 @@ class Envelope:
         """One control step with good data: what to track, or the LIMIT command. ``period`` [s]: the
         time this step stands for (counted as time in LIMIT when in it)."""
         x1 = measurement.piston_position
-        speed = self._speed(measurement)
+        speed = measurement.piston_velocity
+        if speed != speed:  # NaN: no velocity sensor
+            speed = self._speed(measurement)
         self._last = (measurement.stamp, x1)
-        self.min_position = min(self.min_position, x1)
-        self.max_position = max(self.max_position, x1)
-        self.max_speed = max(self.max_speed, abs(speed))
+        if x1 < self.min_position:
+            self.min_position = x1
+        if x1 > self.max_position:
+            self.max_position = x1
+        if abs(speed) > self.max_speed:
+            self.max_speed = abs(speed)
         config = self.config
         if not config.enabled:
+            return EnvelopeDecision(reference)
+        soft_lower, soft_upper, velocity, low, high = self._fast
+        if (
+            soft_lower <= x1 <= soft_upper
+            and -velocity <= speed <= velocity
+            and low <= reference.r <= high
+            and self.state is EnvelopeState.TRACKING
+            and self._blend_start != self._blend_start  # no blend (NaN)
+        ):
             return EnvelopeDecision(reference)
         event = ""
         if self.state is EnvelopeState.TRACKING:
