@@ -271,15 +271,12 @@ class Envelope:
         time this step stands for (counted as time in LIMIT when in it)."""
         x1 = measurement.piston_position
         speed = measurement.piston_velocity
-        if speed != speed:  # NaN: no velocity sensor
+        if math.isnan(speed):  # no velocity sensor
             speed = self._speed(measurement)
         self._last = (measurement.stamp, x1)
-        if x1 < self.min_position:
-            self.min_position = x1
-        if x1 > self.max_position:
-            self.max_position = x1
-        if abs(speed) > self.max_speed:
-            self.max_speed = abs(speed)
+        self.min_position = min(self.min_position, x1)
+        self.max_position = max(self.max_position, x1)
+        self.max_speed = max(self.max_speed, abs(speed))
         config = self.config
         if not config.enabled:
             return EnvelopeDecision(reference)
@@ -289,7 +286,7 @@ class Envelope:
             and -velocity <= speed <= velocity
             and low <= reference.r <= high
             and self.state is EnvelopeState.TRACKING
-            and self._blend_start != self._blend_start  # no blend (NaN)
+            and math.isnan(self._blend_start)  # no blend in progress
         ):
             return EnvelopeDecision(reference)
         event = ""
