@@ -14,6 +14,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+from eh_bag.bagread import load_run
+from eh_msgs_py import diagnostics as diag
+
 ROOT = Path(__file__).resolve().parent.parent
 URDF = ROOT / "src" / "eh_bringup" / "urdf" / "eh_rig.urdf"
 BIN = Path(sys.executable).parent
@@ -59,6 +62,8 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     tmp_path: Path, ros_env: dict[str, str]
 ) -> None:
     urdf = _urdf(tmp_path, 'velocity="2.0"', 'velocity="0.5"')  # the Chen reference peaks near 0.8 m/s
+    text = urdf.read_text(encoding="utf-8").replace('upper="0.075"', 'upper="0.08"')
+    urdf.write_text(text, encoding="utf-8")
     bag = tmp_path / "bag"
     done = subprocess.run(
         [
@@ -82,5 +87,12 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     entered = [i for i, m in enumerate(events) if m.startswith("LIMIT: speed")]
     assert entered, events
     assert any(m == "tracking" for m in events[entered[0] + 1 :]), f"LIMIT never left: {events}"
+    assert envelope["limit_upper_m"] == 0.08
+    # The simulator's end stops are the URDF's too.
+    plant = [
+        d.report for d in load_run(bag, progress=False).diagnostics if d.report.name == diag.PLANT_STATUS
+    ]
+    assert plant, "no simulator status in the bag"
+    assert plant[-1].number("end_stop_upper_m") == 0.08
     assert "envelope (" in done.stdout
     assert "closest approach" in done.stdout

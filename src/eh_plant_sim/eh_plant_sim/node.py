@@ -72,6 +72,7 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import String
 
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
@@ -88,8 +89,15 @@ from eh_msgs_py.executors import (
     start_node,
     steady_clock,
 )
-from eh_msgs_py.params import replace
-from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, command_subscription_qos
+from eh_msgs_py.params import ParameterError, replace
+from eh_msgs_py.qos import (
+    CLOCK_QOS,
+    CONTROL_QOS,
+    DIAGNOSTICS_QOS,
+    ROBOT_DESCRIPTION_QOS,
+    command_subscription_qos,
+)
+from eh_msgs_py.robot_description import ROBOT_DESCRIPTION_TOPIC, parse_robot_description
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,
@@ -191,6 +199,10 @@ class PlantSimNode(LifecycleNode):
         self._pub_pressure = self.create_publisher(FluidPressure, topics.LOAD_PRESSURE.name, out_qos)
         self._pub_spool = self.create_publisher(JointState, topics.SPOOL.name, out_qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        # The rig's URDF (latched), as the controller takes it: the end stops at its piston joint's limit.
+        self.create_subscription(
+            String, ROBOT_DESCRIPTION_TOPIC, self._on_robot_description, ROBOT_DESCRIPTION_QOS
+        )
         if not cycle:
             # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
             self.create_subscription(
@@ -354,6 +366,18 @@ class PlantSimNode(LifecycleNode):
             values[name] = self.declare_parameter(name, default, desc).value
         check_node_values(values)
         return values
+
+    def _on_robot_description(self, msg: String) -> None:
+        """A URDF on robot_description: the end stops at its piston joint's limit from the next step."""
+        try:
+            limits = parse_robot_description(msg.data)
+        except ParameterError as err:
+            self.get_logger().error(f"robot_description topic ignored: {err}")
+            return
+        stops = replace(self._end_stops, lower=limits.lower, upper=limits.upper)
+        self._plant.set_end_stops(stops)
+        self._end_stops = stops
+        self.get_logger().info(f"end stops from robot_description: [{stops.lower:g}, {stops.upper:g}] m")
 
     # --- publishing ---------------------------------------------------------------------------
 
@@ -643,6 +667,9 @@ class PlantSimNode(LifecycleNode):
             diag.KEY_LAST_COMMAND: self._last_command_wall,
             diag.KEY_TICK_GAP_MAX: self._tick_gap_max_ns * 1e-9,
             **({"stamp_resyncs_total": self._resyncs} if self.mode == "realtime" else {}),
+            "end_stops": "on" if self._end_stops.enabled else "off",
+            "end_stop_lower_m": self._end_stops.lower,
+            "end_stop_upper_m": self._end_stops.upper,
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),
             **values,

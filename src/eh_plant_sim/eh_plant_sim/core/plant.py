@@ -157,6 +157,11 @@ class _FixedStepPlant:
         self._steps = 0
         self.reset()
 
+    def set_end_stops(self, end_stops: EndStops) -> None:
+        """New end stops from the next step on (the simulator's robot_description)."""
+        self.end_stops = end_stops
+        self._plant[:] = plant_array(self._config.plant, end_stops)
+
     @property
     def config(self) -> SimulationConfig:
         """The configuration the plant was built from."""
