@@ -4,7 +4,9 @@
   (``robot_description_publisher``, started by ``eh-bringup run --urdf``);
 - a reference profile whose bound leaves the soft limits is refused before anything starts (exit 2);
 - a run whose piston goes faster than the URDF's velocity limit enters LIMIT and leaves it by itself,
-  as /diagnostics and the bag's report show.
+  as /diagnostics and the bag's report show, in lockstep (the container's cycle) and in real time with
+  the simulator as a separate driver (the controller stepping on each sensor sample); the
+  simulator's end stops come from the same URDF.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from eh_bag.bagread import load_run
 from eh_msgs_py import diagnostics as diag
@@ -58,8 +62,15 @@ def test_a_reference_beyond_the_soft_limits_is_refused_before_the_start(
     assert not (tmp_path / "container.log").exists(), "nothing may start"
 
 
+@pytest.mark.parametrize(
+    ("mode", "layout"),
+    [
+        ("lockstep", "composed"),  # the container's cycle, lockstep
+        ("realtime", "driver"),  # timing sensor, the simulator as a driver in its own process
+    ],
+)
 def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_topic(
-    tmp_path: Path, ros_env: dict[str, str]
+    tmp_path: Path, ros_env: dict[str, str], mode: str, layout: str
 ) -> None:
     urdf = _urdf(tmp_path, 'velocity="2.0"', 'velocity="0.5"')  # the Chen reference peaks near 0.8 m/s
     text = urdf.read_text(encoding="utf-8").replace('upper="0.075"', 'upper="0.08"')
@@ -67,7 +78,17 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     bag = tmp_path / "bag"
     done = subprocess.run(
         [
-            *(str(BIN / "eh-bringup"), "run", "--mode", "lockstep", "--duration", "6", "--quiet"),
+            *(
+                str(BIN / "eh-bringup"),
+                "run",
+                "--mode",
+                mode,
+                "--layout",
+                layout,
+                "--duration",
+                "6",
+                "--quiet",
+            ),
             *("--urdf", str(urdf), "--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
         ],
         env=ros_env,
@@ -79,6 +100,7 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     report = json.loads((tmp_path / "run" / "report" / "report.json").read_text(encoding="utf-8"))
     envelope = report["envelope"]
+    assert envelope, {k: report[k] for k in ("totals", "watchdog_events", "missing_topics", "problems")}
     assert envelope["limits_source"] == "robot_description topic"
     assert envelope["velocity_limit_m_s"] == 0.5
     assert envelope["limit_entries"] >= 1
