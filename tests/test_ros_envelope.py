@@ -14,12 +14,20 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
+from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import String
 
 from eh_bag.bagread import load_run
+from eh_bringup.bringup import CONTROLLER, RunOptions, build_params
+from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics
+from eh_msgs_py.qos import DIAGNOSTICS_QOS, ROBOT_DESCRIPTION_QOS
 
 ROOT = Path(__file__).resolve().parent.parent
 URDF = ROOT / "src" / "eh_bringup" / "urdf" / "eh_rig.urdf"
@@ -118,3 +126,49 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     assert plant[-1].number("end_stop_upper_m") == 0.08
     assert "envelope (" in done.stdout
     assert "closest approach" in done.stdout
+
+
+def test_the_controller_takes_its_limits_from_the_parameter_then_from_the_topic(
+    ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
+) -> None:
+    """The robot_description parameter at configure; a URDF published later (latched, by this test's
+    process) replaces it; a broken one on the topic is ignored. Seen on the controller's /diagnostics."""
+    statuses = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+    text = URDF.read_text(encoding="utf-8")
+    params = build_params(
+        RunOptions(
+            mode="realtime",
+            record=False,
+            node_params={
+                CONTROLLER.name: {"robot_description": text.replace('velocity="2.0"', 'velocity="0.7"')}
+            },
+        ),
+        tmp_path,
+        None,
+    )
+    path = write_params_file(tmp_path / "params.yaml", params)
+    ros_processes.start(CONTROLLER.name, ros_argv(CONTROLLER.executable, [path]))
+
+    def latest() -> diag.StatusReport | None:
+        for msg in reversed(statuses.snapshot()[0]):
+            for status in diag.parse_diagnostics(msg):
+                if status.name == diag.CONTROLLER_STATUS:
+                    return status
+        return None
+
+    def shows(velocity: float, source: str) -> bool:
+        status = latest()
+        return (
+            status is not None
+            and status.number("velocity_limit_m_s") == velocity
+            and status.values.get(diag.KEY_LIMITS_SOURCE) == source
+        )
+
+    assert wait_until(lambda: shows(0.7, "robot_description parameter"), 60.0), latest()
+    publisher = ros_probe.publisher(String, "/eh/robot_description", ROBOT_DESCRIPTION_QOS)
+    publisher.publish(String(data=text.replace('velocity="2.0"', 'velocity="0.9"')))
+    assert wait_until(lambda: shows(0.9, "robot_description topic"), 10.0), latest()
+    publisher.publish(String(data=text.replace('type="prismatic"', 'type="revolute"')))
+    time.sleep(1.0)
+    assert shows(0.9, "robot_description topic"), "a broken URDF must leave the limits as they were"
+    assert ros_processes[CONTROLLER.name].running()
