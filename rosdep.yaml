@@ -35,3 +35,10 @@ python3-websockets-pip:
   ubuntu:
     pip:
       packages: [websockets]
+python3-urdfdom-py:
+  debian:
+    pip:
+      packages: [urdfdom-py]
+  ubuntu:
+    pip:
+      packages: [urdfdom-py]

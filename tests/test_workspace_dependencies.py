@@ -72,6 +72,7 @@ IMPORT_KEYS = {
     "backports.zstd": "python3-backports-zstd-pip",
     "foxglove": "python3-foxglove-sdk-pip",
     "websockets": "python3-websockets-pip",
+    "urdf_parser_py": "python3-urdfdom-py",
 }
 """Import name (top-level module, or the dotted name of a namespace package) -> rosdep key."""
 NAMESPACE_PACKAGES = ("backports",)

@@ -17,6 +17,7 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.*')),
         (f'share/{PACKAGE}/systemd', glob('systemd/*.service')),
+        (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -29,6 +30,7 @@ setup(
             'eh-sim = eh_bringup.offline:main',
             'eh-bringup = eh_bringup.bringup:main',
             'container = eh_bringup.container:main',
+            'robot_description_publisher = eh_bringup.robot_description_publisher:main',
         ],
     },
 )

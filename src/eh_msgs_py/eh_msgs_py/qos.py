@@ -93,3 +93,12 @@ ESTOP_QOS = QoSProfile(
 """``estop`` (std_msgs/Bool): reliable and transient local, depth 1. The panel's newest state reaches a
 controller that (re)subscribes later (a restart, a configure); both sides must use it (a volatile reader
 matches too but gets no history; a volatile writer leaves a late reader without the state)."""
+
+ROBOT_DESCRIPTION_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""``robot_description`` (std_msgs/String): latched, as robot_state_publisher publishes it and
+ros2_control's controller manager subscribes to it: a subscriber that comes later still gets the URDF."""

@@ -45,6 +45,7 @@ BENCHMARKS: dict[str, str] = {
     "gaps": "sensor gaps with a separate driver: safe at once, or step/hold for a while (issue 13)",
     "live": "watching live: decimator cost; the loop with eh-live and a (stalled) client (issue 32)",
     "estop": "latched e-stop per layout (centred, latched, back to tracking); plausibility faults (issue 29)",
+    "envelope": "a reference 1.5x the stroke, envelope on and off: excursion, end-stop impacts (issue 29)",
 }
 
 
