@@ -16,7 +16,6 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -277,7 +277,6 @@ def check_params(options: RunOptions) -> None:
     except ParameterError as err:
         raise ParameterError(f"{label}: {err}") from None
     check_run_parameters(options.node_params, nodes, known)
-    check_envelope(options)
     if options.record and options.bag_dir is not None and options.bag_dir.exists():
         # The recorder never overwrites a bag: it would refuse at start, and the report would be the
         # old bag's.
@@ -288,6 +287,8 @@ def check_params(options: RunOptions) -> None:
     started = {n.name for proc in _processes(options) for n in proc.nodes}
     bag = PLACEHOLDER_DIR / "bag" if options.record else None
     check_run_values(options, lambda layer: build_params(layer, PLACEHOLDER_DIR, bag), label, started)
+    # The reference's known bound against the soft limits, once every value is known to be good.
+    check_envelope(options)
 
 
 def _processes(options: RunOptions) -> tuple[ProcessLaunch, ...]:

@@ -1300,8 +1300,15 @@ def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float
 
 
 def declared_specs() -> ParamSpecs:
-    """Every parameter the controller declares (``limits.*`` too): name -> (default, descriptor)."""
-    return {**ControllerNode.parameter_specs(), **dataclass_specs("limits.", conv.SensorLimits())}
+    """Every parameter the controller declares (the dataclass groups too, as ``_declare`` declares them:
+    ``limits.*``, ``plausibility.*``, ``joint_limits.*``, ``envelope.*``): name -> (default, descriptor)."""
+    return {
+        **ControllerNode.parameter_specs(),
+        **dataclass_specs("limits.", conv.SensorLimits()),
+        **dataclass_specs("plausibility.", PlausibilityConfig()),
+        **dataclass_specs("joint_limits.", JointLimits(), read_only=True),
+        **dataclass_specs("envelope.", EnvelopeConfig(), read_only=True),
+    }
 
 
 def main(args: list[str] | None = None) -> None:

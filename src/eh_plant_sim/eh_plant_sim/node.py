@@ -763,8 +763,14 @@ def run_driver_cycle(node: PlantSimNode, executor: Executor) -> None:
 
 
 def declared_specs() -> ParamSpecs:
-    """Every parameter the simulator declares (``sensors.*`` too): name -> (default, descriptor)."""
-    return {**PlantSimNode.parameter_specs(), **dataclass_specs("sensors.", SensorModel(), read_only=True)}
+    """Every parameter the simulator declares (``sensors.*``, ``end_stops.*``, ``sensor_fault.*`` too):
+    name -> (default, descriptor)."""
+    return {
+        **PlantSimNode.parameter_specs(),
+        **dataclass_specs("sensors.", SensorModel(), read_only=True),
+        **dataclass_specs("end_stops.", EndStops(), read_only=True),
+        **dataclass_specs("sensor_fault.", SensorFaultConfig(), read_only=True),
+    }
 
 
 def main(args: list[str] | None = None) -> None:
