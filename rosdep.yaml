@@ -21,3 +21,26 @@ python3-backports-zstd-pip:
   ubuntu:
     pip:
       packages: [backports.zstd]
+# eh-bag season (eh_bag.season): the Dask cluster and the runs table. rosdistro's python.yaml has no
+# key for dask, distributed or pyarrow (looked up 2026-12-21); the names are those of Debian's packages.
+python3-dask:
+  debian:
+    pip:
+      packages: [dask]
+  ubuntu:
+    pip:
+      packages: [dask]
+python3-distributed:
+  debian:
+    pip:
+      packages: [distributed]
+  ubuntu:
+    pip:
+      packages: [distributed]
+python3-pyarrow-pip:
+  debian:
+    pip:
+      packages: [pyarrow]
+  ubuntu:
+    pip:
+      packages: [pyarrow]

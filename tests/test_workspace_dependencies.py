@@ -70,12 +70,16 @@ IMPORT_KEYS = {
     # the workspace's rosdep.yaml (no rosdistro key)
     "mcap": "python3-mcap-pip",
     "backports.zstd": "python3-backports-zstd-pip",
+    "dask": "python3-dask",
+    "distributed": "python3-distributed",
+    "pyarrow": "python3-pyarrow-pip",
 }
 """Import name (top-level module, or the dotted name of a namespace package) -> rosdep key."""
 NAMESPACE_PACKAGES = ("backports",)
 
 RUNTIME_ONLY = {
     "eh_bringup": {"ros2launch": "launch/eh_loop.launch.xml is an XML launch file (ros2 launch, launch_xml)"},
+    "eh_bag": {"python3-dask": "eh-bag season imports distributed, which runs on dask (its task graphs)"},
 }
 """Declared dependencies that no module imports, and why they are needed anyway."""
 

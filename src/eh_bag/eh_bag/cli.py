@@ -52,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
             "  eh-bag replay bags/reference --set u_max=0.008\n"
             "  eh-bag identify bags/reference --out plant.yaml --plot fit.png\n"
             "  eh-bag replay bags/reference --design-from plant.yaml\n"
-            "  eh-bag recover bags/20261214-193000   # after the recorder was killed"
+            "  eh-bag recover bags/20261214-193000   # after the recorder was killed\n"
+            "  eh-bag season bags/ --out out/season   # every rig's health across its runs"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -143,6 +144,40 @@ def build_parser() -> argparse.ArgumentParser:
     )
     identify.add_argument("--json", action="store_true", help="print the estimates as JSON")
 
+    season = sub.add_parser(
+        "season",
+        help="the health of each rig across its bags: metrics, parameters, drift and step alarms",
+        description=(
+            "Find every bag under the paths, file them by the recorder's rig_id and wall-clock start, "
+            "analyse each bag not yet in DIR/runs.parquet as one Dask task (streaming: metrics, watchdog "
+            "counts, the plant's parameters with standard errors), then detect drifts and steps of each "
+            "rig's health parameters against its own first runs (robust-z CUSUM) and write "
+            "DIR/runs.parquet, DIR/alarms.json and DIR/report.md. See docs/season.md."
+        ),
+    )
+    season.add_argument(
+        "paths", type=Path, nargs="+", metavar="BAG_OR_FOLDER", help="bags or folders of bags"
+    )
+    season.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    season.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="an existing Dask scheduler, e.g. tcp://HOST:8786",
+    )
+    season.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="local cluster's workers (default: the cores)"
+    )
+    season.add_argument(
+        "--baseline",
+        type=int,
+        default=None,
+        metavar="K",
+        help="runs of each rig forming its baseline (default 5)",
+    )
+    season.add_argument("--base", type=Path, default=None, metavar="PLANT.yaml", help="base plant file")
+    season.add_argument("--json", action="store_true", help="print the outcome as JSON")
+
     recover = sub.add_parser(
         "recover",
         help="make a bag readable after the recorder was killed",
@@ -192,6 +227,23 @@ def _run(args: argparse.Namespace) -> int:
         if args.out is not None:
             print(f"plant file: {args.out}", file=sys.stderr if args.json else sys.stdout)
         return 0
+    if args.command == "season":
+        from eh_bag.season import BASELINE_RUNS, format_season, run_season  # noqa: PLC0415
+
+        if args.workers is not None and args.workers < 1:
+            raise BagError(f"--workers {args.workers}: need at least 1")
+        season_outcome = run_season(
+            args.paths,
+            args.out,
+            args.scheduler,
+            args.workers,
+            args.base,
+            args.baseline if args.baseline is not None else BASELINE_RUNS,
+        )
+        print(
+            json.dumps(season_outcome, indent=2, default=str) if args.json else format_season(season_outcome)
+        )
+        return 0
     results = recover_bag(args.bag)
     for r in results:
         what = f"rewritten ({r.problem})" if r.rewritten else "intact, kept"
@@ -209,7 +261,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     except OSError as err:
-        print(f"{PROG}: error: {err.filename or args.bag}: {err.strerror}", file=sys.stderr)
+        print(f"{PROG}: error: {err.filename or getattr(args, 'bag', '')}: {err.strerror}", file=sys.stderr)
         return 2
 
 

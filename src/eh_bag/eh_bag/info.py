@@ -104,6 +104,7 @@ def bag_info(bag: Path | str, progress: bool = True) -> dict[str, Any]:
         "start_ns": start_ns,
         "duration_s": duration_s,
         "message_count": message_count,
+        "custom_data": dict(meta.get("custom_data") or {}),
         "topics": [t.__dict__ for t in topics],
     }
 
@@ -115,6 +116,17 @@ def format_info(info: dict[str, Any]) -> str:
         f"bag:       {info['bag']} (rosbag2 v{info['version']}, {info['storage']})",
         f"files:     {', '.join(f['path'] for f in info['files'])} ({size / 1e6:.2f} MB)",
         f"duration:  {info['duration_s']:.3f} s, {info['message_count']} messages",
+    ]
+    custom = info.get("custom_data") or {}
+    if custom.get("rig_id"):
+        lines += [
+            f"rig:       {custom.get('rig_id')} (namespace {custom.get('namespace', '?')}), "
+            f"started {custom.get('start_wall', '?')}",
+            f"software:  eh_bag {custom.get('software_version', '?')}, "
+            f"plant {custom.get('plant_file') or 'default'}, "
+            f"design {custom.get('design_file') or 'preset'}, config hash {custom.get('config_hash', '?')}",
+        ]
+    lines += [
         f"{'topic':<26} {'type':<38} {'count':>8} {'rate Hz':>9} {'gaps':>5} {'longest gap':>12}  qos",
     ]
     for t in info["topics"]:

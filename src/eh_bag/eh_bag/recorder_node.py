@@ -92,6 +92,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 
+from eh_bag.fleet import fleet_data
 from eh_bag.storage import COMPRESSIONS, BagError, BagWriter, TopicInfo, WriterOptions, message_definition
 from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
@@ -219,6 +220,13 @@ class Recorder(Node):
                 "SCHED_FIFO priority of all the recorder's threads when permitted; 0 = off", int_range=(0, 99)
             ),
         )
+        self.declare_parameter("rig_id", "", _desc("rig the bag is filed under (default: the host name)"))
+        self.declare_parameter(
+            "plant_file", "", _desc("plant file in use, hashed into the bag (empty: default)")
+        )
+        self.declare_parameter(
+            "design_file", "", _desc("design plant file in use (empty: the preset's model)")
+        )
         check_parameter_overrides(self)  # before the bag folder exists
         # The contract topics under the node's own namespace (``__ns``, launch ``namespace``).
         namespace = self.get_namespace()
@@ -228,7 +236,15 @@ class Recorder(Node):
             split_size_bytes=int(self.get_parameter("split_size_bytes").value),
             compression=str(self.get_parameter("compression").value),
             flush_period_s=float(self.get_parameter("flush_period_s").value),
-            custom_data={"namespace": namespace, "recorder": "eh_bag.recorder_node"},
+            custom_data={
+                **fleet_data(
+                    str(self.get_parameter("rig_id").value),
+                    namespace,
+                    str(self.get_parameter("plant_file").value),
+                    str(self.get_parameter("design_file").value),
+                ),
+                "recorder": "eh_bag.recorder_node",
+            },
         )
         wanted = [
             t

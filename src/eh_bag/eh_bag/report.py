@@ -176,7 +176,19 @@ def _metrics(
 
 
 def make_report(bag: Path | str, out: Path | None, t_start: float = 2.0, progress: bool = True) -> Report:
-    """Compute the report of ``bag``; with ``out``, write figures, ``trace.csv`` and ``report.json`` there."""
+    """Compute the report of ``bag`` streaming (:func:`eh_bag.stream.stream_report`: memory flat in the
+    bag's length); with ``out``, write figures, ``trace.csv`` and ``report.json`` there."""
+    from eh_bag.stream import stream_report  # noqa: PLC0415
+
+    report: Report = stream_report(bag, out, t_start=t_start, progress=progress)
+    return report
+
+
+def make_report_batch(
+    bag: Path | str, out: Path | None, t_start: float = 2.0, progress: bool = True
+) -> Report:
+    """The report of ``bag`` with the whole run in memory (:func:`eh_bag.bagread.load_run`): the
+    reference the streaming report is tested and benchmarked against."""
     run = load_run(bag, progress=progress)
     trace = align(run)
     metrics, note = _metrics(trace, run, t_start)

@@ -49,6 +49,10 @@ NS_PER_S = 1_000_000_000
 COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
 
 
+FLEET_METADATA = "eh_bag"
+"""Name of the MCAP metadata record holding the recorder's custom data (rig_id, namespace, ...)."""
+
+
 class BagError(Exception):
     """A bag that cannot be written, read or recovered; the message names the file and the problem."""
 
@@ -178,11 +182,21 @@ def new_bag_folder(path: Path) -> Path:
 class _McapPart:
     """One open MCAP part: channels are registered in it on first use."""
 
-    def __init__(self, path: Path, compression: CompressionType, chunk_size: int) -> None:
+    def __init__(
+        self,
+        path: Path,
+        compression: CompressionType,
+        chunk_size: int,
+        custom_data: dict[str, str] | None = None,
+    ) -> None:
         self.path = path
         self.stream = path.open("xb")
         self.writer = Writer(self.stream, chunk_size=chunk_size, compression=compression)
         self.writer.start(profile="ros2", library="eh_bag")
+        if custom_data:
+            # The fleet's filing data (rig_id, start, version, hash) at the head of every part: there
+            # before the first message, so a part a killed recorder left still has it.
+            self.writer.add_metadata(FLEET_METADATA, dict(custom_data))
         self.schema_ids: dict[str, int] = {}
         self.channel_ids: dict[int, int] = {}
         self.stats = FilePart(path)
@@ -371,7 +385,9 @@ class BagWriter:
 
     def _open_part(self) -> None:
         path = self.folder / f"{self.name}_{len(self.parts)}.mcap"
-        self._part = _McapPart(path, COMPRESSIONS[self.options.compression], self.options.chunk_size)
+        self._part = _McapPart(
+            path, COMPRESSIONS[self.options.compression], self.options.chunk_size, self.options.custom_data
+        )
         self.parts.append(self._part.stats)
         # Listed from the start, so a crashed bag still names all its parts.
         write_metadata(self.folder, self._metadata())
@@ -490,6 +506,10 @@ def recover_bag(folder: Path | str, progress: Callable[[str], None] | None = Non
     parts = _part_listing(folder)
     if not parts:
         raise BagError(f"{folder}: no .mcap file in the bag folder, nothing to recover")
+    try:  # the recorder's custom data (rig_id, start, ...) survives the regeneration
+        custom = read_metadata(folder).get("custom_data") or None
+    except BagError:
+        custom = None
     results: list[RecoveryResult] = []
     topics: dict[str, TopicInfo] = {}
     counts: dict[str, int] = {}
@@ -522,7 +542,8 @@ def recover_bag(folder: Path | str, progress: Callable[[str], None] | None = Non
         stats.append(part)
     names = list(topics)
     write_metadata(
-        folder, metadata_document(folder.name, [topics[n] for n in names], [counts[n] for n in names], stats)
+        folder,
+        metadata_document(folder.name, [topics[n] for n in names], [counts[n] for n in names], stats, custom),
     )
     return results
 

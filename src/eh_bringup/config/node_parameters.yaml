@@ -91,9 +91,12 @@ plant_sim_node:
 - startup_timeout_s
 recorder_node:
 - compression
+- design_file
 - fifo_priority
 - flush_period_s
 - output
+- plant_file
 - record_clock
+- rig_id
 - split_duration_s
 - split_size_bytes

@@ -329,6 +329,10 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
         for key, value in extra.items():
             known = next((p[name][key] for p in presets if key in p.get(name, {})), None)
             section[key] = _like(known, value)
+    if bag_dir is not None:  # the bag names the plant and design files in use (eh_bag.fleet)
+        filing = params.setdefault(RECORDER.name, {})
+        filing.setdefault("plant_file", str(params.get(SIMULATOR.name, {}).get("config_file") or ""))
+        filing.setdefault("design_file", str(params.get(CONTROLLER.name, {}).get("design_from") or ""))
     return params
 
 

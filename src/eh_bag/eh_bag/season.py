@@ -1,0 +1,512 @@
+"""``eh-bag season``: the health of each rig across its runs, one Dask task per bag.
+
+1. Every bag under the paths given (a folder with ``metadata.yaml``, or MCAP parts without one: an
+   unreadable bag is a row with its error) is filed by the recorder's custom data
+   (:mod:`eh_bag.fleet`: ``rig_id``, ``start_wall_ns``), each rig's runs in wall-clock order (the
+   folder name breaks ties).
+2. Each bag not yet in ``DIR/runs.parquet`` is one task (:func:`analyse_bag`) on a Dask cluster:
+   a local one of this machine's cores (one thread per worker: the fits are numpy/scipy on one core)
+   or ``--scheduler tcp://HOST:PORT``. The task streams the bag once (:mod:`eh_bag.stream`): tracking
+   metrics, watchdog and rejection counts, and the plant's parameters identified over bounded
+   windows, each with its standard error. A task that fails is a row with its error.
+3. Change detection per rig and health parameter (:func:`detect_changes`), ``alarms.json`` and
+   ``report.md`` with a trend figure per parameter.
+
+Change detection: a two-sided CUSUM of robust z-scores against the rig's own baseline.
+
+- Baseline: the first :data:`BASELINE_RUNS` runs of the rig that excite the parameter. Centre: their
+  median m; scale: sigma_i = sqrt(s_b^2 + se_i^2), with s_b = 1.4826 MAD of the baseline (the
+  run-to-run scatter: loads, sensors, excitation differ from run to run) and se_i the run's own
+  standard error, floored at :data:`RELATIVE_FLOOR` of |m| (a change below that is not wear).
+- z_i = clip((v_i - m) / sigma_i, -Z_CLIP, Z_CLIP): the clip (a Huber-type bound) caps what one
+  bad fit adds, so one outlier never alarms on its own.
+- S+_i = max(0, S+_{i-1} + z_i - K), S-_i likewise: an alarm when either exceeds H. With K = 1,
+  H = 5 and the clip at 4, two consecutive runs beyond 4 sigma alarm at the second (a step within
+  one run), a drift alarms once its z-scores' excess over K sums to 5 (a 5 %-per-run drift with a
+  1 % scatter: at its second run); unchanged parameters (|z| about 1) stay below H.
+- Onset: the run after the CUSUM's last zero before the alarm (the classic CUSUM change-point
+  estimate). Kind: ``step`` when the jump into the onset run is more than twice the change over the
+  runs after it up to the alarm, else ``drift``. ``change``: the alarm run's value over m, minus 1.
+
+Why CUSUM over EWMA or a change-point test: it is the optimal detector (Lorden) of a persistent
+shift against a known baseline, needs one pass and O(1) state per parameter (a season grows a run at
+a time), and its onset estimate comes with it; run on clipped robust z-scores it keeps these
+properties for heavy-tailed scatter. The load (``load_*``) differs from branch to branch: reported,
+never alarmed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eh_bag.storage import BagError, read_metadata
+
+HEALTH_PARAMETERS = (
+    "m",
+    "ks",
+    "bd",
+    "alpha",
+    "beta",
+    "gamma",
+    "Ka",
+    "tau",
+    "an",
+    "bn",
+    "cn",
+    "static_friction",
+    "coulomb_friction",
+    "stribeck_velocity",
+)
+"""The rig's parameters (``eh-bag identify``'s names): change detection runs on these."""
+LOAD_PARAMETERS = ("load_offset", "load_amplitude", "load_frequency", "load_phase")
+"""The branch's load M(t): reported per run, never alarmed."""
+PARAMETERS = HEALTH_PARAMETERS + LOAD_PARAMETERS
+METRICS = ("rms_error_m", "max_error_m", "u_peak", "saturated_fraction", "control_variation")
+COUNTS = (
+    "watchdog_warn",
+    "watchdog_error",
+    "faults_total",
+    "safe_ticks_total",
+    "missed_total",
+    "rejected_total",
+    "rejected_messages",
+)
+
+BASELINE_RUNS = 5
+"""Runs of the rig (that excite the parameter) forming its baseline."""
+RELATIVE_FLOOR = 0.005
+"""Smallest scale of the z-scores, as a share of the baseline's centre."""
+Z_CLIP = 4.0
+CUSUM_K = 1.0
+CUSUM_H = 5.0
+MAD_TO_SIGMA = 1.4826
+
+
+@dataclass(frozen=True)
+class BagEntry:
+    """A bag found on disk, filed (rig, start) from its metadata before it is analysed."""
+
+    path: Path
+    rig_id: str
+    start_ns: int
+    """Wall-clock start [ns since the epoch]; the bag's own start when the recorder wrote none; -1 unknown."""
+
+    @property
+    def key(self) -> tuple[str, int, str]:
+        return (self.rig_id, self.start_ns, self.path.name)
+
+
+def find_bags(paths: Sequence[Path]) -> list[Path]:
+    """Every bag folder under ``paths``: a folder with metadata.yaml or with .mcap parts."""
+    found: set[Path] = set()
+    for path in paths:
+        if not path.exists():
+            raise BagError(f"{path}: no such bag or folder")
+        if (path / "metadata.yaml").is_file() or any(path.glob("*.mcap")):
+            found.add(path.resolve())
+            continue
+        for meta in path.rglob("metadata.yaml"):
+            found.add(meta.parent.resolve())
+        for part in path.rglob("*.mcap"):
+            found.add(part.parent.resolve())
+    return sorted(found)
+
+
+def file_bag(path: Path) -> BagEntry:
+    """Rig and wall-clock start from the recorder's custom data (rig ``unknown``, start -1 if none)."""
+    try:
+        meta = read_metadata(path)
+    except BagError:
+        return BagEntry(path, "unknown", -1)
+    custom = meta.get("custom_data") or {}
+    try:
+        start = int(custom.get("start_wall_ns") or meta["starting_time"]["nanoseconds_since_epoch"])
+    except (KeyError, TypeError, ValueError):
+        start = -1
+    return BagEntry(path, str(custom.get("rig_id") or "unknown"), start)
+
+
+def order_bags(entries: Sequence[BagEntry]) -> list[BagEntry]:
+    """Grouped by rig, each rig's runs by wall-clock start, the folder name as the tie-break."""
+    return sorted(entries, key=lambda e: e.key)
+
+
+# --- one task: one bag -----------------------------------------------------------------------------------
+
+
+def analyse_bag(path: str, base_path: str | None = None, t_start: float = 2.0) -> dict[str, Any]:
+    """The row of one bag (a Dask task): metrics, counts, each parameter with ``<name>_stderr`` and
+    ``<name>_excited``; ``error`` names what failed (the rest of the row stays what could be had)."""
+    from eh_bag.identify import CI_SIGMAS, load_base  # noqa: PLC0415
+    from eh_bag.stream import StreamRun, WindowedIdentification, stream_report  # noqa: PLC0415
+
+    began = time.perf_counter()
+    entry = file_bag(Path(path))
+    row: dict[str, Any] = {
+        "bag": str(path),
+        "rig_id": entry.rig_id,
+        "start_ns": entry.start_ns,
+        "error": "",
+        "identify_note": "",
+    }
+    try:
+        meta = read_metadata(Path(path))
+        custom = meta.get("custom_data") or {}
+        row["namespace"] = str(custom.get("namespace", ""))
+        row["config_hash"] = str(custom.get("config_hash", ""))
+        row["software_version"] = str(custom.get("software_version", ""))
+        base = load_base(base_path)
+        run = StreamRun(Path(path))
+        windows = WindowedIdentification(base, lambda: run.mode)
+        report = stream_report(path, None, t_start=t_start, progress=False, consumers=(windows.add,), run=run)
+        windows.finish()
+        row["mode"] = report.mode
+        row["ticks"] = report.rows
+        row["duration_s"] = report.rows * 1e-3
+        for name in METRICS:
+            row[name] = float(report.metrics[name]) if report.metrics else math.nan
+        counts = {**run.watchdog_counts, **report.totals}
+        counts["rejected_messages"] = sum(sum(r.values()) for r in report.rejected.values())
+        for name in COUNTS:
+            row[name] = float(counts.get(name, math.nan))
+        try:
+            found = windows.pooled()
+        except BagError as err:
+            row["identify_note"] = str(err)
+            found = None
+        if found is not None:
+            row["identify_windows"] = len(windows.windows)
+            row["identify_note"] = "; ".join(found.warnings)
+            for name in PARAMETERS:
+                estimate = found.estimates.get(name)
+                if estimate is None:
+                    continue
+                row[name] = float(estimate.value)
+                row[f"{name}_stderr"] = float(estimate.ci / CI_SIGMAS)
+                row[f"{name}_excited"] = bool(estimate.excited)
+    except BagError as err:
+        row["error"] = str(err)
+    except Exception as err:
+        row["error"] = f"{type(err).__name__}: {' '.join(str(err).split())}"
+    row["analysis_s"] = time.perf_counter() - began
+    return row
+
+
+# --- change detection ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Alarm:
+    rig_id: str
+    parameter: str
+    kind: str
+    first_bag: str
+    change: float
+    onset_index: int
+    alarm_index: int
+
+    def document(self) -> dict[str, Any]:
+        return {
+            "rig_id": self.rig_id,
+            "parameter": self.parameter,
+            "kind": self.kind,
+            "first_bag": self.first_bag,
+            "change": self.change,
+            "alarm_bag_index": self.alarm_index,
+        }
+
+
+def cusum_alarm(
+    values: Sequence[float], stderrs: Sequence[float], baseline: int = BASELINE_RUNS
+) -> tuple[int, int, str, float] | None:
+    """(onset index, alarm index, kind, relative change) of the first change in ``values`` (runs in
+    order, NaN where not excited), or None. See the module's docstring for the method."""
+    v = np.asarray(values, dtype=float)
+    s = np.asarray(stderrs, dtype=float)
+    usable = np.flatnonzero(np.isfinite(v))
+    if usable.size <= baseline:
+        return None
+    base = usable[:baseline]
+    centre = float(np.median(v[base]))
+    scatter = MAD_TO_SIGMA * float(np.median(np.abs(v[base] - centre)))
+    floor = RELATIVE_FLOOR * abs(centre)
+    up = down = 0.0
+    last_zero_up = last_zero_down = int(base[-1])
+    for i in usable[baseline:]:
+        se = s[i] if math.isfinite(s[i]) else 0.0
+        sigma = max(math.hypot(scatter, se), floor, 1e-300)
+        z = float(np.clip((v[i] - centre) / sigma, -Z_CLIP, Z_CLIP))
+        up = max(0.0, up + z - CUSUM_K)
+        down = max(0.0, down - z - CUSUM_K)
+        if up == 0.0:
+            last_zero_up = int(i)
+        if down == 0.0:
+            last_zero_down = int(i)
+        if up > CUSUM_H or down > CUSUM_H:
+            after = last_zero_up if up > CUSUM_H else last_zero_down
+            later = usable[usable > after]
+            onset = int(later[0])
+            before = usable[usable < onset]
+            previous = float(v[before[-1]]) if before.size else centre
+            jump = abs(v[onset] - previous)
+            rest = abs(v[int(i)] - v[onset])
+            kind = "step" if jump > 2.0 * rest else "drift"
+            change = float(v[int(i)] / centre - 1.0) if centre else math.inf
+            return onset, int(i), kind, change
+    return None
+
+
+def detect_changes(rows: Sequence[dict[str, Any]], baseline: int = BASELINE_RUNS) -> list[Alarm]:
+    """Alarms per rig and health parameter over ``rows`` (ordered by rig, start, folder name)."""
+    alarms: list[Alarm] = []
+    by_rig: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        by_rig.setdefault(str(row.get("rig_id")), []).append(row)
+    for rig, all_runs in by_rig.items():
+        runs = [r for r in all_runs if not r.get("error")]
+        for name in HEALTH_PARAMETERS:
+            values = [_value(r, name) for r in runs]
+            stderrs = [_number(r.get(f"{name}_stderr")) for r in runs]
+            found = cusum_alarm(values, stderrs, baseline)
+            if found is not None:
+                onset, at, kind, change = found
+                alarms.append(Alarm(rig, name, kind, str(runs[onset]["bag"]), change, onset, at))
+    return alarms
+
+
+def _number(value: Any) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        return math.nan
+    return out
+
+
+def _value(row: dict[str, Any], name: str) -> float:
+    """The run's estimate of ``name``, NaN when it did not excite it."""
+    if not row.get(f"{name}_excited"):
+        return math.nan
+    return _number(row.get(name))
+
+
+# --- the table, the report --------------------------------------------------------------------------------
+
+
+def read_runs(path: Path) -> list[dict[str, Any]]:
+    """The rows of runs.parquet (none when it does not exist yet)."""
+    if not path.exists():
+        return []
+    import pyarrow.parquet as pq  # noqa: PLC0415
+
+    rows: list[dict[str, Any]] = pq.read_table(path).to_pylist()
+    return rows
+
+
+def write_runs(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """runs.parquet with one row per bag (``start`` a UTC timestamp), atomically replaced."""
+    import pyarrow as pa  # noqa: PLC0415
+    import pyarrow.parquet as pq  # noqa: PLC0415
+
+    columns: list[str] = []
+    for row in rows:
+        columns.extend(k for k in row if k not in columns)
+    front = ["bag", "rig_id", "start", "start_ns", "error"]
+    order = [c for c in front if c in columns or c == "start"] + [c for c in columns if c not in front]
+    data: dict[str, list[Any]] = {c: [] for c in order}
+    for row in rows:
+        for c in order:
+            if c == "start":
+                ns = row.get("start_ns", -1)
+                data[c].append(None if ns is None or ns < 0 else int(ns))
+            else:
+                data[c].append(row.get(c))
+    arrays = {}
+    for c, values in data.items():
+        if c == "start":
+            arrays[c] = pa.array(values, type=pa.timestamp("ns", tz="UTC"))
+        else:
+            arrays[c] = pa.array(values)
+    table = pa.table(arrays)
+    tmp = path.with_suffix(".parquet.tmp")
+    pq.write_table(table, tmp)
+    tmp.replace(path)
+
+
+def _ordered(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    return sorted(
+        rows, key=lambda r: (str(r.get("rig_id")), int(r.get("start_ns") or -1), Path(str(r["bag"])).name)
+    )
+
+
+def write_report(out: Path, rows: Sequence[dict[str, Any]], alarms: Sequence[Alarm]) -> list[Path]:
+    """report.md with the runs, the failed bags, the alarms and a trend figure per parameter and rig."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    figures = out / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    lines = ["# Season report (`eh-bag season`)", ""]
+    failed = [r for r in rows if r.get("error")]
+    rigs = sorted({str(r.get("rig_id")) for r in rows})
+    lines.append(f"{len(rows)} bags, {len(rigs)} rigs ({', '.join(rigs)}), {len(failed)} not analysed.")
+    lines += ["", "## Alarms", ""]
+    if alarms:
+        lines += ["| rig | parameter | kind | first bag | change |", "|---|---|---|---|---|"]
+        for a in alarms:
+            lines.append(f"| {a.rig_id} | {a.parameter} | {a.kind} | `{a.first_bag}` | {a.change:+.3f} |")
+    else:
+        lines.append("none")
+    if failed:
+        lines += ["", "## Bags not analysed", ""]
+        lines += [f"- `{r['bag']}`: {r['error']}" for r in failed]
+    written: list[Path] = []
+    for rig in rigs:
+        runs = [r for r in rows if str(r.get("rig_id")) == rig and not r.get("error")]
+        lines += [
+            "",
+            f"## Rig {rig}",
+            "",
+            "| run | bag | rms error [mm] | watchdog warn/error |",
+            "|---|---|---|---|",
+        ]
+        for i, r in enumerate(runs):
+            rms = _number(r.get("rms_error_m")) * 1e3
+            lines.append(
+                f"| {i} | `{Path(str(r['bag'])).name}` | {rms:.4f} | "
+                f"{_number(r.get('watchdog_warn')):g}/{_number(r.get('watchdog_error')):g} |"
+            )
+        for name in PARAMETERS:
+            values = np.asarray([_value(r, name) for r in runs], dtype=float)
+            if not runs or not np.isfinite(values).any():
+                lines.append(f"\n{name}: not excited by any run of this rig")
+                continue
+            errors = np.asarray([_number(r.get(f"{name}_stderr")) for r in runs], dtype=float)
+            fig, ax = plt.subplots(figsize=(7.0, 3.0))
+            index = np.arange(len(runs))
+            ax.errorbar(
+                index, values, yerr=np.where(np.isfinite(values), errors, np.nan), fmt="o", ms=3, capsize=2
+            )
+            for a in alarms:
+                if a.rig_id == rig and a.parameter == name:
+                    ax.axvline(a.onset_index, color="tab:red", ls="--", label=f"{a.kind} onset")
+                    ax.legend(loc="best")
+            role = "load: reported, not alarmed" if name in LOAD_PARAMETERS else "health"
+            ax.set(xlabel="run (wall-clock order)", ylabel=name, title=f"{rig}: {name} ({role})")
+            ax.grid(alpha=0.3)
+            fig.tight_layout()
+            path = figures / f"{_safe(rig)}_{name}.png"
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            written.append(path)
+            lines.append(f"\n![{rig} {name}](figures/{path.name})")
+    report = out / "report.md"
+    report.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return [report, *written]
+
+
+def _safe(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
+
+
+# --- the command -------------------------------------------------------------------------------------------
+
+
+def run_season(
+    paths: Sequence[Path],
+    out: Path,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    base_path: Path | None = None,
+    baseline: int = BASELINE_RUNS,
+    log: Any = None,
+) -> dict[str, Any]:
+    """``eh-bag season``: analyse the bags not in ``out/runs.parquet`` yet, then detect and report."""
+    log = log or sys.stderr
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / "runs.parquet"
+    known = read_runs(table)
+    seen = {str(r["bag"]) for r in known}
+    entries = order_bags([file_bag(p) for p in find_bags(paths)])
+    new = [e for e in entries if str(e.path) not in seen]
+    print(f"eh-bag season: {len(entries)} bags found, {len(new)} new, {len(known)} in {table}", file=log)
+    rows = list(known)
+    if new:
+        rows += _analyse(new, scheduler, workers, None if base_path is None else str(base_path), log)
+    rows = _ordered(rows)
+    write_runs(table, rows)
+    alarms = detect_changes(rows, baseline)
+    alarms_path = out / "alarms.json"
+    alarms_path.write_text(
+        json.dumps({"alarms": [a.document() for a in alarms]}, indent=2) + "\n", encoding="utf-8"
+    )
+    files = write_report(out, rows, alarms)
+    return {
+        "rows": len(rows),
+        "new": len(new),
+        "alarms": [a.document() for a in alarms],
+        "files": [table, alarms_path, *files],
+    }
+
+
+def _analyse(
+    entries: Sequence[BagEntry], scheduler: str | None, workers: int | None, base: str | None, log: Any
+) -> list[dict[str, Any]]:
+    from distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout=30)
+    else:
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        )
+        client = Client(cluster)
+    rows: list[dict[str, Any]] = []
+    try:
+        futures = {client.submit(analyse_bag, str(e.path), base, pure=False): e for e in entries}
+        for done, future in enumerate(as_completed(futures), start=1):
+            entry = futures[future]
+            try:
+                row = future.result()
+            except Exception as err:
+                row = {"bag": str(entry.path), "rig_id": entry.rig_id, "start_ns": entry.start_ns}
+                row["error"] = f"task failed: {type(err).__name__}: {' '.join(str(err).split())}"
+            status = (
+                f"error: {row['error']}" if row.get("error") else f"ok ({row.get('analysis_s', 0.0):.1f} s)"
+            )
+            print(f"[{done}/{len(entries)}] {entry.path}: {status}", file=log, flush=True)
+            rows.append(row)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return rows
+
+
+def format_season(result: dict[str, Any]) -> str:
+    """The season's outcome as text."""
+    lines = [f"runs: {result['rows']} ({result['new']} new)"]
+    for a in result["alarms"]:
+        lines.append(
+            f"alarm: {a['rig_id']} {a['parameter']} {a['kind']} {a['change']:+.3f} from {a['first_bag']}"
+        )
+    if not result["alarms"]:
+        lines.append("no alarm")
+    lines += [f"wrote {p}" for p in result["files"][:3]]
+    return "\n".join(lines)

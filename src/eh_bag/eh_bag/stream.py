@@ -1,0 +1,750 @@
+"""Read a bag chunk by chunk: memory flat in the bag's length (``eh-bag report``, ``eh-bag season``).
+
+:func:`eh_bag.bagread.load_run` decodes a whole run into Python lists before it aligns it (about
+1.5 MB per recorded second). Here the messages are taken in receive order, the control topics decoded
+straight from their CDR bytes (:mod:`eh_msgs_py.cdr`, the nodes' own decoder, then the contract's
+parsers: a value the node would reject is counted as rejected), and aligned on the controller's ticks
+as :func:`eh_bag.align.align` does (each command takes, from every other stream, the first sample of
+the newest stamp at or before its own) as soon as every stream has passed the tick: a command is final
+once each stream holds a sample stamped at or after it (a topic's stamps do not go back). What is
+kept between chunks is the last sample of each stream and the commands not yet final.
+
+Per chunk of aligned rows the consumers accumulate:
+
+- :class:`MetricsAccumulator`: :func:`eh_bag.metrics.tracking_metrics` as running sums (sum of e^2,
+  max |e|, max |u|, saturated count, sum |du|), the same figures to rounding;
+- :class:`DiagnosticsAccumulator`: the controller's per-window loop statistics (a few floats per
+  report, 1 Hz: 230 kB for an 8 h run), the last running totals, the watchdog's level changes;
+- :class:`WindowedIdentification`: the run cut into windows of :data:`IDENTIFY_WINDOW_S` on the
+  tick grid, each identified by :func:`eh_bag.identify.identify_arrays` (its fits unchanged), the
+  windows' estimates pooled by inverse variance (:func:`pool_estimates`);
+- a decimated copy of the trace for the figures (at most :data:`FIGURE_POINTS` rows).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eh_bag.align import CSV_COLUMNS
+from eh_bag.bagread import (
+    ANALYSED_TOPICS,
+    FloatArray,
+    namespace_of,
+    open_bag,
+    progress_bar,
+    stamp_origin_ns,
+)
+from eh_bag.metrics import SATURATION_TOLERANCE
+from eh_bag.storage import BagError
+from eh_msgs_py import cdr
+from eh_msgs_py import conversions as conv
+from eh_msgs_py import diagnostics as diag
+from eh_msgs_py import topics as contract
+
+CHUNK_TICKS = 20_000
+"""Aligned rows per chunk handed to the consumers (20 s at 1 kHz, about 2 MB of columns)."""
+FIGURE_POINTS = 20_000
+"""Most rows kept for the figures (every k-th tick, k from the bag's command count)."""
+IDENTIFY_WINDOW_S = 60.0
+"""Length of the windows the identification fits [s]; a tail shorter than half a window joins the
+window before it, so a run of up to 1.5 windows is fitted whole, as ``eh-bag identify`` fits it."""
+
+_SOURCES = {
+    contract.REFERENCE.name: contract.REFERENCE_NAMES,
+    contract.JOINT_STATES.name: ("x1", "x2"),
+    contract.LOAD_PRESSURE.name: ("x3",),
+    contract.SPOOL.name: ("x4", "x5"),
+}
+
+
+@dataclass
+class StreamRun:
+    """What the stream learnt about the run besides the aligned rows (filled while reading)."""
+
+    folder: Path
+    namespace: str = contract.DEFAULT_NAMESPACE
+    mode: str = "realtime"
+    stamp_origin_ns: int = 0
+    t_origin: float = 0.0
+    """The stamp [s] (since :attr:`stamp_origin_ns`) that ``t`` counts from: 0 in lockstep, the
+    first command's in real time (as :func:`eh_bag.align.stamp_origin`)."""
+    topic_counts: dict[str, int] = field(default_factory=dict)
+    missing: list[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    rejected: dict[str, dict[str, int]] = field(default_factory=dict)
+    rows: int = 0
+    u_max: float = math.inf
+    watchdog_counts: dict[str, int] = field(default_factory=dict)
+    """The controller's input bound from its first status (inf when not reported)."""
+    dropped_out_of_order: int = 0
+    """Commands stamped before a tick already emitted (the batch reader would sort them in)."""
+
+    def count(self, topic: str, reason: str) -> None:
+        per_topic = self.rejected.setdefault(topic, {})
+        per_topic[reason] = per_topic.get(reason, 0) + 1
+
+
+def _parse(topic: contract.Topic, raw: Any, limits: conv.SensorLimits) -> tuple[int, tuple[float, ...]] | str:
+    """(header stamp [ns], values) of a control-topic message from its CDR bytes, or why it is not used."""
+    try:
+        msg: Any = (
+            cdr.decode_fluid_pressure(raw) if topic is contract.LOAD_PRESSURE else cdr.decode_joint_state(raw)
+        )
+    except cdr.CdrError:
+        return "undecodable (CdrError)"
+    stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    values: tuple[float, ...]
+    if topic is contract.JOINT_STATES:
+        piston = conv.parse_piston(msg, limits)
+        if isinstance(piston, conv.Rejection):
+            return piston.reason
+        values = (piston.position, math.nan if piston.velocity is None else piston.velocity)
+    elif topic is contract.LOAD_PRESSURE:
+        pressure = conv.parse_load_pressure(msg, limits)
+        if isinstance(pressure, conv.Rejection):
+            return pressure.reason
+        values = (pressure.load_pressure,)
+    elif topic is contract.SPOOL:
+        spool = conv.parse_spool(msg, limits)
+        if isinstance(spool, conv.Rejection):
+            return spool.reason
+        values = (spool.position, math.nan if spool.velocity is None else spool.velocity)
+    elif topic is contract.SERVOVALVE_COMMAND:
+        command = conv.parse_command(msg, limits)
+        if isinstance(command, conv.Rejection):
+            return command.reason
+        values = (command.u,)
+    else:
+        reference = conv.parse_reference(msg, limits)
+        if isinstance(reference, conv.Rejection):
+            return reference.reason
+        values = (reference.r, reference.r_d1, reference.r_d2, reference.r_d3, reference.r_d4)
+    return stamp, values
+
+
+class _Stream:
+    """The pending samples of one source topic: stamps [ns since the origin] and value rows."""
+
+    def __init__(self, width: int) -> None:
+        self.width = width
+        self.stamps: list[int] = []
+        self.rows: list[tuple[float, ...]] = []
+        self.latest = -(1 << 62)
+
+    def add(self, stamp: int, values: tuple[float, ...]) -> None:
+        self.stamps.append(stamp)
+        self.rows.append(values)
+        self.latest = max(self.latest, stamp)
+
+    def take(self, ticks: np.ndarray) -> np.ndarray:
+        """Rows (len(ticks) x width) of the first sample of the newest stamp <= each tick (NaN: none);
+        then keeps only that sample for the last tick and the samples after it."""
+        out = np.full((ticks.size, self.width), math.nan)
+        if not self.stamps:
+            return out
+        stamps = np.asarray(self.stamps, dtype=np.int64)
+        table = np.asarray(self.rows, dtype=float).reshape(-1, self.width)
+        unique, first = np.unique(stamps, return_index=True)
+        position = np.searchsorted(unique, ticks, side="right") - 1
+        found = position >= 0
+        out[found] = table[first[position[found]]]
+        last = int(ticks[-1])
+        keep = stamps > last
+        at = int(np.searchsorted(unique, last, side="right")) - 1
+        if at >= 0:
+            keep[first[at]] = True
+        index = np.flatnonzero(keep)
+        self.stamps = [self.stamps[i] for i in index]
+        self.rows = [self.rows[i] for i in index]
+        return out
+
+
+def _prescan(reader: Any, run: StreamRun, wanted: dict[str, contract.Topic]) -> None:
+    """The stamp origin (the first stamp of each control topic) and the mode (the controller's first
+    status, else /clock): both are needed before the first row's ``t``."""
+    firsts: list[int] = []
+    for connection in reader.connections:
+        topic = wanted.get(connection.topic)
+        if topic is None or topic is contract.DIAGNOSTICS or not connection.msgcount:
+            continue
+        for _, _, raw in reader.messages(connections=[connection]):
+            parsed = _parse(topic, raw, conv.SensorLimits())
+            if not isinstance(parsed, str):
+                firsts.append(parsed[0])
+                break
+    run.stamp_origin_ns = stamp_origin_ns(firsts)
+    mode = ""
+    diagnostics = [c for c in reader.connections if wanted.get(c.topic) is contract.DIAGNOSTICS]
+    seen = 0
+    for connection, _, raw in reader.messages(connections=diagnostics):
+        seen += 1
+        try:
+            msg = reader.deserialize(raw, connection.msgtype)
+        except Exception:
+            continue
+        for report in diag.parse_diagnostics(msg):
+            if report.name == diag.CONTROLLER_STATUS and diag.KEY_MODE in report.values:
+                mode = report.values[diag.KEY_MODE]
+                try:
+                    run.u_max = float(report.values.get("u_max", "inf"))
+                except ValueError:
+                    run.u_max = math.inf
+                break
+        if mode or seen > 200:
+            break
+    if not mode:
+        clock = run.topic_counts.get(contract.CLOCK.name, 0) or run.topic_counts.get(
+            f"/{contract.CLOCK.name}", 0
+        )
+        mode = "lockstep" if clock else "realtime"
+    run.mode = mode
+
+
+DiagnosticsSink = Callable[[float, diag.StatusReport], None]
+
+
+def iter_rows(
+    bag: Path | str,
+    run: StreamRun,
+    *,
+    chunk_ticks: int = CHUNK_TICKS,
+    progress: bool = True,
+    on_status: DiagnosticsSink | None = None,
+) -> Iterator[dict[str, FloatArray]]:
+    """The aligned trace of ``bag`` in chunks: :data:`CSV_COLUMNS` plus ``stamp`` [s since the origin]
+    and, per source, ``exact_<topic>`` (1.0 where its sample carries the tick's stamp exactly).
+
+    ``run`` is filled as the bag is read (namespace, mode, missing topics, rejections); every
+    /diagnostics status goes to ``on_status`` with its header stamp [s since the origin]. BagError
+    when the bag cannot be read.
+    """
+    folder = Path(bag)
+    limits = conv.SensorLimits()
+    with open_bag(folder) as reader:
+        run.namespace = namespace_of(reader)
+        by_topic: dict[str, list[Any]] = {}
+        for connection in reader.connections:
+            by_topic.setdefault(connection.topic, []).append(connection)
+            run.topic_counts[connection.topic] = (
+                run.topic_counts.get(connection.topic, 0) + connection.msgcount
+            )
+        wanted: dict[str, contract.Topic] = {}
+        connections = []
+        for topic in ANALYSED_TOPICS:
+            name = topic.resolve(run.namespace)
+            found = by_topic.get(name, [])
+            good = [c for c in found if c.msgtype == topic.type_name]
+            if not found or not any(c.msgcount for c in found):
+                run.missing.append(name)
+            elif not good:
+                types = sorted({c.msgtype for c in found})
+                run.problems.append(f"{name}: type {', '.join(types)}, expected {topic.type_name}; skipped")
+                run.missing.append(name)
+            else:
+                wanted[name] = topic
+                connections.extend(good)
+        _prescan(reader, run, wanted)
+        origin = run.stamp_origin_ns
+        streams = {t.name: _Stream(len(_SOURCES[t.name])) for t in wanted.values() if t.name in _SOURCES}
+        commands: list[tuple[int, float]] = []
+        last_tick: int | None = None
+        first_tick: int | None = None
+        total = sum(c.msgcount for c in connections)
+        bar = progress_bar(total if progress else 0, f"reading {folder.name}")
+
+        def flush(final: bool) -> dict[str, FloatArray] | None:
+            nonlocal commands, last_tick, first_tick
+            if not commands:
+                return None
+            horizon = min((s.latest for s in streams.values()), default=1 << 62)
+            ready = [c for c in commands if final or c[0] <= horizon]
+            if not ready:
+                return None
+            rest = [c for c in commands if not (final or c[0] <= horizon)]
+            stamps = np.asarray([c[0] for c in ready], dtype=np.int64)
+            u = np.asarray([c[1] for c in ready], dtype=float)
+            unique, index = np.unique(stamps, return_index=True)
+            if last_tick is not None:
+                later = unique > last_tick
+                run.dropped_out_of_order += int(np.count_nonzero(~later))
+                unique, index = unique[later], index[later]
+            commands = rest
+            if not unique.size:
+                return None
+            if first_tick is None:
+                first_tick = int(unique[0])
+                run.t_origin = 0.0 if run.mode == "lockstep" else first_tick * 1e-9
+            last_tick = int(unique[-1])
+            stamp_s = (unique * 1e-9).astype(np.float64)
+            columns: dict[str, FloatArray] = {"stamp": stamp_s, "t": stamp_s - run.t_origin, "u": u[index]}
+            for source, names in _SOURCES.items():
+                stream = streams.get(source)
+                if stream is None:
+                    for name in names:
+                        columns[name] = np.full(unique.size, math.nan)
+                    columns[f"exact_{source}"] = np.zeros(unique.size)
+                    continue
+                # The exact test needs the sample's own stamp: a stamp column rides along.
+                stream_stamps = list(stream.stamps)
+                table = stream.take(unique)
+                for i, name in enumerate(names):
+                    columns[name] = table[:, i]
+                columns[f"exact_{source}"] = _exact(stream_stamps, unique)
+            run.rows += int(unique.size)
+            return columns
+
+        for connection, _, raw in reader.messages(connections=connections):
+            bar.update(1)
+            topic = wanted[connection.topic]
+            if topic is contract.DIAGNOSTICS:
+                try:
+                    msg: Any = reader.deserialize(raw, connection.msgtype)
+                except Exception as err:  # rosbags raises assorted errors on bytes that do not decode
+                    run.count(connection.topic, f"undecodable ({type(err).__name__})")
+                    continue
+                if on_status is not None:
+                    stamp_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+                    for report in diag.parse_diagnostics(msg):
+                        on_status((stamp_ns - origin) * 1e-9, report)
+                continue
+            parsed = _parse(topic, raw, limits)
+            if isinstance(parsed, str):
+                run.count(connection.topic, parsed)
+                continue
+            stamp, values = parsed
+            if topic is contract.SERVOVALVE_COMMAND:
+                commands.append((stamp - origin, values[0]))
+                if len(commands) >= chunk_ticks:
+                    chunk = flush(len(commands) >= 8 * chunk_ticks)  # a stream that stopped: do not wait
+                    if chunk is not None:
+                        yield chunk
+            else:
+                streams[topic.name].add(stamp - origin, values)
+        bar.close()
+        chunk = flush(True)
+        if chunk is not None:
+            yield chunk
+
+
+def _exact(stamps: list[int], ticks: np.ndarray) -> FloatArray:
+    """1.0 where a sample stamped exactly at the tick is among ``stamps``."""
+    if not stamps:
+        return np.zeros(ticks.size)
+    return np.isin(ticks, np.asarray(stamps, dtype=np.int64)).astype(float)
+
+
+# --- consumers ----------------------------------------------------------------------------------------
+
+
+class MetricsAccumulator:
+    """:func:`eh_bag.metrics.tracking_metrics` over t >= ``t_start``, chunk by chunk (running sums)."""
+
+    def __init__(self, t_start: float, u_max: float = math.inf) -> None:
+        self.t_start = t_start
+        self.u_max = u_max
+        self.count = 0
+        self.sum_e2 = 0.0
+        self.max_e = 0.0
+        self.u_peak = 0.0
+        self.saturated = 0
+        self.sum_du = 0.0
+        self.increments = 0
+        self.last_u: float | None = None
+        self.skipped = 0
+        self.stamps_head: list[float] = []
+
+    def add(self, chunk: dict[str, FloatArray]) -> None:
+        """Take one chunk of aligned rows (rows without reference or piston are left out, counted)."""
+        if len(self.stamps_head) < 2001:
+            self.stamps_head.extend(chunk["stamp"][: 2001 - len(self.stamps_head)].tolist())
+        valid = ~(np.isnan(chunk["r"]) | np.isnan(chunk["x1"]))
+        self.skipped += int(np.count_nonzero(~valid))
+        window = valid & (chunk["t"] >= self.t_start)
+        if not window.any():
+            return
+        e = chunk["x1"][window] - chunk["r"][window]
+        u = chunk["u"][window]
+        self.count += int(e.size)
+        self.sum_e2 += float(np.sum(e**2))
+        self.max_e = max(self.max_e, float(np.max(np.abs(e))))
+        self.u_peak = max(self.u_peak, float(np.max(np.abs(u))))
+        if math.isfinite(self.u_max):
+            self.saturated += int(np.count_nonzero(np.abs(u) >= self.u_max * (1.0 - SATURATION_TOLERANCE)))
+        series = u if self.last_u is None else np.concatenate([[self.last_u], u])
+        du = np.abs(np.diff(series))
+        self.sum_du += float(du.sum())
+        self.increments += int(du.size)
+        self.last_u = float(u[-1])
+
+    def result(self, period: float) -> dict[str, float]:
+        """The metrics (the keys of tracking_metrics); ValueError for an empty window."""
+        if self.count == 0:
+            raise ValueError(f"no samples at t >= t_start = {self.t_start:g} s")
+        return {
+            "rms_error_m": math.sqrt(self.sum_e2 / self.count),
+            "max_error_m": self.max_e,
+            "u_peak": self.u_peak,
+            "saturated_fraction": self.saturated / self.count,
+            "control_variation": self.sum_du / (self.increments * period) if self.increments else 0.0,
+            "samples": float(self.count),
+            "t_start": float(self.t_start),
+        }
+
+
+def control_period_of(stamps: list[float]) -> float:
+    """Median spacing of the first command stamps [s] (the contract's period when there are too few)."""
+    if len(stamps) < 2:
+        return contract.CONTROL_PERIOD_S
+    return float(np.median(np.diff(np.unique(np.asarray(stamps)))))
+
+
+class DiagnosticsAccumulator:
+    """The controller's statuses reduced as they come: window statistics, totals, level changes."""
+
+    def __init__(self, window_keys: tuple[str, ...], total_keys: tuple[str, ...]) -> None:
+        self.window_keys = window_keys
+        self.total_keys = total_keys
+        self.windows: dict[str, list[float]] = {k: [] for k in window_keys}
+        self.totals: dict[str, float] = {}
+        self.latest: dict[str, str] = {}
+        self.events: list[tuple[float, int, str]] = []
+        self.first_stamp: float | None = None
+        self.statuses = 0
+
+    def __call__(self, stamp: float, report: diag.StatusReport) -> None:
+        if report.name != diag.CONTROLLER_STATUS:
+            return
+        self.statuses += 1
+        if self.first_stamp is None or stamp < self.first_stamp:
+            self.first_stamp = stamp
+        for key in self.window_keys:
+            value = report.number(key)
+            if value is not None and math.isfinite(value):
+                self.windows[key].append(value)
+        for key in self.total_keys:
+            value = report.number(key)
+            if value is not None:
+                self.totals[key] = value
+        self.latest.update(report.values)
+        if not self.events or self.events[-1][1] != report.level:
+            self.events.append((stamp, report.level, report.message))
+
+    def timing(self) -> dict[str, dict[str, float]]:
+        return {
+            key: {"median": float(np.median(v)), "max": float(np.max(v)), "reports": len(v)}
+            for key, v in self.windows.items()
+            if v
+        }
+
+    def watchdog_counts(self) -> dict[str, int]:
+        """How many level changes into WARN and into ERROR (the first OK is not a change)."""
+        counts = {"watchdog_warn": 0, "watchdog_error": 0}
+        for _, level, _ in self.events:
+            if level == diag.WARN:
+                counts["watchdog_warn"] += 1
+            elif level == diag.ERROR:
+                counts["watchdog_error"] += 1
+        return counts
+
+
+class Decimator:
+    """Every ``step``-th aligned row, for the figures."""
+
+    def __init__(self, expected_rows: int, points: int = FIGURE_POINTS) -> None:
+        self.step = max(1, math.ceil(expected_rows / points))
+        self.offset = 0
+        self.parts: dict[str, list[FloatArray]] = {name: [] for name in ("stamp", *CSV_COLUMNS)}
+
+    def add(self, chunk: dict[str, FloatArray]) -> None:
+        n = chunk["t"].size
+        index = np.arange((-self.offset) % self.step, n, self.step)
+        for name, parts in self.parts.items():
+            parts.append(chunk[name][index])
+        self.offset = (self.offset + n) % self.step
+
+    def trace(self) -> dict[str, FloatArray]:
+        return {name: np.concatenate(parts) if parts else np.empty(0) for name, parts in self.parts.items()}
+
+
+# --- identification from bounded windows ----------------------------------------------------------------
+
+_ID_COLUMNS = (
+    "stamp",
+    "x1",
+    "x2",
+    "x3",
+    "x4",
+    "u",
+    "exact_joint_states",
+    "exact_load_pressure",
+    "exact_spool",
+)
+
+
+@dataclass
+class WindowResult:
+    """One window's identification (``error`` set when it could not be identified)."""
+
+    start_s: float
+    duration_s: float
+    result: Any = None
+    error: str = ""
+
+
+class WindowedIdentification:
+    """The run cut into windows of ``window_s`` on the tick grid, each identified by
+    :func:`eh_bag.identify.identify_arrays` as it fills (only one window is held)."""
+
+    def __init__(
+        self, base: dict[str, Any], mode: Callable[[], str], window_s: float = IDENTIFY_WINDOW_S
+    ) -> None:
+        self.base = base
+        self.mode = mode
+        self.window_s = window_s
+        self.parts: dict[str, list[FloatArray]] = {name: [] for name in _ID_COLUMNS}
+        self.held = 0.0
+        self.windows: list[WindowResult] = []
+        self.period: float | None = None
+
+    def add(self, chunk: dict[str, FloatArray]) -> None:
+        """Take one chunk; fit a window once 1.5 windows are held (so the tail is never short)."""
+        if not chunk["stamp"].size:
+            return
+        if self.period is None and chunk["stamp"].size > 1:
+            self.period = float(np.median(np.diff(chunk["stamp"])))
+        for name in _ID_COLUMNS:
+            self.parts[name].append(chunk[name])
+        self.held += chunk["stamp"].size * (self.period or contract.CONTROL_PERIOD_S)
+        while self.held >= 1.5 * self.window_s:
+            self._fit(self.window_s)
+
+    def finish(self) -> None:
+        """Fit what is left (a window of up to 1.5 windows' length)."""
+        if self.held > 0.0:
+            self._fit(math.inf)
+
+    def _fit(self, length_s: float) -> None:
+        columns = {name: np.concatenate(parts) for name, parts in self.parts.items()}
+        period = self.period or contract.CONTROL_PERIOD_S
+        stamps = columns["stamp"]
+        cut = (
+            stamps.size if not math.isfinite(length_s) else int(np.searchsorted(stamps, stamps[0] + length_s))
+        )
+        cut = max(cut, 1)
+        window = {name: values[:cut] for name, values in columns.items()}
+        for name in _ID_COLUMNS:
+            self.parts[name] = [columns[name][cut:]] if cut < stamps.size else []
+        self.held = (stamps.size - cut) * period
+        start = float(window["stamp"][0])
+        duration = float(window["stamp"][-1] - start) + period
+        try:
+            data = self._arrays(window, period)
+            from eh_bag.identify import identify_arrays  # noqa: PLC0415
+
+            self.windows.append(WindowResult(start, duration, identify_arrays(data, self.base)))
+        except BagError as err:
+            self.windows.append(WindowResult(start, duration, error=str(err)))
+        except (np.linalg.LinAlgError, ValueError) as err:
+            self.windows.append(
+                WindowResult(start, duration, error=f"the fit failed ({' '.join(str(err).split())})")
+            )
+
+    def _arrays(self, window: dict[str, FloatArray], period: float) -> Any:
+        """The window as :class:`eh_bag.identify.RunArrays`, as :func:`eh_bag.identify.arrays_from_bag`
+        builds them: an even grid of ticks, a gap a NaN row, in lockstep only exact samples."""
+        from eh_bag.identify import VELOCITY_WINDOW, RunArrays, velocity_from_position  # noqa: PLC0415
+
+        stamps = window["stamp"]
+        grid = np.round((stamps - stamps[0]) / period).astype(np.int64)
+        n = int(grid[-1]) + 1
+        t = stamps[0] + period * np.arange(n)
+        columns = {name: np.full(n, math.nan) for name in ("x1", "x2", "x3", "x4", "u")}
+        columns["u"][grid] = window["u"]
+        exact = self.mode() == "lockstep"
+        for names, flag in (
+            (("x1", "x2"), "exact_joint_states"),
+            (("x3",), "exact_load_pressure"),
+            (("x4",), "exact_spool"),
+        ):
+            found = window[flag] > 0.5 if exact else np.ones(stamps.size, dtype=bool)
+            for name in names:
+                columns[name][grid[found]] = window[name][found]
+        derived = not np.isfinite(columns["x2"]).any()
+        if derived and n > VELOCITY_WINDOW:
+            columns["x2"] = velocity_from_position(columns["x1"], period)
+        return RunArrays(t, columns["x1"], columns["x2"], columns["x3"], columns["x4"], columns["u"], derived)
+
+    def pooled(self) -> Any:
+        """The windows' identifications pooled (:func:`pool_estimates`); BagError when none worked."""
+        good = [w for w in self.windows if w.result is not None]
+        if not good:
+            reasons = "; ".join(sorted({w.error for w in self.windows})) or "no command ticks"
+            raise BagError(f"cannot identify: {reasons}")
+        return pool_estimates([w.result for w in good], failed=[w for w in self.windows if w.result is None])
+
+
+def pool_estimates(results: list[Any], failed: list[WindowResult] | None = None) -> Any:
+    """One :class:`eh_bag.identify.Identification` from the windows' ones.
+
+    Per parameter, over the windows that excite it: the inverse-variance weighted mean (stderr
+    s_i = CI_i / 1.96), its standard error sqrt(1 / sum 1/s_i^2) multiplied by the Birge ratio
+    sqrt(chi^2 / (n - 1)) when the windows scatter more than their errors say (the load changes
+    within a run, the fits' intervals are approximate): the error never claims more than the
+    windows agree on. A parameter no window excites is not excited (its last value, base kept).
+    One window: its result unchanged (a run of up to 1.5 windows is identified as a whole).
+    """
+    from eh_bag.identify import CI_SIGMAS, Estimate, Identification  # noqa: PLC0415
+
+    failed = failed or []
+    if len(results) == 1 and not failed:
+        return results[0]
+    first = results[0]
+    pooled = Identification({}, duration_s=float(sum(r.duration_s for r in results)))
+    for name, template in first.estimates.items():
+        excited = [
+            r.estimates[name]
+            for r in results
+            if name in r.estimates
+            and r.estimates[name].excited
+            and math.isfinite(r.estimates[name].ci)
+            and r.estimates[name].ci > 0.0
+        ]
+        if not excited:
+            last = results[-1].estimates.get(name, template)
+            pooled.estimates[name] = last
+            continue
+        values = np.asarray([e.value for e in excited])
+        sigma = np.asarray([e.ci / CI_SIGMAS for e in excited])
+        weights = 1.0 / sigma**2
+        mean = float(np.sum(weights * values) / np.sum(weights))
+        stderr = math.sqrt(1.0 / float(np.sum(weights)))
+        if values.size > 1:
+            chi2 = float(np.sum(weights * (values - mean) ** 2)) / (values.size - 1)
+            stderr *= math.sqrt(max(1.0, chi2))
+        note = f"pooled over {values.size} of {len(results)} windows"
+        pooled.estimates[name] = Estimate(
+            name, mean, CI_SIGMAS * stderr, template.base, template.unit, excited=True, note=note
+        )
+    seen: dict[str, int] = {}
+    for r in results:
+        for warning in r.warnings:
+            seen[warning.split(":")[0]] = seen.get(warning.split(":")[0], 0) + 1
+    pooled.warnings = [f"{text} (in {n} of {len(results)} windows)" for text, n in seen.items()]
+    pooled.warnings += [f"window at {w.start_s:.1f} s not identified: {w.error}" for w in failed]
+    keys = set().union(*(r.fit.keys() for r in results))
+    pooled.fit = {k: float(np.nanmedian([r.fit.get(k, math.nan) for r in results])) for k in sorted(keys)}
+    pooled.fit["windows"] = float(len(results))
+    return pooled
+
+
+# --- eh-bag report, streaming ---------------------------------------------------------------------------
+
+
+def stream_report(
+    bag: Path | str,
+    out: Path | None,
+    t_start: float = 2.0,
+    progress: bool = True,
+    consumers: tuple[Callable[[dict[str, FloatArray]], None], ...] = (),
+    run: StreamRun | None = None,
+) -> Any:
+    """``eh-bag report`` in one pass over ``bag`` (:class:`eh_bag.report.Report`); with ``out`` the
+    trace.csv (every tick, written chunk by chunk), the figures (of at most :data:`FIGURE_POINTS`
+    ticks) and report.json. ``consumers`` get every chunk too (the season's identification)."""
+    from eh_bag.report import TOTAL_KEYS, WINDOW_KEYS, Report  # noqa: PLC0415
+
+    folder = Path(bag)
+    run = run if run is not None else StreamRun(folder)
+    statuses = DiagnosticsAccumulator(WINDOW_KEYS, TOTAL_KEYS)
+    metrics_acc: MetricsAccumulator | None = None
+    decimator: Decimator | None = None
+    csv = None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        csv = (out / "trace.csv").open("w", encoding="utf-8")
+        csv.write(",".join(CSV_COLUMNS) + "\n")
+    try:
+        for chunk in iter_rows(folder, run, progress=progress, on_status=statuses):
+            if metrics_acc is None:
+                metrics_acc = MetricsAccumulator(t_start, run.u_max)
+                expected = run.topic_counts.get(contract.SERVOVALVE_COMMAND.resolve(run.namespace), 0)
+                decimator = Decimator(expected)
+            metrics_acc.add(chunk)
+            if decimator is not None and out is not None:
+                decimator.add(chunk)
+            if csv is not None:
+                np.savetxt(
+                    csv, np.column_stack([chunk[name] for name in CSV_COLUMNS]), fmt="%.12g", delimiter=","
+                )
+            for consume in consumers:
+                consume(chunk)
+    finally:
+        if csv is not None:
+            csv.close()
+    metrics: dict[str, float] | None = None
+    note = ""
+    command = contract.SERVOVALVE_COMMAND.resolve(run.namespace)
+    if metrics_acc is None:
+        note = f"no tracking metrics: no {command} messages"
+    else:
+        absent = [
+            t.resolve(run.namespace)
+            for t in (contract.REFERENCE, contract.JOINT_STATES)
+            if t.resolve(run.namespace) in run.missing
+        ]
+        if absent:
+            note = f"no tracking metrics: {', '.join(absent)} missing"
+        else:
+            try:
+                metrics = metrics_acc.result(control_period_of(metrics_acc.stamps_head))
+            except ValueError as err:
+                note = f"no tracking metrics: {err}"
+            if metrics_acc.skipped:
+                note = (
+                    note or f"{metrics_acc.skipped} ticks before the first reference/piston sample left out"
+                )
+    if run.rows == 0 and run.mode != "lockstep" and statuses.first_stamp is not None:
+        run.t_origin = statuses.first_stamp
+    watchdog = [
+        {
+            "t_s": stamp - run.t_origin,
+            "stamp_s": stamp + run.stamp_origin_ns * 1e-9,
+            "level": diag.LEVEL_NAMES.get(level, str(level)),
+            "message": message,
+        }
+        for stamp, level, message in statuses.events
+    ]
+    report = Report(
+        bag=folder,
+        mode=statuses.latest.get(diag.KEY_MODE) or run.mode,
+        controller=statuses.latest.get("controller"),
+        rows=run.rows,
+        missing=run.missing,
+        problems=run.problems,
+        rejected=run.rejected,
+        metrics=metrics,
+        metrics_note=note,
+        loop_timing=statuses.timing(),
+        totals=statuses.totals,
+        watchdog=watchdog,
+    )
+    run.watchdog_counts = statuses.watchdog_counts()
+    if out is not None:
+        import json  # noqa: PLC0415
+
+        from eh_bag.figures import write_figures  # noqa: PLC0415
+
+        trace = (
+            decimator.trace() if decimator is not None else {n: np.empty(0) for n in ("stamp", *CSV_COLUMNS)}
+        )
+        report.files = [out / "trace.csv", *write_figures(trace, out, f"{folder.name} ({report.mode})")]
+        json_path = out / "report.json"
+        json_path.write_text(json.dumps(report.document(), indent=2) + "\n", encoding="utf-8")
+        report.files.append(json_path)
+    return report
