@@ -313,7 +313,7 @@ def read_runs(path: Path) -> list[dict[str, Any]]:
 
 
 def write_runs(path: Path, rows: Sequence[dict[str, Any]]) -> None:
-    """runs.parquet with one row per bag (``start`` a UTC timestamp), atomically replaced."""
+    """runs.parquet with one row per bag (``start`` a UTC timestamp [us]), atomically replaced."""
     import pyarrow as pa  # noqa: PLC0415
     import pyarrow.parquet as pq  # noqa: PLC0415
 
@@ -327,13 +327,13 @@ def write_runs(path: Path, rows: Sequence[dict[str, Any]]) -> None:
         for c in order:
             if c == "start":
                 ns = row.get("start_ns", -1)
-                data[c].append(None if ns is None or ns < 0 else int(ns))
+                data[c].append(None if ns is None or ns < 0 else int(ns) // 1000)
             else:
                 data[c].append(row.get(c))
     arrays = {}
     for c, values in data.items():
         if c == "start":
-            arrays[c] = pa.array(values, type=pa.timestamp("ns", tz="UTC"))
+            arrays[c] = pa.array(values, type=pa.timestamp("us", tz="UTC"))  # start_ns keeps the ns
         else:
             arrays[c] = pa.array(values)
     table = pa.table(arrays)

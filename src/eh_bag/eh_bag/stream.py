@@ -40,6 +40,7 @@ from eh_bag.bagread import (
     progress_bar,
     stamp_origin_ns,
 )
+from eh_bag.batchdecode import decode_batch
 from eh_bag.metrics import SATURATION_TOLERANCE
 from eh_bag.storage import BagError
 from eh_msgs_py import cdr
@@ -90,7 +91,9 @@ class StreamRun:
         per_topic[reason] = per_topic.get(reason, 0) + 1
 
 
-def _parse(topic: contract.Topic, raw: Any, limits: conv.SensorLimits) -> tuple[int, tuple[float, ...]] | str:
+def parse_message(
+    topic: contract.Topic, raw: Any, limits: conv.SensorLimits
+) -> tuple[int, tuple[float, ...]] | str:
     """(header stamp [ns], values) of a control-topic message from its CDR bytes, or why it is not used."""
     try:
         msg: Any = (
@@ -133,36 +136,39 @@ class _Stream:
 
     def __init__(self, width: int) -> None:
         self.width = width
-        self.stamps: list[int] = []
-        self.rows: list[tuple[float, ...]] = []
+        self.stamp_parts: list[np.ndarray] = []
+        self.row_parts: list[np.ndarray] = []
         self.latest = -(1 << 62)
 
-    def add(self, stamp: int, values: tuple[float, ...]) -> None:
-        self.stamps.append(stamp)
-        self.rows.append(values)
-        self.latest = max(self.latest, stamp)
+    def add(self, stamps: np.ndarray, rows: np.ndarray) -> None:
+        if stamps.size:
+            self.stamp_parts.append(stamps)
+            self.row_parts.append(rows)
+            self.latest = max(self.latest, int(stamps.max()))
 
-    def take(self, ticks: np.ndarray) -> np.ndarray:
-        """Rows (len(ticks) x width) of the first sample of the newest stamp <= each tick (NaN: none);
-        then keeps only that sample for the last tick and the samples after it."""
+    def take(self, ticks: np.ndarray) -> tuple[np.ndarray, FloatArray]:
+        """(rows (len(ticks) x width) of the first sample of the newest stamp <= each tick (NaN: none),
+        1.0 where that sample's stamp is the tick's); then keeps only that sample for the last tick
+        and the samples after it."""
         out = np.full((ticks.size, self.width), math.nan)
-        if not self.stamps:
-            return out
-        stamps = np.asarray(self.stamps, dtype=np.int64)
-        table = np.asarray(self.rows, dtype=float).reshape(-1, self.width)
+        if not self.stamp_parts:
+            return out, np.zeros(ticks.size)
+        stamps = np.concatenate(self.stamp_parts)
+        table = np.concatenate(self.row_parts)
         unique, first = np.unique(stamps, return_index=True)
         position = np.searchsorted(unique, ticks, side="right") - 1
         found = position >= 0
         out[found] = table[first[position[found]]]
+        exact = np.zeros(ticks.size)
+        exact[found] = (unique[position[found]] == ticks[found]).astype(float)
         last = int(ticks[-1])
         keep = stamps > last
         at = int(np.searchsorted(unique, last, side="right")) - 1
         if at >= 0:
             keep[first[at]] = True
-        index = np.flatnonzero(keep)
-        self.stamps = [self.stamps[i] for i in index]
-        self.rows = [self.rows[i] for i in index]
-        return out
+        self.stamp_parts = [stamps[keep]]
+        self.row_parts = [table[keep]]
+        return out, exact
 
 
 def _prescan(reader: Any, run: StreamRun, wanted: dict[str, contract.Topic]) -> None:
@@ -174,7 +180,7 @@ def _prescan(reader: Any, run: StreamRun, wanted: dict[str, contract.Topic]) -> 
         if topic is None or topic is contract.DIAGNOSTICS or not connection.msgcount:
             continue
         for _, _, raw in reader.messages(connections=[connection]):
-            parsed = _parse(topic, raw, conv.SensorLimits())
+            parsed = parse_message(topic, raw, conv.SensorLimits())
             if not isinstance(parsed, str):
                 firsts.append(parsed[0])
                 break
@@ -182,7 +188,8 @@ def _prescan(reader: Any, run: StreamRun, wanted: dict[str, contract.Topic]) -> 
     mode = ""
     diagnostics = [c for c in reader.connections if wanted.get(c.topic) is contract.DIAGNOSTICS]
     seen = 0
-    for connection, _, raw in reader.messages(connections=diagnostics):
+    # rosbags reads every connection when given none: no diagnostics topic, nothing to scan.
+    for connection, _, raw in reader.messages(connections=diagnostics) if diagnostics else ():
         seen += 1
         try:
             msg = reader.deserialize(raw, connection.msgtype)
@@ -252,29 +259,31 @@ def iter_rows(
         _prescan(reader, run, wanted)
         origin = run.stamp_origin_ns
         streams = {t.name: _Stream(len(_SOURCES[t.name])) for t in wanted.values() if t.name in _SOURCES}
-        commands: list[tuple[int, float]] = []
+        commands: list[tuple[np.ndarray, np.ndarray]] = []
+        pending = 0
         last_tick: int | None = None
         first_tick: int | None = None
         total = sum(c.msgcount for c in connections)
         bar = progress_bar(total if progress else 0, f"reading {folder.name}")
 
         def flush(final: bool) -> dict[str, FloatArray] | None:
-            nonlocal commands, last_tick, first_tick
+            nonlocal commands, last_tick, first_tick, pending
             if not commands:
                 return None
             horizon = min((s.latest for s in streams.values()), default=1 << 62)
-            ready = [c for c in commands if final or c[0] <= horizon]
-            if not ready:
+            all_stamps = np.concatenate([c[0] for c in commands])
+            all_u = np.concatenate([c[1] for c in commands])
+            ready = np.ones(all_stamps.size, dtype=bool) if final else all_stamps <= horizon
+            if not ready.any():
                 return None
-            rest = [c for c in commands if not (final or c[0] <= horizon)]
-            stamps = np.asarray([c[0] for c in ready], dtype=np.int64)
-            u = np.asarray([c[1] for c in ready], dtype=float)
+            stamps, u = all_stamps[ready], all_u[ready]
+            commands = [(all_stamps[~ready], all_u[~ready])] if not ready.all() else []
+            pending = int(np.count_nonzero(~ready))
             unique, index = np.unique(stamps, return_index=True)
             if last_tick is not None:
                 later = unique > last_tick
                 run.dropped_out_of_order += int(np.count_nonzero(~later))
                 unique, index = unique[later], index[later]
-            commands = rest
             if not unique.size:
                 return None
             if first_tick is None:
@@ -290,16 +299,38 @@ def iter_rows(
                         columns[name] = np.full(unique.size, math.nan)
                     columns[f"exact_{source}"] = np.zeros(unique.size)
                     continue
-                # The exact test needs the sample's own stamp: a stamp column rides along.
-                stream_stamps = list(stream.stamps)
-                table = stream.take(unique)
+                table, exact = stream.take(unique)
                 for i, name in enumerate(names):
                     columns[name] = table[:, i]
-                columns[f"exact_{source}"] = _exact(stream_stamps, unique)
+                columns[f"exact_{source}"] = exact
             run.rows += int(unique.size)
             return columns
 
-        for connection, _, raw in reader.messages(connections=connections):
+        sources = [name for name, t in wanted.items() if t is not contract.DIAGNOSTICS]
+        batch: dict[str, list[bytes]] = {name: [] for name in sources}
+        held = 0
+
+        def decode() -> None:
+            nonlocal held, pending
+            for name, raws in batch.items():
+                if not raws:
+                    continue
+                topic = wanted[name]
+                stamps, values, reasons = decode_batch(topic, raws, limits, parse_message)
+                good = np.fromiter((r is None for r in reasons), dtype=bool, count=len(reasons))
+                for reason in reasons:
+                    if reason is not None:
+                        run.count(name, reason)
+                stamps, values = stamps[good] - origin, values[good]
+                if topic is contract.SERVOVALVE_COMMAND:
+                    commands.append((stamps, values[:, 0].copy()))
+                    pending += int(stamps.size)
+                else:
+                    streams[topic.name].add(stamps, values)
+                raws.clear()
+            held = 0
+
+        for connection, _, raw in reader.messages(connections=connections) if connections else ():
             bar.update(1)
             topic = wanted[connection.topic]
             if topic is contract.DIAGNOSTICS:
@@ -313,30 +344,19 @@ def iter_rows(
                     for report in diag.parse_diagnostics(msg):
                         on_status((stamp_ns - origin) * 1e-9, report)
                 continue
-            parsed = _parse(topic, raw, limits)
-            if isinstance(parsed, str):
-                run.count(connection.topic, parsed)
-                continue
-            stamp, values = parsed
-            if topic is contract.SERVOVALVE_COMMAND:
-                commands.append((stamp - origin, values[0]))
-                if len(commands) >= chunk_ticks:
-                    chunk = flush(len(commands) >= 8 * chunk_ticks)  # a stream that stopped: do not wait
+            batch[connection.topic].append(raw)
+            held += 1
+            if held >= 5 * chunk_ticks:
+                decode()
+                if pending >= chunk_ticks:
+                    chunk = flush(pending >= 8 * chunk_ticks)  # a stream that stopped: do not wait
                     if chunk is not None:
                         yield chunk
-            else:
-                streams[topic.name].add(stamp - origin, values)
+        decode()
         bar.close()
         chunk = flush(True)
         if chunk is not None:
             yield chunk
-
-
-def _exact(stamps: list[int], ticks: np.ndarray) -> FloatArray:
-    """1.0 where a sample stamped exactly at the tick is among ``stamps``."""
-    if not stamps:
-        return np.zeros(ticks.size)
-    return np.isin(ticks, np.asarray(stamps, dtype=np.int64)).astype(float)
 
 
 # --- consumers ----------------------------------------------------------------------------------------
