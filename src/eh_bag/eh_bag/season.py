@@ -24,9 +24,10 @@ Change detection: a two-sided CUSUM of robust z-scores against the rig's own bas
   H = 5 and the clip at 4, two consecutive runs beyond 4 sigma alarm at the second (a step within
   one run), a drift alarms once its z-scores' excess over K sums to 5 (a 5 %-per-run drift with a
   1 % scatter: at its second run); unchanged parameters (|z| about 1) stay below H.
-- Onset: the run after the CUSUM's last zero before the alarm (the classic CUSUM change-point
-  estimate). Kind: ``step`` when the jump into the onset run is more than twice the change over the
-  runs after it up to the alarm, else ``drift``. ``change``: the alarm run's value over m, minus 1.
+- Onset: the first run after the CUSUM's last zero before the alarm (the classic CUSUM
+  change-point estimate) whose z-score exceeds :data:`ONSET_Z` in the alarm's direction. Kind:
+  ``step`` when the jump into the onset run is more than twice the change over the runs after it
+  up to the alarm, else ``drift``. ``change``: the alarm run's value over m, minus 1.
 
 Why CUSUM over EWMA or a change-point test: it is the optimal detector (Lorden) of a persistent
 shift against a known baseline, needs one pass and O(1) state per parameter (a season grows a run at
@@ -89,6 +90,8 @@ RELATIVE_FLOOR = 0.005
 Z_CLIP = 4.0
 CUSUM_K = 1.0
 CUSUM_H = 5.0
+ONSET_Z = 3.0
+"""|z| from which a run counts as changed when the onset is placed (0.3 % of ordinary scatter)."""
 MAD_TO_SIGMA = 1.4826
 
 
@@ -242,10 +245,12 @@ def cusum_alarm(
     floor = RELATIVE_FLOOR * abs(centre)
     up = down = 0.0
     last_zero_up = last_zero_down = int(base[-1])
+    zs: dict[int, float] = {}
     for i in usable[baseline:]:
         se = s[i] if math.isfinite(s[i]) else 0.0
         sigma = max(math.hypot(scatter, se), floor, 1e-300)
         z = float(np.clip((v[i] - centre) / sigma, -Z_CLIP, Z_CLIP))
+        zs[int(i)] = z
         up = max(0.0, up + z - CUSUM_K)
         down = max(0.0, down - z - CUSUM_K)
         if up == 0.0:
@@ -254,8 +259,11 @@ def cusum_alarm(
             last_zero_down = int(i)
         if up > CUSUM_H or down > CUSUM_H:
             after = last_zero_up if up > CUSUM_H else last_zero_down
-            later = usable[usable > after]
-            onset = int(later[0])
+            sign = 1.0 if up > CUSUM_H else -1.0
+            later = [int(j) for j in usable if after < j <= i]
+            # The first run past the last zero that stands out (|z| > ONSET_Z, in the alarm's
+            # direction): a run of ordinary scatter just before the change does not move the onset.
+            onset = next((j for j in later if sign * zs[j] > ONSET_Z), later[0])
             before = usable[usable < onset]
             previous = float(v[before[-1]]) if before.size else centre
             jump = abs(v[onset] - previous)

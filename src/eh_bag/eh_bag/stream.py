@@ -377,6 +377,7 @@ class MetricsAccumulator:
         self.increments = 0
         self.last_u: float | None = None
         self.skipped = 0
+        self.t_last = -math.inf
         self.stamps_head: list[float] = []
 
     def add(self, chunk: dict[str, FloatArray]) -> None:
@@ -385,6 +386,8 @@ class MetricsAccumulator:
             self.stamps_head.extend(chunk["stamp"][: 2001 - len(self.stamps_head)].tolist())
         valid = ~(np.isnan(chunk["r"]) | np.isnan(chunk["x1"]))
         self.skipped += int(np.count_nonzero(~valid))
+        if valid.any():
+            self.t_last = max(self.t_last, float(np.max(chunk["t"][valid])))
         window = valid & (chunk["t"] >= self.t_start)
         if not window.any():
             return
@@ -405,7 +408,9 @@ class MetricsAccumulator:
     def result(self, period: float) -> dict[str, float]:
         """The metrics (the keys of tracking_metrics); ValueError for an empty window."""
         if self.count == 0:
-            raise ValueError(f"no samples at t >= t_start = {self.t_start:g} s")
+            raise ValueError(
+                f"no samples at t >= t_start = {self.t_start:g} s (run ends at {self.t_last:g} s)"
+            )
         return {
             "rms_error_m": math.sqrt(self.sum_e2 / self.count),
             "max_error_m": self.max_e,

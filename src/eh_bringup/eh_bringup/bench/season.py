@@ -126,8 +126,10 @@ def synth_bag(
     start_ns: int = EPOCH_NS,
     seed: int = 0,
     sensors: str = "rig",
+    repeat: int = 1,
 ) -> Path:
-    """A lockstep bag of ``duration`` [s] of the offline loop on ``config``, as the recorder writes it."""
+    """A lockstep bag of ``duration`` [s] of the offline loop on ``config``, as the recorder writes it;
+    ``repeat`` > 1 writes the run that many times one after the other (a long bag quickly)."""
     trace, readings = simulate(config, duration, seed, sensors)
     custom = {**fleet_data(rig_id, "/eh", now_ns=start_ns), "recorder": "eh_bringup.bench.season"}
     writer = BagWriter(path, WriterOptions(custom_data=custom))
@@ -146,8 +148,10 @@ def synth_bag(
         for topic in topics
     }
     n = min(trace.t.size, readings.shape[0])
-    for k in range(n):
-        ns = round(float(trace.t[k]) * 1e9)
+    span = round(n * float(trace.control_period) * 1e9)
+    for tick in range(repeat * n):
+        k = tick % n
+        ns = (tick // n) * span + round(float(trace.t[k]) * 1e9)
         log = start_ns + ns
         x1, x2, x3, x4 = readings[k]
         reference = (trace.r[k], trace.r_d1[k], trace.r_d2[k], trace.r_d3[k], trace.r_d4[k])
@@ -161,7 +165,7 @@ def synth_bag(
             _joint(ns, contract.SERVOVALVE_JOINT, (), (), (trace.u[k],)),
         )
         if k % 1000 == 0:
-            writer.write(index[contract.DIAGNOSTICS], log + 2000, _diagnostics(ns, k))
+            writer.write(index[contract.DIAGNOSTICS], log + 2000, _diagnostics(ns, tick))
         if k % 500 == 0:
             writer.tick()
     writer.close()
@@ -211,8 +215,11 @@ def bench_memory_speed(work: Path, short_s: float, long_s: float) -> dict[str, A
     config = load_simulation_config()
     began = time.perf_counter()
     short = synth_bag(work / "short", config, short_s, seed=1)
-    long = synth_bag(work / "long", config, long_s, seed=2)
-    print(f"synthesized {short_s:g} s and {long_s:g} s bags in {time.perf_counter() - began:.1f} s wall")
+    long = synth_bag(work / "long", config, short_s, seed=2, repeat=round(long_s / short_s))
+    print(
+        f"synthesized a {short_s:g} s bag and a {long_s:g} s one ({short_s:g} s simulated, written "
+        f"{round(long_s / short_s)} times one after the other) in {time.perf_counter() - began:.1f} s wall"
+    )
     results: dict[str, Any] = {}
     print(
         f"{'analysis':<34} {f'RSS {short_s:g}s':>10} {f'RSS {long_s:g}s':>10} {'ratio':>6} "
@@ -240,14 +247,11 @@ def bench_memory_speed(work: Path, short_s: float, long_s: float) -> dict[str, A
     return results
 
 
-def bench_scale(work: Path, bags: int, duration: float) -> dict[str, float]:
+def bench_scale(work: Path, folder: Path, duration: float) -> dict[str, float]:
+    """``eh-bag season`` of the bags in ``folder`` with 1 and with 2 local workers."""
     from eh_bag.season import run_season  # noqa: PLC0415
 
-    config = load_simulation_config()
-    folder = work / "scale"
-    folder.mkdir()
-    for i in range(bags):
-        synth_bag(folder / f"run{i:02d}", config, duration, seed=10 + i, start_ns=EPOCH_NS + i * 10**12)
+    bags = len(list(folder.iterdir()))
     walls: dict[int, float] = {}
     for workers in (1, 2):
         out = work / f"season{workers}"
@@ -278,7 +282,7 @@ def fleet_estimate(task_speed: float) -> None:
 def _season_plants(runs: int, rng: np.random.Generator) -> dict[str, list[SimulationConfig]]:
     base = load_simulation_config()
     out: dict[str, list[SimulationConfig]] = {"drift": [], "step": [], "steady": []}
-    onset_drift, onset_step = 10, 12
+    onset_drift, onset_step = runs // 2, runs // 2 + 2
     for i in range(runs):
         d = base.disturbance
         load = replace(
@@ -298,7 +302,7 @@ def _season_plants(runs: int, rng: np.random.Generator) -> dict[str, list[Simula
     return out
 
 
-def bench_detection(work: Path, runs: int, duration: float) -> None:
+def bench_detection(work: Path, runs: int, duration: float) -> Path:
     from eh_bag.season import run_season  # noqa: PLC0415
 
     rng = np.random.default_rng(31)
@@ -321,7 +325,9 @@ def bench_detection(work: Path, runs: int, duration: float) -> None:
         "+-30 %, frequency +-20 % per run"
     )
     print(
-        "  drift rig: gamma -5 % per run from run 10; step rig: beta +50 % from run 12; steady rig: unchanged"
+        f"  drift rig: gamma -5 % per run from run {runs // 2}; step rig: beta +50 % from run "
+        f"{runs // 2 + 2}; "
+        "steady rig: unchanged (runs counted from 0, baseline: the first 5)"
     )
     for alarm in result["alarms"]:
         print(
@@ -330,6 +336,7 @@ def bench_detection(work: Path, runs: int, duration: float) -> None:
         )
     if not result["alarms"]:
         print("  no alarm")
+    return folder
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -343,8 +350,8 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(tmp)
         results = bench_memory_speed(work, short_s, long_s)
         fleet_estimate(results["task"]["speed"])
-        bench_scale(work, 6 if args.quick else 20, 10.0)
-        bench_detection(work, 12 if args.quick else 20, 10.0)
+        detection = bench_detection(work, 12 if args.quick else 20, 8.0)
+        bench_scale(work, detection / "steady", 8.0)
     return 0
 
 
