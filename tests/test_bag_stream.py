@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_bag_cli import closed_loop_rows, simple_rows, write_run
+from test_bag_cli import closed_loop_rows, simple_rows, write_run  # type: ignore[import-not-found]
 
 from eh_bag.report import make_report, make_report_batch
 from eh_bag.season import cusum_alarm, detect_changes
@@ -75,15 +75,19 @@ def test_cusum_alarms_at_a_step_and_a_drift_never_at_one_outlier() -> None:
     errors = np.full(20, 0.005)
     steady = noise.copy()
     steady[12] = 1.5  # one bad fit
-    assert cusum_alarm(steady, errors) is None
+    assert cusum_alarm(steady.tolist(), errors.tolist()) is None
     step = noise.copy()
     step[10:] *= 1.5
-    onset, at, kind, change = cusum_alarm(step, errors) or (None, None, None, None)
+    found = cusum_alarm(step.tolist(), errors.tolist())
+    assert found is not None
+    onset, at, kind, change = found
     assert (onset, kind) == (10, "step")
     assert at == 11  # confirmed by the next run
     assert change == pytest.approx(0.5, abs=0.05)
     drift = noise * np.concatenate([np.ones(10), 1.0 - 0.05 * np.arange(1, 11)])
-    onset, at, kind, change = cusum_alarm(drift, errors) or (None, None, None, None)
+    found = cusum_alarm(drift.tolist(), errors.tolist())
+    assert found is not None
+    onset, at, kind, change = found
     assert kind == "drift"
     assert onset == 10
     assert at <= 11
