@@ -850,46 +850,15 @@ def _flag_unexcited(result: Identification, mechanics: _Fit, stick_velocity: flo
 
 
 def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
-    """The run of a bag on the command ticks; BagError naming each topic that is missing."""
-    from eh_bag.align import command_ticks, control_period, latest_at, run_mode  # noqa: PLC0415
-    from eh_bag.bagread import load_run  # noqa: PLC0415
-    from eh_msgs_py import topics as contract  # noqa: PLC0415
+    """The run of a bag on the command ticks; BagError naming each topic that is missing.
 
-    needed = (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND)
-    run = load_run(bag, topics=needed, progress=progress)
-    absent = [
-        t.resolve(run.namespace) for t in needed if t.name not in run.series or not len(run.series[t.name])
-    ]
-    if absent:
-        raise BagError(f"{bag}: cannot identify without {', '.join(absent)}")
-    stamps, u = command_ticks(run)
-    period = control_period(stamps)
-    grid = np.round((stamps - stamps[0]) / period).astype(np.int64)
-    n = int(grid[-1]) + 1
-    t = stamps[0] + period * np.arange(n)
-    columns = {name: np.full(n, math.nan) for name in ("x1", "x2", "x3", "x4", "u")}
-    columns["u"][grid] = u
-    exact = run_mode(run) == "lockstep"
-    for topic, names in (
-        (contract.JOINT_STATES, ("x1", "x2")),
-        (contract.LOAD_PRESSURE, ("x3",)),
-        (contract.SPOOL, ("x4",)),
-    ):
-        series = run.series[topic.name]
-        index = latest_at(series, stamps)
-        found = index >= 0
-        if exact:
-            # Lockstep: the sample the controller answered carries the command's stamp exactly; a
-            # missing one is a gap (NaN), never the previous sample held.
-            found &= np.abs(series.stamp[np.clip(index, 0, None)] - stamps) < 1e-7
-        for name in names:
-            values = series.values[name][np.clip(index, 0, None)]
-            columns[name][grid[found]] = values[found]
-    derived = not np.isfinite(columns["x2"]).any()
-    if derived and n > VELOCITY_WINDOW:
-        # No velocity sensor (the contract allows an empty JointState.velocity): differentiate x1.
-        columns["x2"] = velocity_from_position(columns["x1"], period)
-    data = RunArrays(t, columns["x1"], columns["x2"], columns["x3"], columns["x4"], columns["u"], derived)
+    Read by the streaming reader (:func:`eh_bag.stream.run_arrays`): an even grid of the
+    controller's ticks, a missing tick a NaN row; in lockstep only the sample the controller answered
+    (stamped exactly at the tick), in real time the newest one at or before it.
+    """
+    from eh_bag.stream import run_arrays  # noqa: PLC0415
+
+    data: RunArrays = run_arrays(bag, progress)
     try:
         check_arrays(data)
     except BagError as err:

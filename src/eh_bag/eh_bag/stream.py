@@ -82,6 +82,8 @@ class StreamRun:
     rows: int = 0
     u_max: float = math.inf
     watchdog_counts: dict[str, int] = field(default_factory=dict)
+    accepted: dict[str, int] = field(default_factory=dict)
+    """Messages of each control topic that passed the contract's checks."""
     """The controller's input bound from its first status (inf when not reported)."""
     dropped_out_of_order: int = 0
     """Commands stamped before a tick already emitted (the batch reader would sort them in)."""
@@ -322,6 +324,7 @@ def iter_rows(
                     if reason is not None:
                         run.count(name, reason)
                 stamps, values = stamps[good] - origin, values[good]
+                run.accepted[name] = run.accepted.get(name, 0) + int(stamps.size)
                 if topic is contract.SERVOVALVE_COMMAND:
                     commands.append((stamps, values[:, 0].copy()))
                     pending += int(stamps.size)
@@ -773,3 +776,29 @@ def stream_report(
         json_path.write_text(json.dumps(report.document(), indent=2) + "\n", encoding="utf-8")
         report.files.append(json_path)
     return report
+
+
+# --- eh-bag identify ------------------------------------------------------------------------------------
+
+
+def run_arrays(bag: Path | str, progress: bool = True) -> Any:
+    """The run of ``bag`` as :class:`eh_bag.identify.RunArrays` (what ``eh-bag identify`` fits), read by
+    the stream: only the five identification columns of the ticks are held, not the run's messages.
+    BagError naming each needed topic that is missing or has no usable sample."""
+    folder = Path(bag)
+    run = StreamRun(folder)
+    parts: dict[str, list[FloatArray]] = {name: [] for name in _ID_COLUMNS}
+    for chunk in iter_rows(folder, run, progress=progress):
+        for name in _ID_COLUMNS:
+            parts[name].append(chunk[name])
+    needed = (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND)
+    absent = [t.resolve(run.namespace) for t in needed if not run.accepted.get(t.resolve(run.namespace))]
+    if absent:
+        raise BagError(f"{bag}: cannot identify without {', '.join(absent)}")
+    columns = {name: np.concatenate(values) for name, values in parts.items()}
+    stamps = columns["stamp"]
+    from eh_bag.align import control_period  # noqa: PLC0415
+
+    period = control_period(stamps)
+    windows = WindowedIdentification({}, lambda: run.mode)
+    return windows._arrays(columns, period)
