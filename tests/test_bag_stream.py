@@ -8,7 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_bag_cli import closed_loop_rows, simple_rows, write_run  # type: ignore[import-not-found]
+from test_bag_cli import (  # type: ignore[import-not-found]
+    PERIOD_NS,
+    Recording,
+    _joint,
+    _pressure,
+    closed_loop_rows,
+    simple_rows,
+    write_run,
+)
 
 from eh_bag.report import make_report, make_report_batch
 from eh_bag.season import cusum_alarm, detect_changes
@@ -57,8 +65,40 @@ def test_rejected_values_keep_their_reasons_in_batches(tmp_path: Path) -> None:
     _same_documents(bag)
 
 
+def _sparse_piston_bag(path: Path, ticks: int = 600) -> Path:
+    """Every topic each tick but joint_states, which comes every 7th tick only (a tick then takes the
+    newest sample before it, possibly from an earlier chunk)."""
+    rec = Recording(path)
+    for k in range(ticks):
+        ns = k * PERIOD_NS
+        r = 0.01 * math.sin(k * 1e-3)
+        rec.put(contract.REFERENCE, ns, _joint(ns, contract.REFERENCE_NAMES, [r, 0.0, 0.0, 0.0, 0.0]))
+        if k % 7 == 0:
+            rec.put(contract.JOINT_STATES, ns, _joint(ns, [contract.PISTON_JOINT], [r + 1e-4 * k], [0.0]))
+        rec.put(contract.LOAD_PRESSURE, ns, _pressure(ns, 1e5 + k))
+        rec.put(contract.SPOOL, ns, _joint(ns, [contract.SPOOL_JOINT], [1e-5], [0.0]))
+        rec.put(contract.SERVOVALVE_COMMAND, ns, _joint(ns, [contract.SERVOVALVE_JOINT], effort=[1e-3 * k]))
+    rec.close()
+    return path
+
+
 def test_chunk_boundaries_do_not_change_the_trace(tmp_path: Path) -> None:
-    bag = write_run(tmp_path / "loop", closed_loop_rows(0.6), gap_at=300)
+    for bag in (
+        write_run(tmp_path / "loop", closed_loop_rows(0.6), gap_at=300),
+        _sparse_piston_bag(tmp_path / "sparse"),
+    ):
+        _same_traces(bag)
+    # Against the whole-run aligner too, where a tick takes an older sample.
+    from eh_bag.align import align
+    from eh_bag.bagread import load_run
+
+    whole = align(load_run(tmp_path / "sparse", progress=False))
+    run = StreamRun(tmp_path / "sparse")
+    chunks = list(iter_rows(tmp_path / "sparse", run, chunk_ticks=37, progress=False))
+    np.testing.assert_array_equal(np.concatenate([c["x1"] for c in chunks]), whole["x1"])
+
+
+def _same_traces(bag: Path) -> None:
     traces = []
     for chunk_ticks in (37, 20_000):
         run = StreamRun(bag)

@@ -343,15 +343,25 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m eh_bringup.bench season", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--quick", action="store_true", help="shorter bags (20 s / 200 s, 6 bags, 12 runs)")
+    parser.add_argument(
+        "--quick", action="store_true", help="shorter bags and seasons (20 s / 200 s bags, 12 runs a rig)"
+    )
+    parser.add_argument(
+        "--only",
+        choices=("memory", "season"),
+        default=None,
+        help="only memory/speed/fleet, or only the seasons",
+    )
     args = parser.parse_args(argv)
     short_s, long_s = (20.0, 200.0) if args.quick else (60.0, 600.0)
     with tempfile.TemporaryDirectory(prefix="eh-season-bench-") as tmp:
         work = Path(tmp)
-        results = bench_memory_speed(work, short_s, long_s)
-        fleet_estimate(results["task"]["speed"])
-        detection = bench_detection(work, 12 if args.quick else 20, 8.0)
-        bench_scale(work, detection / "steady", 8.0)
+        if args.only in (None, "memory"):
+            results = bench_memory_speed(work, short_s, long_s)
+            fleet_estimate(results["task"]["speed"])
+        if args.only in (None, "season"):
+            detection = bench_detection(work, 12 if args.quick else 20, 8.0)
+            bench_scale(work, detection / "steady", 8.0)
     return 0
 
 
