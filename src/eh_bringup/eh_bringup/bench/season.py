@@ -16,8 +16,9 @@ longer than the benchmark. Figures:
   and one season task, on the same bag in the same run (goal: the streaming report >= 3x today's);
 - scale: 20 bags by ``eh-bag season``'s cluster of 1 and of 2 local workers (127.0.0.1);
 - the fleet of 50 machines x 8 h x 100 days on paper, from the season task's speed;
-- detection: a rig whose health parameters drift 5 % per run (gamma falling, friction rising), one
-  with a 50 % step (beta: leakage), one unchanged, 20 runs each, a load that differs run to run.
+- detection: a rig whose health parameters drift 5 % per run (gamma falling: valve wear), one
+  with a 50 % step (Coulomb friction: seals; leakage beta is not resolved by 8 s tracking runs,
+  measured with --quick), one unchanged, 20 runs each, a load that differs run to run.
 """
 
 from __future__ import annotations
@@ -296,7 +297,7 @@ def _season_plants(runs: int, rng: np.random.Generator) -> dict[str, list[Simula
         out["drift"].append(replace(base, plant=plant, disturbance=load))
         step = 1.5 if i >= onset_step else 1.0
         out["step"].append(
-            replace(base, plant=replace(base.plant, beta=base.plant.beta * step), disturbance=load)
+            replace(base, disturbance=replace(load, coulomb_friction=load.coulomb_friction * step))
         )
         out["steady"].append(replace(base, disturbance=load))
     return out
@@ -325,7 +326,7 @@ def bench_detection(work: Path, runs: int, duration: float) -> Path:
         "+-30 %, frequency +-20 % per run"
     )
     print(
-        f"  drift rig: gamma -5 % per run from run {runs // 2}; step rig: beta +50 % from run "
+        f"  drift rig: gamma -5 % per run from run {runs // 2}; step rig: coulomb_friction +50 % from run "
         f"{runs // 2 + 2}; "
         "steady rig: unchanged (runs counted from 0, baseline: the first 5)"
     )
