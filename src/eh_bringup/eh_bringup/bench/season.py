@@ -253,19 +253,22 @@ def bench_scale(work: Path, folder: Path, duration: float) -> dict[str, float]:
     from eh_bag.season import run_season  # noqa: PLC0415
 
     bags = len(list(folder.iterdir()))
-    walls: dict[int, float] = {}
-    for workers in (1, 2):
-        out = work / f"season{workers}"
-        began = time.perf_counter()
-        with open(os.devnull, "w") as sink:
-            run_season([folder], out, workers=workers, log=sink)
-        walls[workers] = time.perf_counter() - began
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    for round_ in range(2):  # alternating, so that a change of the machine's load shows
+        for workers in (1, 2):
+            out = work / f"season{workers}-{round_}"
+            began = time.perf_counter()
+            with open(os.devnull, "w") as sink:
+                run_season([folder], out, workers=workers, log=sink)
+            walls[workers].append(time.perf_counter() - began)
+    one, two = min(walls[1]), min(walls[2])
     print(
-        f"{bags} bags of {duration:g} s, eh-bag season on a local cluster (127.0.0.1): 1 worker "
-        f"{walls[1]:.1f} s, 2 workers {walls[2]:.1f} s wall, speed-up {walls[1] / walls[2]:.2f}x "
-        f"(nproc {os.cpu_count()}; start-up, detection and report included)"
+        f"{bags} bags of {duration:g} s, eh-bag season on a local cluster (127.0.0.1), alternating: 1 worker "
+        f"{', '.join(f'{w:.1f}' for w in walls[1])} s, 2 workers {', '.join(f'{w:.1f}' for w in walls[2])} s "
+        f"wall; speed-up of the best {one / two:.2f}x (nproc {os.cpu_count()}; cluster start-up, detection "
+        "and report included)"
     )
-    return {"one": walls[1], "two": walls[2]}
+    return {"one": one, "two": two}
 
 
 def fleet_estimate(task_speed: float) -> None:
