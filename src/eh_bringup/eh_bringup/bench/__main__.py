@@ -46,6 +46,7 @@ BENCHMARKS: dict[str, str] = {
     "live": "watching live: decimator cost; the loop with eh-live and a (stalled) client (issue 32)",
     "estop": "latched e-stop per layout (centred, latched, back to tracking); plausibility faults (issue 29)",
     "envelope": "a reference 1.5x the stroke, envelope on and off: excursion, end-stop impacts (issue 29)",
+    "season": "a season of bags: streaming memory and speed, Dask speed-up, fleet, alarms (issue 31)",
 }
 
 
