@@ -149,7 +149,8 @@ def order_bags(entries: Sequence[BagEntry]) -> list[BagEntry]:
 
 def analyse_bag(path: str, base_path: str | None = None, t_start: float = 2.0) -> dict[str, Any]:
     """The row of one bag (a Dask task): metrics, counts, each parameter with ``<name>_stderr`` and
-    ``<name>_excited``; ``error`` names what failed (the rest of the row stays what could be had)."""
+    ``<name>_excited``, ``<name>_trusted``; ``error`` names what failed (the rest of the row stays what
+    could be had)."""
     from eh_bag.identify import CI_SIGMAS, load_base  # noqa: PLC0415
     from eh_bag.stream import StreamRun, WindowedIdentification, stream_report  # noqa: PLC0415
 
@@ -197,6 +198,9 @@ def analyse_bag(path: str, base_path: str | None = None, t_start: float = 2.0) -
                 row[name] = float(estimate.value)
                 row[f"{name}_stderr"] = float(estimate.ci / CI_SIGMAS)
                 row[f"{name}_excited"] = bool(estimate.excited)
+                # A poor fit or one that ended on a bound is no measurement of the rig (eh-bag identify's
+                # flags): such a run is left out of the change detection like an unexcited one.
+                row[f"{name}_trusted"] = bool(estimate.trusted)
     except BagError as err:
         row["error"] = str(err)
     except Exception as err:
@@ -301,8 +305,8 @@ def _number(value: Any) -> float:
 
 
 def _value(row: dict[str, Any], name: str) -> float:
-    """The run's estimate of ``name``, NaN when it did not excite it."""
-    if not row.get(f"{name}_excited"):
+    """The run's estimate of ``name``, NaN when it did not excite it or its fit is not trusted."""
+    if not row.get(f"{name}_excited") or not row.get(f"{name}_trusted", True):
         return math.nan
     return _number(row.get(name))
 

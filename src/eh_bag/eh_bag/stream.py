@@ -620,7 +620,8 @@ class WindowedIdentification:
 def pool_estimates(results: list[Any], failed: list[WindowResult] | None = None) -> Any:
     """One :class:`eh_bag.identify.Identification` from the windows' ones.
 
-    Per parameter, over the windows that excite it: the inverse-variance weighted mean (stderr
+    Per parameter, over the windows whose estimate is trusted (excited, off its bounds, from a fit that
+    describes its data: :attr:`eh_bag.identify.Estimate.trusted`): the inverse-variance weighted mean (stderr
     s_i = CI_i / 1.96), its standard error sqrt(1 / sum 1/s_i^2) multiplied by the Birge ratio
     sqrt(chi^2 / (n - 1)) when the windows scatter more than their errors say (the load changes
     within a run, the fits' intervals are approximate): the error never claims more than the
@@ -639,7 +640,7 @@ def pool_estimates(results: list[Any], failed: list[WindowResult] | None = None)
             r.estimates[name]
             for r in results
             if name in r.estimates
-            and r.estimates[name].excited
+            and r.estimates[name].trusted
             and math.isfinite(r.estimates[name].ci)
             and r.estimates[name].ci > 0.0
         ]
