@@ -51,6 +51,7 @@ ROSDISTRO_KEYS = frozenset(
         "python3-pytest",
         "python3-pytest-timeout",
         "python3-setuptools",
+        "python3-urdfdom-py",
     }
 )
 """Keys of rosdistro's rosdep/python.yaml used here (looked up in ros/rosdistro, August 2026)."""
@@ -67,6 +68,7 @@ IMPORT_KEYS = {
     "mcap_ros2": "mcap-ros2-support",
     "pytest": "python3-pytest",
     "setuptools": "python3-setuptools",
+    "urdf_parser_py": "python3-urdfdom-py",
     # the workspace's rosdep.yaml (no rosdistro key)
     "mcap": "python3-mcap-pip",
     "backports.zstd": "python3-backports-zstd-pip",
@@ -76,6 +78,7 @@ NAMESPACE_PACKAGES = ("backports",)
 
 RUNTIME_ONLY = {
     "eh_bringup": {"ros2launch": "launch/eh_loop.launch.xml is an XML launch file (ros2 launch, launch_xml)"},
+    "eh_bag": {"std_msgs": "recorder_node records a ros2_control rig's Float64MultiArray commands"},
 }
 """Declared dependencies that no module imports, and why they are needed anyway."""
 

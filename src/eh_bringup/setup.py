@@ -17,6 +17,7 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.*')),
         (f'share/{PACKAGE}/systemd', glob('systemd/*.service')),
+        (f'share/{PACKAGE}/ros2_control', glob('ros2_control/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -95,11 +95,15 @@ def open_bag(path: Path | str) -> Iterator[AnyReader]:
 def namespace_of(reader: AnyReader) -> str:
     """The contract namespace of a bag: the one under which ``joint_states`` (or any control topic) lies."""
     suffixes = [f"/{t.name}" for t in (*CONTROL_TOPICS, contract.REFERENCE)]
+    # The prefix under which most of them lie: a ros2_control rig's own /joint_states, recorded
+    # beside the loop's /eh/joint_states (eh_bringup.ros2_control), is not the loop's.
+    found: dict[str, int] = {}
     for connection in reader.connections:
         for suffix in suffixes:
             if connection.topic.endswith(suffix):
-                return connection.topic[: -len(suffix)] or "/"
-    return contract.DEFAULT_NAMESPACE
+                prefix = connection.topic[: -len(suffix)] or "/"
+                found[prefix] = found.get(prefix, 0) + 1
+    return max(found, key=found.__getitem__) if found else contract.DEFAULT_NAMESPACE
 
 
 def progress_bar(total: int, description: str) -> Any:

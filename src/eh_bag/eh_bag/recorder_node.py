@@ -98,6 +98,7 @@ from eh_msgs_py import topics as contract
 from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import check_parameter_overrides, stop_with_parent
 from eh_msgs_py.params import ParameterError
+from eh_msgs_py.ros2_control import load_map
 from eh_msgs_py.rosenv import dds_profile_env
 from eh_msgs_py.validation import time_mode_of
 
@@ -132,6 +133,22 @@ _ENCODERS: dict[Any, Any] = {
 }
 
 
+RIG_INPUT = "ros2_control rig"
+"""``Topic.publisher`` of a ros2_control rig's state topics (recorded with the sensor topics' QoS)."""
+
+
+def rig_topics(path: str) -> list[contract.Topic]:
+    """The topics of the ros2_control rig that the map ``path`` names (:mod:`eh_msgs_py.ros2_control`):
+    what the loop took from the rig and what it sent to it."""
+    mapping = load_map(path)
+    found = []
+    for name, type_name in mapping.rig_topics():
+        out = name == mapping.command_topic
+        publisher = "controller (ros2_control adapter)" if out else RIG_INPUT
+        found.append(contract.Topic(name, type_name, contract.CONTROL_RATE_HZ, publisher, "ros2_control rig"))
+    return found
+
+
 def default_output(now: datetime | None = None) -> str:
     """``bags/<YYYYmmdd-HHMMSS>`` (relative to the working directory), one folder per run."""
     return str(Path("bags") / (now or datetime.now()).strftime("%Y%m%d-%H%M%S"))
@@ -145,7 +162,7 @@ def contract_qos_for(topic: contract.Topic, mode: str) -> QoSProfile:
     best-effort reader matches reliable and best-effort writers), reliable in lockstep, where the bag
     must not lose a step. Every other topic is subscribed as the contract offers it.
     """
-    if topic in contract.SENSOR_TOPICS:
+    if topic in contract.SENSOR_TOPICS or topic.publisher == RIG_INPUT:
         base = contract_qos.sensor_subscription_qos(mode)
     else:
         base = {
@@ -219,6 +236,11 @@ class Recorder(Node):
                 "SCHED_FIFO priority of all the recorder's threads when permitted; 0 = off", int_range=(0, 99)
             ),
         )
+        self.declare_parameter(
+            "ros2_control_file",
+            "",
+            _desc("a ros2_control rig's map (eh_msgs_py.ros2_control): its topics are recorded too"),
+        )
         check_parameter_overrides(self)  # before the bag folder exists
         # The contract topics under the node's own namespace (``__ns``, launch ``namespace``).
         namespace = self.get_namespace()
@@ -235,6 +257,8 @@ class Recorder(Node):
             for t in contract.ALL_TOPICS
             if t is not contract.CLOCK or self.get_parameter("record_clock").value
         ]
+        if rig_file := str(self.get_parameter("ros2_control_file").value):
+            wanted += rig_topics(rig_file)
         # Lockstep when the recorder follows sim time (the nodes' rule, time_mode_of) or records /clock
         # (only lockstep has a /clock): eh-bringup, lockstep.yaml and the launch file's params set both.
         self.mode = time_mode_of(self, "lockstep" if self.get_parameter("record_clock").value else "")

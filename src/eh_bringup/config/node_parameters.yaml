@@ -95,5 +95,6 @@ recorder_node:
 - flush_period_s
 - output
 - record_clock
+- ros2_control_file
 - split_duration_s
 - split_size_bytes

@@ -136,11 +136,13 @@ def process_set(
     layout: str = "composed",
     mode: str = "lockstep",
     recorder_process: bool = False,
+    ros2_control: Path | None = None,
 ) -> tuple[ProcessLaunch, ...]:
     """The processes a run starts, in start order, and the nodes each hosts.
 
     ``recorder_process``: the recorder in a process of its own also where the container hosts it by
-    default (the composed simulation; the bench's comparison).
+    default (the composed simulation; the bench's comparison). ``ros2_control``: the plant is a
+    ros2_control rig mapped by this file (the container hosts the adapter, eh_bringup.ros2_control).
     """
     if layout not in LAYOUTS:
         raise ParameterError(f"layout: {layout!r} is not one of {', '.join(LAYOUTS)}")
@@ -163,7 +165,8 @@ def process_set(
     )
     hosted = tuple(n for n in nodes if n not in beside)
     kinds = ",".join(CONTAINER_KINDS[n.name] for n in hosted)
-    container = ProcessLaunch(CONTAINER, "eh_bringup", CONTAINER, hosted, ("--nodes", kinds))
+    rig = ("--ros2-control", str(ros2_control)) if ros2_control is not None else ()
+    container = ProcessLaunch(CONTAINER, "eh_bringup", CONTAINER, hosted, ("--nodes", kinds, *rig))
     return (*(ProcessLaunch(n.name, n.package, n.executable, (n,)) for n in beside), container)
 
 
@@ -205,6 +208,8 @@ class RunOptions:
     namespace: str = topics.DEFAULT_NAMESPACE
     """Namespace of the loop's topics, pushed on every process (``-r __ns:=``); several loops in one
     ROS domain run side by side in namespaces of their own (/clock and /diagnostics stay global)."""
+    ros2_control: Path | None = None
+    """The plant is a ros2_control rig, mapped by this YAML file (eh_msgs_py.ros2_control)."""
 
 
 @dataclass
@@ -262,12 +267,25 @@ def check_params(options: RunOptions) -> None:
     except ParameterError as err:
         raise ParameterError(f"{source}: {err}") from None
     check_run_parameters(options.node_params, nodes, known)
+    if options.ros2_control is not None:
+        check_ros2_control(options)
     if options.record and options.bag_dir is not None and options.bag_dir.exists():
         # The recorder never overwrites a bag: it would refuse at start, and the report would be the
         # old bag's.
         raise ParameterError(
             f"--bag {options.bag_dir}: exists (a bag is never overwritten); choose a new folder"
         )
+
+
+def check_ros2_control(options: RunOptions) -> None:
+    """ParameterError (one line) for a ``--ros2-control`` run that cannot start: its FILE, or the run
+    around it (real time, no simulator, the composed layout)."""
+    from eh_bringup import ros2_control  # noqa: PLC0415 (rclpy is imported only for a rig)
+
+    if options.mode != "realtime" or options.simulator or options.layout != "composed":
+        raise ParameterError("--ros2-control: needs --mode realtime --no-sim (layout composed)")
+    assert options.ros2_control is not None
+    ros2_control.load(options.ros2_control)
 
 
 def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> dict[str, dict[str, Any]]:
@@ -308,6 +326,8 @@ def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> di
         params[REFERENCE.name]["kind"] = options.reference
     if bag_dir is not None:
         params.setdefault(RECORDER.name, {})["output"] = str(bag_dir)
+        if options.ros2_control is not None:
+            params[RECORDER.name]["ros2_control_file"] = str(options.ros2_control.resolve())
         params[RECORDER.name]["record_clock"] = options.mode == "lockstep"
     if options.mode == "lockstep":
         # The first step waits for every subscriber, so no node and no bag misses a sample: in the
@@ -458,6 +478,7 @@ def run_stack(options: RunOptions) -> RunResult:
             layout=options.layout,
             mode=options.mode,
             recorder_process=options.recorder_process,
+            ros2_control=None if options.ros2_control is None else options.ros2_control.resolve(),
         )
         # The process that owns time: its exit ends a lockstep run.
         timekeeper = next((p.name for p in processes if SIMULATOR in p.nodes), None)
@@ -734,6 +755,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--no-sim", dest="simulator", action="store_false", help="leave the simulator out (hardware driver)"
     )
+    run.add_argument(
+        "--ros2-control",
+        type=Path,
+        metavar="FILE",
+        help="the plant is a rig that runs ros2_control (joint_state_broadcaster, forward_command_controller "
+        "or a JointState command topic), mapped by the YAML FILE (docs/driver-guide.md); with --mode "
+        "realtime --no-sim",
+    )
     demo = sub.add_parser("demo", help="lockstep run of 10 s sim time, recorded, with its metrics")
     common(demo, 10.0, "lockstep")
     nodes = sub.add_parser(
@@ -780,6 +809,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         progress=not args.quiet,
         layout=args.layout,
         namespace=args.namespace,
+        ros2_control=getattr(args, "ros2_control", None),
     )
     try:
         check_params(options)  # before anything starts (run_stack checks again, for its other callers)

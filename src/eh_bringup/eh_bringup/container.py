@@ -62,6 +62,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -94,6 +95,8 @@ PROG = "container"
 NODE_KINDS = ("recorder", "reference", "controller", "simulator")
 """What ``--nodes`` may name, in construction order (the recorder subscribes first; the reference and the
 controller are ready before the simulator publishes its first sample)."""
+ADAPTER = "ros2_control"
+"""The ros2_control adapter's key among the hosted nodes (``--ros2-control FILE``)."""
 CYCLE_NODES = frozenset(("reference", "controller", "simulator"))
 """With all of these in the process, the ordered cycle drives them."""
 CYCLE_PRIORITY = 50
@@ -141,9 +144,12 @@ class CycleStats:
     error: BaseException | None = None
 
 
-def _factory(kind: str, cycle: bool, built: dict[str, Node], kinds: Sequence[str]) -> Callable[[], Node]:
+def _factory(
+    kind: str, cycle: bool, built: dict[str, Node], kinds: Sequence[str], fed: bool = False
+) -> Callable[[], Node]:
     """How to build ``kind``: driven by the cycle (``cycle``), or, for a reference and a controller
-    without the simulator, the reference sampled by the controller at each sensor sample directly."""
+    without the simulator, the reference sampled by the controller at each sensor sample directly;
+    ``fed``: the controller's sensor inputs handed over by the ros2_control adapter."""
     paired = "reference" in built and not cycle
     # The node packages are imported only when asked for, so a container of two loads no third.
     if kind == "recorder":
@@ -159,7 +165,7 @@ def _factory(kind: str, cycle: bool, built: dict[str, Node], kinds: Sequence[str
         from eh_controller.node import ControllerNode  # noqa: PLC0415
 
         source = getattr(built["reference"], "cycle", None) if paired else None
-        return lambda: ControllerNode(cycle=cycle, reference_source=source)
+        return lambda: ControllerNode(cycle=cycle, reference_source=source, fed=fed)
     if kind == "simulator":
         from eh_plant_sim.node import PlantSimNode  # noqa: PLC0415
 
@@ -349,6 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"real time: SCHED_FIFO priority of the process's other threads (DDS) when permitted, below the "
         f"cycle's (default {THREAD_PRIORITY}; 0: normal scheduling)",
     )
+    parser.add_argument(
+        "--ros2-control",
+        type=Path,
+        metavar="FILE",
+        help="the plant is a ros2_control rig: its /joint_states and command topic as FILE maps them "
+        "(eh_bringup.ros2_control; needs the controller, not the simulator)",
+    )
     return parser
 
 
@@ -362,6 +375,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     cycle = set(kinds) >= CYCLE_NODES
+    rig: Any = None
+    if args.ros2_control is not None:
+        from eh_bringup import ros2_control  # noqa: PLC0415 (loaded only for a ros2_control rig)
+
+        try:
+            if "controller" not in kinds or "simulator" in kinds:
+                raise ParameterError("--ros2-control: needs the controller and no simulator in --nodes")
+            rig = ros2_control.load(args.ros2_control)
+        except ParameterError as err:
+            print(f"{PROG}: error: {err}", file=sys.stderr)
+            return 2
     # The project's Fast DDS profile (no shared-memory ports; a user's own profile wins), as start_node.
     dds_profile_env(os.environ)
     rclpy.init(args=args_in, signal_handler_options=SignalHandlerOptions.NO)
@@ -369,8 +393,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     nodes: dict[str, Node] = {}
     try:
         for kind in kinds:
-            nodes[kind] = _factory(kind, cycle, nodes, kinds)()
+            nodes[kind] = _factory(kind, cycle, nodes, kinds, fed=rig is not None)()
             check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
+        if rig is not None:
+            mapping, piston_area = rig
+            nodes[ADAPTER] = ros2_control.Ros2ControlAdapter(mapping, piston_area, nodes["controller"])
     except (ParameterError, ParameterException, BagError, ValueError) as err:
         print(f"{PROG}: {err}", file=sys.stderr)
         _abandon(nodes)
@@ -468,7 +495,8 @@ def _spin(
             code = 1
         # The loop's end first (the simulator stops the plant), the controller last: its safe command
         # is the last one the valve sees.
-        for kind in ("simulator", "reference", "controller"):
+        # The adapter after the controller: it sends the controller's last (safe) command to the rig.
+        for kind in ("simulator", "reference", "controller", ADAPTER):
             if kind in nodes:
                 executor.remove_node(nodes[kind])
                 _finish(nodes[kind])

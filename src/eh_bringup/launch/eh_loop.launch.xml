@@ -5,6 +5,8 @@
     ros2 launch eh_bringup eh_loop.launch.xml use_sim:=false       # a hardware driver runs instead
     ros2 launch eh_bringup eh_loop.launch.xml mode:=lockstep       # deterministic, as fast as possible
     ros2 launch eh_bringup eh_loop.launch.xml layout:=processes    # every node a process of its own
+    ros2 launch eh_bringup eh_loop.launch.xml use_sim:=false ros2_control:=MAP.yaml  # a ros2_control rig
+  (share/eh_bringup/ros2_control/eh_rig.launch.xml starts an example rig with this loop.)
   (eh-bringup layout driver, the simulator as a stand-in driver in its own process, has no launch
   counterpart: on the rig the driver is launched by its own package, with use_sim:=false here.)
 
@@ -31,6 +33,8 @@
   <set_env name="FASTRTPS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
   <set_env name="FASTDDS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
 
+  <arg name="ros2_control" default="" description="a ros2_control rig instead of a contract driver: the YAML map of its /joint_states and command topic (eh_bringup/ros2_control/eh_rig_map.yaml; with use_sim:=false, real time, layout composed)"/>
+  <let name="ros2_control_args" value="$(eval '\'--ros2-control $(var ros2_control)\' if \'$(var ros2_control)\' else \'\'')"/>
   <arg name="layout" default="composed" description="composed: the loop's nodes in one container process (with the simulator, a fixed read-update-write order each period); processes: one process per node"/>
   <!-- The container hosts the loop's nodes; the recorder too when it hosts the simulator (lockstep: no
        step missed at several times real time; real time: the container publishes to no other process),
@@ -43,12 +47,14 @@
   <let name="driver_params" value="$(eval '\'$(find-pkg-share eh_bringup)/config/driver.yaml\' if $(var plant_elsewhere) else \'$(var params_file)\'')"/>
   <let name="container_nodes" value="$(eval '\',\'.join(kind for kind, on in ((\'recorder\', $(var recorder_inside)), (\'controller\', True), (\'reference\', True), (\'simulator\', \'$(var use_sim)\' == \'true\')) if on)')"/>
 
-  <node namespace="$(var namespace)" pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)" output="screen" on_exit="shutdown" if="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes) $(var ros2_control_args)" output="screen" on_exit="shutdown" if="$(var composed)">
     <param from="$(var params_file)"/>
     <param from="$(var driver_params)"/>
   </node>
   <node namespace="$(var namespace)" pkg="eh_bag" exec="recorder_node" name="recorder_node" output="screen" on_exit="shutdown" if="$(eval '\'$(var record)\' == \'true\' and not $(var recorder_inside)')">
     <param from="$(var params_file)"/>
+    <!-- A ros2_control rig: its own topics are recorded beside the contract's (empty: none). -->
+    <param name="ros2_control_file" value="$(var ros2_control)" type="str"/>
   </node>
   <node namespace="$(var namespace)" pkg="eh_controller" exec="controller_node" name="controller_node" output="screen" on_exit="shutdown" unless="$(var composed)">
     <param from="$(var params_file)"/>

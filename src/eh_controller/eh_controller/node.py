@@ -203,10 +203,17 @@ class ControllerNode(LifecycleNode):
     _watchdog: Watchdog
 
     def __init__(
-        self, *, cycle: bool = False, reference_source: Callable[[float, Any], Any] | None = None
+        self,
+        *,
+        cycle: bool = False,
+        reference_source: Callable[[float, Any], Any] | None = None,
+        fed: bool = False,
     ) -> None:
         super().__init__("controller_node")
         self._cycle = cycle
+        # The three sensor inputs handed over by an adapter in this process (cycle_input; the
+        # ros2_control adapter of eh_bringup) instead of subscribed to; the timers as from DDS.
+        self._fed = fed
         # In a container with the reference node (and the plant elsewhere): the reference sampled at
         # each piston sample's stamp, directly, instead of a 1 kHz topic (and its timer) between them.
         self._reference_source = reference_source
@@ -365,7 +372,11 @@ class ControllerNode(LifecycleNode):
         )
         # In the container's cycle the inputs come from the loop (cycle_input), not from DDS; with a
         # reference_source the reference does not come from DDS either.
-        wanted = () if cycle else subscriptions[:3] if self._reference_source is not None else subscriptions
+        wanted: tuple[Any, ...] = (
+            () if cycle else subscriptions[:3] if self._reference_source is not None else subscriptions
+        )
+        if self._fed:
+            wanted = tuple(s for s in wanted if s[1] is topics.REFERENCE)
         for msg_type, topic, callback, qos in wanted:
             entities.append(self.create_subscription(msg_type, topic.name, callback, qos, raw=True))
         clock = steady_clock()
@@ -693,7 +704,8 @@ class ControllerNode(LifecycleNode):
             if reference is not None:
                 self._on_reference(reference)
             self._on_piston(piston)
-            self._on_pressure(pressure)
+            if pressure is not None:  # an adapter's pressure topic without a new sample this period
+                self._on_pressure(pressure)
             self._on_spool(spool)
         finally:
             self._period_window = None
@@ -862,9 +874,11 @@ class ControllerNode(LifecycleNode):
             # The command answers its measurement (ROS time); without one it is stamped now.
             stamp = ros_now(self) if measurement is None else measurement.stamp
         command = Command(stamp, u)
-        self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
+        # The sink first (the cycle's simulator, a ros2_control rig's command topic): the valve's command
+        # does not wait behind the contract topic's publication.
         if self.command_sink is not None:
             self.command_sink(command)
+        self._pub_cmd.publish(conv.command_msg(command, self._command_msg))
         done = time.perf_counter()
         self._last_command = command
         self._last_command_ns = _stamp_ns(now)
