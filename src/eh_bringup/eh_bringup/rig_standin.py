@@ -18,9 +18,11 @@ forward_command_controller), with the plant of :mod:`eh_plant_sim.core` as the h
   applied from this boundary: one period after the sample it answers, at best), then the plant
   integrated over the period. No command for ``--command-timeout`` (0.1 s): the valve is centred.
 
-``--pause-at/--pause-for/--pause-every``: ``/joint_states`` stops for a while (the rig's broadcaster
-stalled); the delay from the last sample to the first safe command (u = 0.0) received is measured
-per pause (steady clock, this process). ``--report FILE``: JSON of the counts and those delays.
+``--pause-at/--pause-for/--pause-every``: ``/joint_states`` stops for a while (the rig's
+broadcaster stalled), counted from the first command received; the delay from the last sample to the
+first safe command (u = 0.0) received is measured per pause (steady clock, this process).
+``--report FILE``: JSON of the counts, those delays and, for JointState commands (stamped), how many
+periods after their sample the commands acted.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ from eh_msgs_py.executors import (
     make_executor,
     stop_with_parent,
 )
-from eh_msgs_py.qos import CONTROL_QOS
+from eh_msgs_py.qos import CONTROL_QOS, SENSOR_REALTIME_QOS
 from eh_msgs_py.ros2_control import COMMAND_FIELDS, COMMAND_TYPES
 from eh_msgs_py.rosenv import dds_profile_env
 from eh_plant_sim.core.parameters import load_simulation_config
@@ -81,6 +83,7 @@ class RigStandin(Node):
         self.commands = 0
         self.published = 0
         self.u_stamp_ns = 0
+        self.first_command_ns: int | None = None
         self.command_age: dict[int, int] = {}
         """JointState commands: periods between the sample a command answers (its stamp) and the boundary
         it is applied from, counted per period (1: the next period, the best a read-write cycle does)."""
@@ -97,10 +100,13 @@ class RigStandin(Node):
         self.pub_pressure = None
         if args.pressure_topic:
             self.pub_pressure = self.create_publisher(FluidPressure, args.pressure_topic, CONTROL_QOS)
+        # Reliable, as forward_command_controller subscribes (SystemDefaultsQoS); --command-qos best_effort
+        # as the simulator's driver cycle does (a reliable reader holds newer commands behind a lost one).
+        qos = CONTROL_QOS if args.command_qos == "reliable" else SENSOR_REALTIME_QOS
         if args.command_type == "Float64MultiArray":
-            self.create_subscription(Float64MultiArray, args.command_topic, self._on_array, CONTROL_QOS)
+            self.create_subscription(Float64MultiArray, args.command_topic, self._on_array, qos)
         else:
-            self.create_subscription(JointState, args.command_topic, self._on_joint_command, CONTROL_QOS)
+            self.create_subscription(JointState, args.command_topic, self._on_joint_command, qos)
 
     def _on_array(self, msg: Any) -> None:
         # forward_command_controller refuses a message without one value per joint it commands.
@@ -121,6 +127,8 @@ class RigStandin(Node):
         if not math.isfinite(u):
             return
         with self._lock:
+            if self.first_command_ns is None:
+                self.first_command_ns = now
             self.u = u
             self.u_stamp_ns = stamp_ns
             self.last_command_ns = now
@@ -158,6 +166,8 @@ class RigStandin(Node):
             # As ros2_control_node's update loop (SCHED_FIFO 50); a refusal only warns.
             print(f"{PROG}: cycle thread: {fifo_priorities(a.fifo_priority)}", file=sys.stderr, flush=True)
         start = time.monotonic_ns()
+        offset_ns = time.time_ns() - start
+        stamp = self._msg.header.stamp
         boundary = start
         end = start + round(a.duration * 1e9)
         velocity = [0.0, 0.0, 0.0]
@@ -175,14 +185,21 @@ class RigStandin(Node):
                 if self.commands == taken:
                     break
             x = self.plant.state
-            paused = self._paused((boundary - start) * 1e-9)
+            # Pauses count from the loop's first command (its start-up takes seconds).
+            engaged = self.first_command_ns
+            paused = engaged is not None and self._paused((boundary - engaged) * 1e-9)
             if not paused:
                 with self._lock:
                     if self._paused_since_ns is not None and not self._answered:
                         self.unanswered_pauses += 1
                     self._paused_since_ns = None
-                stamp = self.get_clock().now().to_msg()
-                self._sample_stamps[stamp.sec * 10**9 + stamp.nanosec] = self.published
+                # The boundary's ROS time (system clock), as the simulator stamps its schedule: the
+                # sample's time, not the moment this thread got to it.
+                if abs(time.time_ns() - time.monotonic_ns() - offset_ns) > 100_000_000:
+                    offset_ns = time.time_ns() - time.monotonic_ns()  # the system clock stepped
+                stamp_ns = boundary + offset_ns
+                stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+                self._sample_stamps[stamp_ns] = self.published
                 if len(self._sample_stamps) > 64:
                     del self._sample_stamps[next(iter(self._sample_stamps))]
                 msg.header.stamp = stamp
@@ -207,7 +224,8 @@ class RigStandin(Node):
                 u = 0.0 if timed_out else self.u
                 answered = self._answered_sample(self.u_stamp_ns)
                 if answered is not None and not paused and not timed_out:
-                    age = min(self.published - answered, 4)
+                    # published counts this boundary's sample: the previous one's command is 1 period old.
+                    age = min(self.published - 1 - answered, 4)
                     self.command_age[age] = self.command_age.get(age, 0) + 1
             self.plant.step(u)
             executor.spin_once(timeout_sec=0.0)  # the other events (discovery, graph)
@@ -238,10 +256,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--command-type", choices=sorted(COMMAND_TYPES), default="Float64MultiArray")
     p.add_argument("--command-joint", default="servovalve")
     p.add_argument("--command-field", choices=COMMAND_FIELDS, default="position")
+    p.add_argument("--command-qos", choices=("reliable", "best_effort"), default="reliable")
     p.add_argument("--command-timeout", type=float, default=0.1, help="[s] valve centred without command")
     p.add_argument("--no-piston-velocity", action="store_true", help="piston velocity NaN (no sensor)")
     p.add_argument("--plant-file", default=None, help="plant YAML (default eh_plant_sim's)")
-    p.add_argument("--pause-at", type=float, default=0.0, help="[s] /joint_states stops at this time")
+    p.add_argument(
+        "--pause-at",
+        type=float,
+        default=0.0,
+        help="[s] /joint_states stops this long after the first command",
+    )
     p.add_argument("--pause-for", type=float, default=0.0, help="[s] for this long (0: never)")
     p.add_argument("--pause-every", type=float, default=0.0, help="[s] and again this often (0: once)")
     p.add_argument("--fifo-priority", type=int, default=50, help="SCHED_FIFO of the loop thread (0: off)")
