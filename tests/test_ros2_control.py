@@ -27,6 +27,7 @@ from rosbags.highlevel import AnyReader
 from test_launch_files import launched  # type: ignore[import-not-found]
 from urdf_parser_py import urdf  # type: ignore[import-untyped]
 
+from eh_bringup.bringup import process_set
 from eh_bringup.processes import ProcessGroup
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.ros2_control import Ros2ControlMap, load_map, parse_map
@@ -217,6 +218,9 @@ def test_the_loop_launch_file_passes_the_map_to_the_container_and_the_recorder(t
     nodes = launched({"use_sim": "false", "ros2_control": str(rig)})
     container = next(n for n in nodes if n[1] == "container")
     assert container[2].split() == ["--nodes", "controller,reference", "--ros2-control", str(rig)]
+    # The processes eh-bringup starts for the same run.
+    bringup = process_set(simulator=False, record=True, mode="realtime", ros2_control=rig)
+    assert [" ".join(p.args) for p in bringup if p.executable == "container"] == [container[2]]
     without = next(n for n in launched({"use_sim": "false"}) if n[1] == "container")
     assert "--ros2-control" not in without[2]
     root = ET.parse(ROOT / "src" / "eh_bringup" / "launch" / "eh_loop.launch.xml").getroot()

@@ -34,7 +34,7 @@
   <set_env name="FASTDDS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
 
   <arg name="ros2_control" default="" description="a ros2_control rig instead of a contract driver: the YAML map of its /joint_states and command topic (eh_bringup/ros2_control/eh_rig_map.yaml; with use_sim:=false, real time, layout composed)"/>
-  <let name="ros2_control_args" value="$(eval '\'--ros2-control $(var ros2_control)\' if \'$(var ros2_control)\' else \'\'')"/>
+  <let name="ros2_control_args" value="$(eval '\' --ros2-control $(var ros2_control)\' if \'$(var ros2_control)\' else \'\'')"/>
   <arg name="layout" default="composed" description="composed: the loop's nodes in one container process (with the simulator, a fixed read-update-write order each period); processes: one process per node"/>
   <!-- The container hosts the loop's nodes; the recorder too when it hosts the simulator (lockstep: no
        step missed at several times real time; real time: the container publishes to no other process),
@@ -47,7 +47,7 @@
   <let name="driver_params" value="$(eval '\'$(find-pkg-share eh_bringup)/config/driver.yaml\' if $(var plant_elsewhere) else \'$(var params_file)\'')"/>
   <let name="container_nodes" value="$(eval '\',\'.join(kind for kind, on in ((\'recorder\', $(var recorder_inside)), (\'controller\', True), (\'reference\', True), (\'simulator\', \'$(var use_sim)\' == \'true\')) if on)')"/>
 
-  <node namespace="$(var namespace)" pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes) $(var ros2_control_args)" output="screen" on_exit="shutdown" if="$(var composed)">
+  <node namespace="$(var namespace)" pkg="eh_bringup" exec="container" args="--nodes $(var container_nodes)$(var ros2_control_args)" output="screen" on_exit="shutdown" if="$(var composed)">
     <param from="$(var params_file)"/>
     <param from="$(var driver_params)"/>
   </node>

@@ -43,6 +43,7 @@ BENCHMARKS: dict[str, str] = {
     "recorder": "recorder under 1 kHz load on every topic: drops, throughput, CPU (issue 5)",
     "faults": "SIGKILL of each loop process: survivors' reaction, profile vs none, DDS CPU (issue 11)",
     "gaps": "sensor gaps with a separate driver: safe at once, or step/hold for a while (issue 13)",
+    "ros2_control": "a ros2_control rig (the stand-in): tracking, faults, the safe command (issue 30)",
 }
 
 
