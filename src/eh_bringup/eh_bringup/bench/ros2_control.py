@@ -98,12 +98,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--duration", type=float, default=60.0, help="[s] the tracking run (default 60)")
     parser.add_argument("--pauses", type=int, default=10, help="stops of /joint_states (default 10)")
     parser.add_argument("--command-type", choices=("Float64MultiArray", "JointState"), default="JointState")
+    parser.add_argument(
+        "--command-qos",
+        choices=("reliable", "best_effort"),
+        default="reliable",
+        help="the stand-in's command subscription (reliable: as forward_command_controller's)",
+    )
     args = parser.parse_args(argv)
     with lease_domain() as lease, tempfile.TemporaryDirectory(prefix="eh-bench-r2c-") as tmp:
         env = local_ros_env(lease.domain_id, force=True)
         work = Path(tmp)
         (work / "track").mkdir()
-        report, standin = _run(work / "track", env, args.duration, args.command_type, [])
+        qos = ["--command-qos", args.command_qos]
+        report, standin = _run(work / "track", env, args.duration, args.command_type, qos)
         metrics, totals = report["metrics"], report["totals"]
         rms_mm = metrics["rms_error_m"] * 1e3
         print(
@@ -130,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
             every = 2.0
             duration = 2.0 + every * args.pauses
             pauses = ["--pause-at", "2", "--pause-for", "0.3", "--pause-every", str(every)]
-            _, stopped = _run(work / "pauses", env, duration, args.command_type, pauses)
+            _, stopped = _run(work / "pauses", env, duration, args.command_type, [*qos, *pauses])
             delays = stopped["safe_delays_ms"]
             if delays:
                 print(
