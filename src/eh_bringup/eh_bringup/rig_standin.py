@@ -151,6 +151,8 @@ class RigStandin(Node):
             return False
         phase = elapsed_s - a.pause_at
         if a.pause_every > 0.0:
+            if a.pause_count > 0 and phase >= a.pause_count * a.pause_every:
+                return False
             phase %= a.pause_every
         elif phase >= a.pause_for:
             return False
@@ -269,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pause-for", type=float, default=0.0, help="[s] for this long (0: never)")
     p.add_argument("--pause-every", type=float, default=0.0, help="[s] and again this often (0: once)")
     p.add_argument("--fifo-priority", type=int, default=50, help="SCHED_FIFO of the loop thread (0: off)")
+    p.add_argument("--pause-count", type=int, default=0, help="at most this many pauses (0: no limit)")
     p.add_argument("--report", type=Path, help="JSON file of the counts and safe-command delays")
     return p
 

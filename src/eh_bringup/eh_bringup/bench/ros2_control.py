@@ -114,7 +114,8 @@ def main(argv: list[str] | None = None) -> None:
         metrics, totals = report["metrics"], report["totals"]
         rms_mm = metrics["rms_error_m"] * 1e3
         print(
-            f"ros2_control stand-in, {args.command_type} commands, {args.duration:g} s real time (t >= 2 s):"
+            f"ros2_control stand-in, {args.command_type} commands ({args.command_qos} at the rig), "
+            f"{args.duration:g} s real time (t >= 2 s):"
         )
         print(
             f"  rms error {rms_mm:.3f} mm ({rms_mm / DRIVER_RMS_MM:.2f}x the separate driver's "
@@ -137,6 +138,7 @@ def main(argv: list[str] | None = None) -> None:
             every = 2.0
             duration = 2.0 + every * args.pauses
             pauses = ["--pause-at", "2", "--pause-for", "0.3", "--pause-every", str(every)]
+            pauses += ["--pause-count", str(args.pauses)]
             _, stopped = _run(work / "pauses", env, duration, args.command_type, [*qos, *pauses])
             delays = stopped["safe_delays_ms"]
             if delays:
