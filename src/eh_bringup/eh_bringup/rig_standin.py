@@ -44,6 +44,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64MultiArray
 
+from eh_msgs_py.cdr import encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import (
     SHUTDOWN,
     fifo_priorities,
@@ -209,11 +210,12 @@ class RigStandin(Node):
                 velocity[1], velocity[2] = float(x[4]), math.nan if a.no_piston_velocity else float(x[1])
                 effort[2] = float(x[2]) * self.area
                 msg.position, msg.velocity, msg.effort = position, velocity, effort
-                self.pub.publish(msg)
+                # CDR encoded here (eh_msgs_py.cdr, a third of rclpy's serialization), as the simulator does.
+                self.pub.publish(encode_joint_state(msg))
                 if self.pub_pressure is not None:
                     self._pressure_msg.header.stamp = stamp
                     self._pressure_msg.fluid_pressure = float(x[2])
-                    self.pub_pressure.publish(self._pressure_msg)
+                    self.pub_pressure.publish(encode_fluid_pressure(self._pressure_msg))
                 self.published += 1
                 self._last_publish_ns = time.monotonic_ns()
             else:
