@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import subprocess
 import sys
@@ -31,6 +32,7 @@ from typing import Any
 
 import yaml
 
+from eh_bringup.bringup import CONTROLLER_LOG, log_metrics
 from eh_bringup.processes import ProcessGroup, executable
 from eh_msgs_py.rosenv import lease_domain, local_ros_env
 
@@ -89,6 +91,8 @@ def _run(
     finally:
         group.stop_all()
     bag_report = json.loads((work / "run" / "report" / "report.json").read_text(encoding="utf-8"))
+    # bench loop's definition (the controller's per-tick log, as eh-sim), beside the bag report's.
+    bag_report["log_metrics"] = log_metrics(work / "run" / CONTROLLER_LOG, math.inf)
     return bag_report, json.loads(report.read_text(encoding="utf-8"))
 
 
@@ -112,14 +116,17 @@ def main(argv: list[str] | None = None) -> None:
         qos = ["--command-qos", args.command_qos]
         report, standin = _run(work / "track", env, args.duration, args.command_type, qos)
         metrics, totals = report["metrics"], report["totals"]
-        rms_mm = metrics["rms_error_m"] * 1e3
+        rms_mm = report["log_metrics"]["rms_error_m"] * 1e3
+        log_max_mm = report["log_metrics"]["max_error_m"] * 1e3
         print(
             f"ros2_control stand-in, {args.command_type} commands ({args.command_qos} at the rig), "
             f"{args.duration:g} s real time (t >= 2 s):"
         )
         print(
             f"  rms error {rms_mm:.3f} mm ({rms_mm / DRIVER_RMS_MM:.2f}x the separate driver's "
-            f"{DRIVER_RMS_MM} mm; goal <= 1.5x), max error {metrics['max_error_m'] * 1e3:.3f} mm"
+            f"{DRIVER_RMS_MM} mm; goal <= 1.5x), max error {log_max_mm:.3f} mm (the controller's log, "
+            f"as bench loop); the bag's report: {metrics['rms_error_m'] * 1e3:.3f} mm, "
+            f"max {metrics['max_error_m'] * 1e3:.3f} mm"
         )
         print(
             f"  watchdog faults {totals['faults_total']:g} (goal 0), "
