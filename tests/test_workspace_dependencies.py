@@ -82,7 +82,10 @@ NAMESPACE_PACKAGES = ("backports",)
 
 RUNTIME_ONLY = {
     "eh_bringup": {"ros2launch": "launch/eh_loop.launch.xml is an XML launch file (ros2 launch, launch_xml)"},
-    "eh_bag": {"python3-dask": "eh-bag season imports distributed, which runs on dask (its task graphs)"},
+    "eh_bag": {
+        "python3-dask": "eh-bag season imports distributed, which runs on dask (its task graphs)",
+        "std_msgs": "recorder_node records a ros2_control rig's Float64MultiArray commands",
+    },
 }
 """Declared dependencies that no module imports, and why they are needed anyway."""
 

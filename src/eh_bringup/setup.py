@@ -18,6 +18,7 @@ setup(
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.*')),
         (f'share/{PACKAGE}/systemd', glob('systemd/*.service')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
+        (f'share/{PACKAGE}/ros2_control', glob('ros2_control/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -103,6 +103,7 @@ from eh_msgs_py import views
 from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import check_parameter_overrides, init_ros, stop_with_parent
 from eh_msgs_py.params import ParameterError
+from eh_msgs_py.ros2_control import load_map
 from eh_msgs_py.rosenv import dds_profile_env
 from eh_msgs_py.validation import ParamSpecs, check_declared, descriptor, time_mode_of
 
@@ -137,6 +138,22 @@ _ENCODERS: dict[Any, Any] = {
 }
 
 
+RIG_INPUT = "ros2_control rig"
+"""``Topic.publisher`` of a ros2_control rig's state topics (recorded with the sensor topics' QoS)."""
+
+
+def rig_topics(path: str) -> list[contract.Topic]:
+    """The topics of the ros2_control rig that the map ``path`` names (:mod:`eh_msgs_py.ros2_control`):
+    what the loop took from the rig and what it sent to it."""
+    mapping = load_map(path)
+    found = []
+    for name, type_name in mapping.rig_topics():
+        out = name == mapping.command_topic
+        publisher = "controller (ros2_control adapter)" if out else RIG_INPUT
+        found.append(contract.Topic(name, type_name, contract.CONTROL_RATE_HZ, publisher, "ros2_control rig"))
+    return found
+
+
 def default_output(now: datetime | None = None) -> str:
     """``bags/<YYYYmmdd-HHMMSS>`` (relative to the working directory), one folder per run."""
     return str(Path("bags") / (now or datetime.now()).strftime("%Y%m%d-%H%M%S"))
@@ -150,7 +167,7 @@ def contract_qos_for(topic: contract.Topic, mode: str) -> QoSProfile:
     best-effort reader matches reliable and best-effort writers), reliable in lockstep, where the bag
     must not lose a step. Every other topic is subscribed as the contract offers it.
     """
-    if topic in contract.SENSOR_TOPICS:
+    if topic in contract.SENSOR_TOPICS or topic.publisher == RIG_INPUT:
         base = contract_qos.sensor_subscription_qos(mode)
     elif topic in views.VIEW_TOPICS:
         base = contract_qos.VIEW_QOS  # best effort: the controller publishes them so
@@ -227,6 +244,8 @@ class Recorder(Node):
             for t in (*contract.RECORDED_TOPICS, *views.VIEW_TOPICS)
             if t is not contract.CLOCK or self.get_parameter("record_clock").value
         ]
+        if rig_file := str(self.get_parameter("ros2_control_file").value):
+            wanted += rig_topics(rig_file)
         # Lockstep when the recorder follows sim time (the nodes' rule, time_mode_of) or records /clock
         # (only lockstep has a /clock): eh-bringup, lockstep.yaml and the launch file's params set both.
         self.mode = time_mode_of(self, "lockstep" if self.get_parameter("record_clock").value else "")
@@ -504,6 +523,10 @@ def parameter_specs() -> ParamSpecs:
         "rig_id": ("", _desc("rig the bag is filed under (default: the host name)")),
         "plant_file": ("", _desc("plant file in use, hashed into the bag (empty: default)")),
         "design_file": ("", _desc("design plant file in use (empty: the preset's model)")),
+        "ros2_control_file": (
+            "",
+            _desc("a ros2_control rig's map (eh_msgs_py.ros2_control): its topics are recorded too"),
+        ),
     }
 
 

@@ -126,5 +126,6 @@ recorder_node:
 - plant_file
 - record_clock
 - rig_id
+- ros2_control_file
 - split_duration_s
 - split_size_bytes

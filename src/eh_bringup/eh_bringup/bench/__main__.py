@@ -47,6 +47,7 @@ BENCHMARKS: dict[str, str] = {
     "estop": "latched e-stop per layout (centred, latched, back to tracking); plausibility faults (issue 29)",
     "envelope": "a reference 1.5x the stroke, envelope on and off: excursion, end-stop impacts (issue 29)",
     "season": "a season of bags: streaming memory and speed, Dask speed-up, fleet, alarms (issue 31)",
+    "ros2_control": "a ros2_control rig (the stand-in): tracking, faults, the safe command (issue 30)",
 }
 
 
