@@ -66,10 +66,35 @@ PARSE_ONLY = {
     "eh-bringup run --mode lockstep --param controller_node.design_from=plant.yaml": (
         "a 10 s lockstep run; the parameter: tests/test_bag_identify.py"
     ),
+    ".venv/bin/eh-bringup run --mode lockstep --duration 10 --urdf": (
+        "a 10 s lockstep run; --urdf (the topic, the refusal, LIMIT): tests/test_ros_envelope.py"
+    ),
+    ".venv/bin/eh-bringup run --mode realtime --no-sim --urdf": "60 s, needs a hardware driver",
+    ".venv/bin/eh-bringup run --mode realtime --no-sim --ros2-control": (
+        "needs a ros2_control rig: tests/test_ros2_control.py runs it against the stand-in rig"
+    ),
+    "eh-bringup run --mode realtime --no-sim --ros2-control": (
+        "needs a ros2_control rig: tests/test_ros2_control.py runs it against the stand-in rig"
+    ),
+    ".venv/bin/eh-bag season": (
+        "tests/test_bag_season.py runs the console script on a season of bags recorded through the "
+        "nodes, on a local cluster and on a dask scheduler with workers"
+    ),
+    ".venv/bin/eh-live": (
+        "a server that runs until stopped: tests/test_live.py runs it on a running loop and on a bag "
+        "(--help runs below)"
+    ),
+    "eh-bringup run --mode lockstep --duration 20 --bag bags/big": (
+        "the heavy rig's chain: tests/test_identify_rigs.py records a lockstep run of it through the nodes"
+    ),
+    "eh-bag identify bags/big": "the heavy rig's chain: tests/test_identify_rigs.py runs identify on its bag",
+    "eh-sim --plant-config big.yaml --design-from ident.yaml": (
+        "the heavy rig's chain: tests/test_identify_rigs.py checks the recommended design on the true rig"
+    ),
     "python -m eh_bringup.bench": "benchmarks print figures and take minutes",
     ".venv/bin/python -m eh_bringup.bench": "benchmarks print figures and take minutes",
 }
-HELP_SCRIPTS = ("eh-sim", "eh-bringup", "eh-bag", "container")
+HELP_SCRIPTS = ("eh-sim", "eh-bringup", "eh-bag", "container", "eh-live")
 
 
 def _shown(command: object) -> str:

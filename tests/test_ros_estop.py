@@ -259,9 +259,10 @@ def test_estop_in_the_containers_lockstep_cycle(
     time.sleep(2.0)
     assert ros_processes.processes["eh-bringup"].stop(timeout=60.0) in (0, 130), "eh-bringup did not stop"
     log = np.genfromtxt(run_dir / "controller.csv", delimiter=",", names=True)
-    # The periodic report comes at most 0.1 s (sim time) after the transition: the ticks in between are
-    # the latched ones, all 0; after the reset the law commands again.
-    latched = log["u"][(log["t"] >= engaged) & (log["t"] <= cleared - 0.1)]
+    # The periodic report comes at most 0.1 s (sim time) after the transition, plus up to 16 periods
+    # until the container's cycle polls its executor (seen: the report 0.111 s after the reset): the
+    # ticks in between are the latched ones, all 0; after the reset the law commands again.
+    latched = log["u"][(log["t"] >= engaged) & (log["t"] <= cleared - 0.1 - 0.016)]
     assert latched.size > 100, latched.size
     assert (latched == 0.0).all(), latched[latched != 0.0][:5]
     after = log[log["t"] > cleared + 0.1]

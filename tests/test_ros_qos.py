@@ -46,7 +46,15 @@ def _start(group: ProcessGroup, tmp_path: Path, mode: str, nodes: tuple[Any, ...
         RunOptions(
             mode=mode,
             record=False,
-            node_params={CONTROLLER.name: {"stale_timeout_s": 0.2, "fifo_priority": 0}},
+            # The test's driver publishes a constant position while the valve is open, which the
+            # frozen-sensor check rightly faults (tests/test_ros_estop.py tests it): off here.
+            node_params={
+                CONTROLLER.name: {
+                    "stale_timeout_s": 0.2,
+                    "fifo_priority": 0,
+                    "plausibility.frozen_time_s": 0.0,
+                }
+            },
         ),
         tmp_path,
         None,

@@ -53,7 +53,14 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 STALE_TIMEOUT = 0.05
 # No SCHED_FIFO in tests: the machine is shared with other work.
-CONTROLLER_PARAMS = {"stale_timeout_s": STALE_TIMEOUT, "reset_after_s": 0.1, "fifo_priority": 0}
+CONTROLLER_PARAMS = {
+    "stale_timeout_s": STALE_TIMEOUT,
+    "reset_after_s": 0.1,
+    "fifo_priority": 0,
+    # The tests' drivers (_drive) publish a constant position while the valve is open, which the
+    # frozen-sensor check rightly faults (tests/test_ros_estop.py tests it): off here.
+    "plausibility.frozen_time_s": 0.0,
+}
 
 
 # Each bound is about 3x the figure the benchmark reports (README, "How good it is": `bench loop`,

@@ -143,19 +143,26 @@ def watchdog_events(run: RunData, origin: float = 0.0) -> list[dict[str, Any]]:
 
 
 def envelope_summary(run: RunData, trace: dict[str, FloatArray]) -> dict[str, Any]:
-    """The controller's envelope over the run: time in LIMIT and its entries (its last status), the limits
-    in force, and the closest approach of the piston to each end stop and soft limit (from the trace's
-    x1, else the controller's own running minimum and maximum); empty without an envelope status."""
+    """The controller's envelope over the run (:func:`envelope_from` its last envelope status and the
+    trace's extremes of x1)."""
     records = run.controller_status()
     last = next(
         (r.report for r in reversed(records) if r.report.number(diag.KEY_LIMIT_TIME_TOTAL) is not None), None
     )
+    x1 = trace["x1"][np.isfinite(trace["x1"])] if trace["x1"].size else np.empty(0)
+    return envelope_from(last, float(x1.min()) if x1.size else None, float(x1.max()) if x1.size else None)
+
+
+def envelope_from(last: diag.StatusReport | None, low: float | None, high: float | None) -> dict[str, Any]:
+    """The controller's envelope over a run: time in LIMIT and its entries (its last status ``last``), the
+    limits in force, and the closest approach of the piston to each end stop and soft limit (from the
+    run's extremes of x1 ``low`` / ``high``, else the controller's own running minimum and maximum);
+    empty without an envelope status."""
     if last is None:
         return {}
     lower, upper, soft_lower, soft_upper, _velocity = (last.number(k) for k in diag.ENVELOPE_LIMIT_KEYS)
-    x1 = trace["x1"][np.isfinite(trace["x1"])] if trace["x1"].size else np.empty(0)
-    low = float(x1.min()) if x1.size else last.number(diag.KEY_POSITION_MIN)
-    high = float(x1.max()) if x1.size else last.number(diag.KEY_POSITION_MAX)
+    low = low if low is not None else last.number(diag.KEY_POSITION_MIN)
+    high = high if high is not None else last.number(diag.KEY_POSITION_MAX)
     out: dict[str, Any] = {
         "state": last.values.get(diag.KEY_ENVELOPE, ""),
         "limits_source": last.values.get(diag.KEY_LIMITS_SOURCE, ""),

@@ -444,6 +444,8 @@ class DiagnosticsAccumulator:
         self.events: list[tuple[float, int, str]] = []
         self.first_stamp: float | None = None
         self.statuses = 0
+        self.last_envelope: diag.StatusReport | None = None
+        """The newest status that carries the envelope's counters (eh-bag report's envelope section)."""
 
     def __call__(self, stamp: float, report: diag.StatusReport) -> None:
         if report.name != diag.CONTROLLER_STATUS:
@@ -460,6 +462,8 @@ class DiagnosticsAccumulator:
             if value is not None:
                 self.totals[key] = value
         self.latest.update(report.values)
+        if report.number(diag.KEY_LIMIT_TIME_TOTAL) is not None:
+            self.last_envelope = report
         if not self.events or self.events[-1][1] != report.level:
             self.events.append((stamp, report.level, report.message))
 
@@ -686,7 +690,7 @@ def stream_report(
     """``eh-bag report`` in one pass over ``bag`` (:class:`eh_bag.report.Report`); with ``out`` the
     trace.csv (every tick, written chunk by chunk), the figures (of at most :data:`FIGURE_POINTS`
     ticks) and report.json. ``consumers`` get every chunk too (the season's identification)."""
-    from eh_bag.report import TOTAL_KEYS, WINDOW_KEYS, Report  # noqa: PLC0415
+    from eh_bag.report import TOTAL_KEYS, WINDOW_KEYS, Report, envelope_from  # noqa: PLC0415
 
     folder = Path(bag)
     run = run if run is not None else StreamRun(folder)
@@ -694,6 +698,8 @@ def stream_report(
     metrics_acc: MetricsAccumulator | None = None
     decimator: Decimator | None = None
     csv = None
+    low: float | None = None  # the piston's extremes over the run (the envelope's closest approaches)
+    high: float | None = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         csv = (out / "trace.csv").open("w", encoding="utf-8")
@@ -705,6 +711,10 @@ def stream_report(
                 expected = run.topic_counts.get(contract.SERVOVALVE_COMMAND.resolve(run.namespace), 0)
                 decimator = Decimator(expected)
             metrics_acc.add(chunk)
+            x1 = chunk["x1"][np.isfinite(chunk["x1"])]
+            if x1.size:
+                low = min(low, float(x1.min())) if low is not None else float(x1.min())
+                high = max(high, float(x1.max())) if high is not None else float(x1.max())
             if decimator is not None and out is not None:
                 decimator.add(chunk)
             if csv is not None:
@@ -762,6 +772,7 @@ def stream_report(
         loop_timing=statuses.timing(),
         totals=statuses.totals,
         watchdog=watchdog,
+        envelope=envelope_from(statuses.last_envelope, low, high),
     )
     run.watchdog_counts = statuses.watchdog_counts()
     if out is not None:

@@ -268,6 +268,8 @@ def check_params(options: RunOptions) -> None:
 
     Called before anything starts; see :mod:`eh_bringup.node_parameters`.
     """
+    if options.ros2_control is not None:
+        check_ros2_control(options)  # first: its own message names the run it needs
     check_options(options)
     source = options.params_file or preset_file(options.mode)
     label = f"--params-file {source}" if options.params_file else str(source)
@@ -282,8 +284,6 @@ def check_params(options: RunOptions) -> None:
     except ParameterError as err:
         raise ParameterError(f"{label}: {err}") from None
     check_run_parameters(options.node_params, nodes, known)
-    if options.ros2_control is not None:
-        check_ros2_control(options)
     if options.record and options.bag_dir is not None and options.bag_dir.exists():
         # The recorder never overwrites a bag: it would refuse at start, and the report would be the
         # old bag's.
