@@ -232,6 +232,19 @@ def _report_stamp(received: Any, since: float, estop: str) -> float:
     raise AssertionError("report vanished")
 
 
+def _last_report_stamp(received: Any, since: float, until: float, estop: str) -> float:
+    """Header stamp [s] (ROS time) of the last report received in [since, until) in ``estop``."""
+    stamps = [
+        float(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        for msg, t in zip(*received.snapshot(), strict=True)
+        if since <= t < until
+        for s in diag.parse_diagnostics(msg)
+        if s.name == diag.CONTROLLER_STATUS and s.values.get(diag.KEY_ESTOP) == estop
+    ]
+    assert stamps, f"no report in {estop}"
+    return max(stamps)
+
+
 def test_estop_in_the_containers_lockstep_cycle(
     ros_processes: ProcessGroup, ros_probe: RosProbe, tmp_path: Path
 ) -> None:
@@ -259,10 +272,12 @@ def test_estop_in_the_containers_lockstep_cycle(
     time.sleep(2.0)
     assert ros_processes.processes["eh-bringup"].stop(timeout=60.0) in (0, 130), "eh-bringup did not stop"
     log = np.genfromtxt(run_dir / "controller.csv", delimiter=",", names=True)
-    # The periodic report comes at most 0.1 s (sim time) after the transition, plus up to 16 periods
-    # until the container's cycle polls its executor (seen: the report 0.111 s after the reset): the
-    # ticks in between are the latched ones, all 0; after the reset the law commands again.
-    latched = log["u"][(log["t"] >= engaged) & (log["t"] <= cleared - 0.1 - 0.016)]
+    # From the first report that says engaged to the last one that still said latched before the reset
+    # was asked for (ROS time = sim time; the reports come every 0.1 s of the steady clock, several
+    # times that in sim time when lockstep runs faster than real time): every tick latched, all 0; after
+    # the reset the law commands again.
+    last_latched = _last_report_stamp(status, released, reset_at, "latched")
+    latched = log["u"][(log["t"] >= engaged) & (log["t"] <= last_latched)]
     assert latched.size > 100, latched.size
     assert (latched == 0.0).all(), latched[latched != 0.0][:5]
     after = log[log["t"] > cleared + 0.1]
