@@ -323,7 +323,9 @@ def test_a_forward_command_controller_rig_is_tracked_and_recorded(
     # What came in and what went out, and the contract's topics for the tools.
     for topic in ("/joint_states", "/valve_controller/commands", "/eh/joint_states", "/eh/load_pressure"):
         assert counts.get(topic, 0) > 2000, (topic, counts)
-    assert counts["/eh/servovalve_command"] == counts["/valve_controller/commands"]
+    # Every command on both; the last one at the shutdown can miss one of the two recordings (seen once:
+    # 4653 sent to the rig, 4652 on the contract topic).
+    assert abs(counts["/eh/servovalve_command"] - counts["/valve_controller/commands"]) <= 1, counts
 
 
 @pytest.mark.ros
