@@ -149,3 +149,28 @@ def test_the_plant_stops_at_its_end_stop_and_is_unchanged_inside() -> None:
     assert abs(states[-1][1]) < 0.01, "the piston should rest at the stop"
     free = np.array([without.step(0.01)[0] for _ in range(400)])
     assert free.max() > EndStops().upper + 0.05
+
+
+def test_the_report_s_envelope_section_has_the_estop_events_and_the_closest_approach() -> None:
+    from eh_bag.report import envelope_from
+    from eh_msgs_py import diagnostics as diag
+
+    values = {
+        diag.KEY_ENVELOPE: "tracking",
+        diag.KEY_LIMITS_SOURCE: "robot_description topic",
+        diag.KEY_LIMIT_TIME_TOTAL: "1.5",
+        diag.KEY_LIMIT_ENTRIES_TOTAL: "3",
+        diag.KEY_SPEED_MAX: "1.2",
+        diag.KEY_ESTOP: "clear",
+        diag.KEY_ESTOP_ENGAGED_TOTAL: "2",
+        diag.KEY_ESTOP_RESETS_TOTAL: "1",
+        **dict(zip(diag.ENVELOPE_LIMIT_KEYS, ("-0.075", "0.075", "-0.07", "0.07", "2.0"), strict=True)),
+    }
+    last = diag.StatusReport(diag.CONTROLLER_STATUS, diag.OK, "tracking", values)
+    env = envelope_from(last, -0.0705, 0.069)
+    assert env["estop_engagements"] == 2.0
+    assert env["estop_resets"] == 1.0
+    assert env["limit_entries"] == 3.0
+    assert env["lower_stop_clearance_m"] == pytest.approx(0.0045)
+    assert env["upper_stop_clearance_m"] == pytest.approx(0.006)
+    assert envelope_from(None, 0.0, 0.0) == {}

@@ -154,10 +154,10 @@ def envelope_summary(run: RunData, trace: dict[str, FloatArray]) -> dict[str, An
 
 
 def envelope_from(last: diag.StatusReport | None, low: float | None, high: float | None) -> dict[str, Any]:
-    """The controller's envelope over a run: time in LIMIT and its entries (its last status ``last``), the
-    limits in force, and the closest approach of the piston to each end stop and soft limit (from the
-    run's extremes of x1 ``low`` / ``high``, else the controller's own running minimum and maximum);
-    empty without an envelope status."""
+    """The controller's envelope over a run: time in LIMIT and its entries (its last status ``last``),
+    the e-stop's engagements and resets, the limits in force, and the closest approach of the piston to
+    each end stop and soft limit (from the run's extremes of x1 ``low`` / ``high``, else the
+    controller's own running minimum and maximum); empty without an envelope status."""
     if last is None:
         return {}
     lower, upper, soft_lower, soft_upper, _velocity = (last.number(k) for k in diag.ENVELOPE_LIMIT_KEYS)
@@ -171,6 +171,10 @@ def envelope_from(last: diag.StatusReport | None, low: float | None, high: float
         "position_min_m": low,
         "position_max_m": high,
         "speed_max_m_s": last.number(diag.KEY_SPEED_MAX),
+        # The e-stop's events over the run (its counters; absent from a controller without one).
+        "estop": last.values.get(diag.KEY_ESTOP, ""),
+        "estop_engagements": last.number(diag.KEY_ESTOP_ENGAGED_TOTAL),
+        "estop_resets": last.number(diag.KEY_ESTOP_RESETS_TOTAL),
     }
     for key, value in zip(
         diag.ENVELOPE_LIMIT_KEYS, (lower, upper, soft_lower, soft_upper, _velocity), strict=True
@@ -316,6 +320,11 @@ def format_report(report: Report) -> str:
                 f"upper stop {env['upper_stop_clearance_m'] * 1e3:.2f} mm "
                 f"(x1 max {env['position_max_m'] * 1e3:.2f} mm, soft {env['soft_upper_m'] * 1e3:g}, "
                 f"stop {env['limit_upper_m'] * 1e3:g})"
+            )
+        if env.get("estop_engagements") is not None:
+            lines.append(
+                f"e-stop ({env['estop'] or 'unknown'} at the end): {env['estop_engagements']:g} "
+                f"engagements, {env['estop_resets'] or 0:g} resets"
             )
     for path in report.files:
         lines.append(f"wrote {path}")

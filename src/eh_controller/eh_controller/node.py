@@ -1236,14 +1236,16 @@ class ControllerNode(LifecycleNode):
             self._views.publish_state(now, level, message, self.view_states(), values)
 
     def view_states(self, lifecycle: str = "") -> dict[str, object]:
-        """The loop's states for view/state (eh_msgs_py.views.STATE_KEYS): a state added to the node (an
-        e-stop, an envelope limit) is one more key here, and one more series in the layout's State
-        Transitions panel."""
+        """The loop's states for view/state (eh_msgs_py.views.STATE_KEYS): lifecycle, watchdog, fault, the
+        e-stop latch (clear, engaged, latched) and the envelope (tracking, limit, off). A state added to
+        the node is one more key here, and one more series in the layout's State Transitions panel."""
         return {
             "lifecycle": lifecycle or ("active" if self._active else "inactive"),
             "watchdog": str(self._watchdog.state),
             # The watchdog keeps its last reason after recovering: shown while it holds the safe command.
             "fault": self._watchdog.reason if self._watchdog.state is not State.RUNNING else "",
+            "estop": str(self._estop.state),
+            "envelope": self._envelope.shown_state,
         }
 
     def _publish_view_state(self, lifecycle: str = "") -> None:

@@ -12,8 +12,9 @@ The views (relative names, under the loop's namespace like the contract topics):
   control steps in the window; ``header.stamp`` is the stamp of the window's last sample. The min and
   the max of a window hold every sample of it, so a 1 ms spike is never hidden by the decimation.
 - ``view/state`` (10 Hz, and at each lifecycle transition) diagnostic_msgs/msg/DiagnosticArray, one
-  status whose values are the loop's states as strings (:data:`STATE_KEYS`: lifecycle, watchdog, and
-  the fault reason); a State Transitions panel plots ``.status[0].values[:]{key=="watchdog"}.value``.
+  status whose values are the loop's states as strings (:data:`STATE_KEYS`: lifecycle, watchdog, the
+  fault reason, the e-stop latch and the envelope's state); a State Transitions panel plots
+  ``.status[0].values[:]{key=="watchdog"}.value``.
 - ``view/loop`` (10 Hz) sensor_msgs/msg/JointState: the loop statistics of /diagnostics as numbers
   (:data:`LOOP_KEYS`, NaN when a window has none), for plotting.
 
@@ -90,9 +91,10 @@ SIGNALS: dict[str, tuple[str, ...]] = {
 ALL_SIGNALS = ("r", "x1", "e", "u", "x4", "x3")
 _COLUMNS = {name: tuple(ALL_SIGNALS.index(s) for s in signals) for name, signals in SIGNALS.items()}
 
-STATE_KEYS = ("lifecycle", "watchdog", "fault")
-"""The values of view/state, in this order. To add a state (an e-stop, an envelope limit), give the node's
-state mapping one more key: the view carries every key it is given, these first."""
+STATE_KEYS = ("lifecycle", "watchdog", "fault", "estop", "envelope")
+"""The values of view/state, in this order (the e-stop latch and the envelope's state of issue 29 among
+them). To add a state, give the node's state mapping one more key: the view carries every key it is
+given, these first."""
 LOOP_KEYS = (
     "ticks",
     "missed_deadlines",

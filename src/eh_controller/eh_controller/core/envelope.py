@@ -217,6 +217,11 @@ class Envelope:
             limits.soft_upper - band,
         )
 
+    @property
+    def shown_state(self) -> str:
+        """The state as /diagnostics and view/state show it: ``tracking``, ``limit``, or ``off``."""
+        return self.state.value if self.config.enabled else "off"
+
     def diagnostics(self, source: str) -> dict[str, object]:
         """The /diagnostics values of the envelope (keys of :mod:`eh_msgs_py.diagnostics`); ``source``:
         where the limits come from."""
@@ -224,7 +229,7 @@ class Envelope:
         seen = self.min_position <= self.max_position
         limit_values = (lim.lower, lim.upper, lim.soft_lower, lim.soft_upper, lim.velocity)
         return {
-            diag.KEY_ENVELOPE: self.state.value if self.config.enabled else "off",
+            diag.KEY_ENVELOPE: self.shown_state,
             diag.KEY_LIMIT_ENTRIES_TOTAL: self.limit_entries,
             diag.KEY_LIMIT_TIME_TOTAL: self.limit_time_s,
             diag.KEY_LIMITS_SOURCE: source,
