@@ -24,6 +24,11 @@ TIMEOUT_S = 120.0
 
 # (arguments of `eh-bringup run`, what the one line must contain: the option with its value, what is accepted)
 CASES = {
+    "urdf": (["--urdf", "/nope.urdf"], ["--urdf /nope.urdf: cannot read"]),
+    "ros2-control": (
+        ["--mode", "realtime", "--no-sim", "--ros2-control", "/nope.yaml"],
+        ["--ros2-control /nope.yaml: cannot read"],
+    ),
     "reference": (
         ["--reference", "nosuch"],
         [

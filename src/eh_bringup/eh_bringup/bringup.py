@@ -270,6 +270,11 @@ def check_params(options: RunOptions) -> None:
     """
     if options.ros2_control is not None:
         check_ros2_control(options)  # first: its own message names the run it needs
+    if options.urdf is not None:
+        try:
+            read_robot_description(options.urdf)
+        except ParameterError as err:
+            raise ParameterError(f"--urdf {err}") from None
     check_options(options)
     source = options.params_file or preset_file(options.mode)
     label = f"--params-file {source}" if options.params_file else str(source)
@@ -369,7 +374,10 @@ def check_ros2_control(options: RunOptions) -> None:
     if options.mode != "realtime" or options.simulator or options.layout != "composed":
         raise ParameterError("--ros2-control: needs --mode realtime --no-sim (layout composed)")
     assert options.ros2_control is not None
-    ros2_control.load(options.ros2_control)
+    try:
+        ros2_control.load(options.ros2_control)
+    except ParameterError as err:
+        raise ParameterError(f"--ros2-control {err}") from None
 
 
 def build_params(options: RunOptions, run_dir: Path, bag_dir: Path | None) -> dict[str, dict[str, Any]]:
