@@ -1000,14 +1000,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"record={'on' if options.record else 'off'}, simulator={'on' if options.simulator else 'off'}",
         flush=True,
     )
+    _RECEIVED.clear()
     previous = {sig: signal.signal(sig, _stop_on_signal) for sig in STOP_SIGNALS}
     try:
         result = run_stack(options)
     except (ParameterError, FileNotFoundError) as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt as err:
-        signum = err.signum if isinstance(err, Interrupted) else signal.SIGINT
+    except (KeyboardInterrupt, RuntimeError) as err:
+        if isinstance(err, RuntimeError) and not _RECEIVED:
+            raise
+        # A stop signal whose Interrupted rclpy's C++ layer turned into a RuntimeError (pybind11's
+        # "Unable to convert call argument" when it came inside a take): the signal all the same.
+        signum = err.signum if isinstance(err, Interrupted) else (_RECEIVED or [signal.SIGINT])[-1]
         name = signal.Signals(signum).name
         print(f"{PROG}: {name}: every node stopped; exit status {128 + signum}", file=sys.stderr)
         return 128 + signum
@@ -1036,8 +1041,13 @@ def _hold_stop_signals() -> dict[int, Any]:
     return {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
 
 
+_RECEIVED: list[int] = []
+"""The stop signals received by this run of :func:`main` (the last one names the exit status)."""
+
+
 def _stop_on_signal(signum: int, _frame: object) -> None:
     # Further stop signals wait until the processes are stopped (run_stack's finally defers them).
+    _RECEIVED.append(signum)
     raise Interrupted(signum)
 
 
