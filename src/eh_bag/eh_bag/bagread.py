@@ -211,6 +211,40 @@ def _parse(topic: contract.Topic, msg: Any, limits: conv.SensorLimits) -> tuple[
     return reference.r, reference.r_d1, reference.r_d2, reference.r_d3, reference.r_d4
 
 
+def select_connections(
+    reader: Any,
+    topics: Sequence[contract.Topic],
+    namespace: str,
+    topic_counts: dict[str, int],
+    missing: list[str],
+    problems: list[str],
+) -> tuple[dict[str, contract.Topic], list[Any]]:
+    """The bag's connections of ``topics`` (resolved in ``namespace``) recorded with the contract's
+    type: {topic name: topic} and the connections. Counts every topic's messages into
+    ``topic_counts``; a topic absent or empty goes to ``missing``, one of another type to ``problems``
+    and ``missing`` (skipped). Both readers (:func:`load_run`, :mod:`eh_bag.stream`) select so."""
+    by_topic: dict[str, list[Any]] = {}
+    for connection in reader.connections:
+        by_topic.setdefault(connection.topic, []).append(connection)
+        topic_counts[connection.topic] = topic_counts.get(connection.topic, 0) + connection.msgcount
+    wanted: dict[str, contract.Topic] = {}
+    connections = []
+    for topic in topics:
+        name = topic.resolve(namespace)
+        found = by_topic.get(name, [])
+        good = [c for c in found if c.msgtype == topic.type_name]
+        if not found or not any(c.msgcount for c in found):
+            missing.append(name)
+        elif not good:
+            types = sorted({c.msgtype for c in found})
+            problems.append(f"{name}: type {', '.join(types)}, expected {topic.type_name}; skipped")
+            missing.append(name)
+        else:
+            wanted[name] = topic
+            connections.extend(good)
+    return wanted, connections
+
+
 def load_run(
     path: Path | str, topics: Sequence[contract.Topic] = ANALYSED_TOPICS, progress: bool = True
 ) -> RunData:
@@ -225,27 +259,9 @@ def load_run(
     with open_bag(folder) as reader:
         namespace = namespace_of(reader)
         run = RunData(folder, namespace)
-        by_topic: dict[str, list[Any]] = {}
-        for connection in reader.connections:
-            by_topic.setdefault(connection.topic, []).append(connection)
-            run.topic_counts[connection.topic] = (
-                run.topic_counts.get(connection.topic, 0) + connection.msgcount
-            )
-        wanted: dict[str, contract.Topic] = {}
-        connections = []
-        for topic in topics:
-            name = topic.resolve(namespace)
-            found = by_topic.get(name, [])
-            good = [c for c in found if c.msgtype == topic.type_name]
-            if not found or not any(c.msgcount for c in found):
-                run.missing.append(name)
-            elif not good:
-                types = sorted({c.msgtype for c in found})
-                run.problems.append(f"{name}: type {', '.join(types)}, expected {topic.type_name}; skipped")
-                run.missing.append(name)
-            else:
-                wanted[name] = topic
-                connections.extend(good)
+        wanted, connections = select_connections(
+            reader, topics, namespace, run.topic_counts, run.missing, run.problems
+        )
         rows: dict[str, list[tuple[float, ...]]] = {name: [] for name in wanted}
         stamps: dict[str, list[int]] = {name: [] for name in wanted}
         logs: dict[str, list[int]] = {name: [] for name in wanted}

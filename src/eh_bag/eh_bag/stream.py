@@ -38,6 +38,7 @@ from eh_bag.bagread import (
     namespace_of,
     open_bag,
     progress_bar,
+    select_connections,
     stamp_origin_ns,
 )
 from eh_bag.batchdecode import decode_batch
@@ -237,27 +238,9 @@ def iter_rows(
     limits = conv.SensorLimits()
     with open_bag(folder) as reader:
         run.namespace = namespace_of(reader)
-        by_topic: dict[str, list[Any]] = {}
-        for connection in reader.connections:
-            by_topic.setdefault(connection.topic, []).append(connection)
-            run.topic_counts[connection.topic] = (
-                run.topic_counts.get(connection.topic, 0) + connection.msgcount
-            )
-        wanted: dict[str, contract.Topic] = {}
-        connections = []
-        for topic in ANALYSED_TOPICS:
-            name = topic.resolve(run.namespace)
-            found = by_topic.get(name, [])
-            good = [c for c in found if c.msgtype == topic.type_name]
-            if not found or not any(c.msgcount for c in found):
-                run.missing.append(name)
-            elif not good:
-                types = sorted({c.msgtype for c in found})
-                run.problems.append(f"{name}: type {', '.join(types)}, expected {topic.type_name}; skipped")
-                run.missing.append(name)
-            else:
-                wanted[name] = topic
-                connections.extend(good)
+        wanted, connections = select_connections(
+            reader, ANALYSED_TOPICS, run.namespace, run.topic_counts, run.missing, run.problems
+        )
         _prescan(reader, run, wanted)
         origin = run.stamp_origin_ns
         streams = {t.name: _Stream(len(_SOURCES[t.name])) for t in wanted.values() if t.name in _SOURCES}
