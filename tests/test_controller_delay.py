@@ -17,7 +17,7 @@ import pytest
 import scipy.linalg
 
 from eh_bringup.bench.delay import ONE_JITTER
-from eh_bringup.bench.robustness import controller_arrays, reference_table, rms_after, simulate
+from eh_bringup.closed_loop import controller_arrays, reference_table, rms_after, simulate
 from eh_controller.core import _kernels, delay
 from eh_controller.core.bcsm import BcsmController, delay_compensated
 from eh_controller.core.config import MAX_DELAY_PERIODS, BcsmConfig, DelayCompensation

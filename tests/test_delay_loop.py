@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from eh_bringup.bench.delay import BUSY, QUIET, DelayProfile, delayed_errors
-from eh_bringup.bench.robustness import controller_arrays, reference_table, rms_after, simulate
 from eh_bringup.bringup import RunOptions, build_params
+from eh_bringup.closed_loop import controller_arrays, reference_table, rms_after, simulate
 from eh_controller.core.registry import PRESETS, make_controller
 from eh_msgs_py.samples import Measurement
 from eh_plant_sim.core import SimulationConfig, SimulationPlant

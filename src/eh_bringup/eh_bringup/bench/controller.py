@@ -35,8 +35,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-import statistics
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -44,24 +42,22 @@ import numpy as np
 
 from eh_bag.metrics import tracking_metrics
 from eh_bringup.bench.delay import BUSY, ONE_JITTER
-from eh_bringup.bench.robustness import (
+from eh_bringup.bench.robustness import perturbed
+from eh_bringup.bench.stepcost import recorded_trace, step_cost
+from eh_bringup.closed_loop import (
     control_variation,
     controller_arrays,
-    perturbed,
+    nominal_loop,
     reference_table,
     rms_after,
+    run,
     simulate,
 )
-from eh_bringup.closed_loop import run
 from eh_controller.core.base import Controller
 from eh_controller.core.bcsm import BcsmController
 from eh_controller.core.model import DesignModel
 from eh_controller.core.registry import make_controller
-from eh_msgs_py.config import config_file
-from eh_msgs_py.params import load_yaml
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
-from eh_plant_sim.core.plant import SimulationPlant
-from eh_reference.core import ReferenceConfig, make_reference
 
 HARD_CORNERS = tuple((1.2, alpha, gamma, 2.0, 2.0) for alpha in (0.7, 1.3) for gamma in (0.7, 1.3))
 """Mass, alpha, gamma, friction, load factors of the hard corners of the robustness box: heaviest mass
@@ -114,53 +110,13 @@ def track(
     controller: Controller, duration: float, config: SimulationConfig | None = None
 ) -> dict[str, float]:
     """Metrics of one closed loop through the offline runner (the eh-sim path)."""
-    plant_config = load_simulation_config() if config is None else config
-    plant = SimulationPlant(plant_config)
-    reference_config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
-    reference = make_reference(reference_config, start_position=float(plant.state[0]), start_time=plant.time)
+    plant, reference = nominal_loop(config)
     try:
         trace = run(plant, reference, controller, duration, progress=False)
     except ValueError:
         return {"rms_error_m": math.inf, "max_error_m": math.inf}
     u_max = float(getattr(getattr(controller, "config", None), "u_max", math.inf))
     return tracking_metrics(trace.t, trace.r, trace.x1, trace.u, trace.control_period, u_max=u_max)
-
-
-def step_cost(controller: Controller, duration: float = 5.0) -> float:
-    """Median wall time [s] of one step over the inputs of a recorded closed loop."""
-    from eh_msgs_py.samples import Measurement, ReferenceSample  # noqa: PLC0415
-
-    plant = SimulationPlant(load_simulation_config())
-    reference_config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
-    reference = make_reference(reference_config, start_position=float(plant.state[0]), start_time=plant.time)
-    trace = run(plant, reference, make_controller("bcsm-hinf"), duration, progress=False)
-    inputs = [
-        (
-            Measurement(t, x1, x2, x3, x4),
-            ReferenceSample(t, r, r1, r2, r3, r4),
-        )
-        for t, x1, x2, x3, x4, r, r1, r2, r3, r4 in zip(
-            trace.t,
-            trace.x1,
-            trace.x2,
-            trace.x3,
-            trace.x4,
-            trace.r,
-            trace.r_d1,
-            trace.r_d2,
-            trace.r_d3,
-            trace.r_d4,
-            strict=True,
-        )
-    ]
-    controller.reset()
-    clock = time.perf_counter_ns
-    samples = []
-    for measurement, ref in inputs:
-        begin = clock()
-        controller.step(measurement, ref)
-        samples.append(clock() - begin)
-    return statistics.median(samples) * 1e-9
 
 
 def _score(
@@ -376,6 +332,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"{proposed * 1e3:.6f} mm"
     )
     print("\nstep cost (median of one Controller.step over a recorded 5 s trajectory; goal <= 20 us):")
+    recorded = recorded_trace()
     for kind, preset in (
         ("bcsm-hinf", "tuned"),
         ("bcsm-hinf", "paper"),
@@ -383,7 +340,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         ("bcsm-ref13", "tuned"),
         ("pid", "tuned"),
     ):
-        cost = step_cost(make_controller(kind, preset))
+        cost = step_cost(make_controller(kind, preset), recorded)
         print(f"  {kind + ' ' + preset:<20} {cost * 1e6:6.2f} us")
 
 

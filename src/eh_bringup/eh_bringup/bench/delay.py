@@ -40,7 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from eh_bringup.bench.robustness import controller_arrays, reference_table, rms_after, simulate
+from eh_bringup.bench.stepcost import recorded_trace, step_cost
+from eh_bringup.closed_loop import controller_arrays, reference_table, rms_after, simulate
 from eh_controller.core.registry import CONTROLLER_KINDS, PRESETS, make_controller
 from eh_msgs_py.samples import Measurement
 from eh_plant_sim.core import SimulationConfig, SimulationPlant
@@ -224,10 +225,10 @@ def main(argv: list[str] | None = None) -> None:
             values = jitter_errors(kind, preset, DELAY_PROFILES, config, references)
             cells = "".join(f"{rms * 1e3:7.3f}/{peak * 1e3:6.3f}" for rms, peak in values)
             print(f"{kind + '/' + preset:22s}" + cells)
-    # bench.controller imports this module (the delay profiles), so its step timer is imported here.
-    from eh_bringup.bench.controller import step_cost  # noqa: PLC0415
-
-    costs = {preset: step_cost(make_controller("bcsm-hinf", preset)) for preset in ("tuned", "driver")}
+    recorded = recorded_trace()
+    costs = {
+        preset: step_cost(make_controller("bcsm-hinf", preset), recorded) for preset in ("tuned", "driver")
+    }
     print(
         "one controller step (median over a recorded 5 s loop): "
         + ", ".join(f"bcsm-hinf/{preset} {cost * 1e6:.1f} us" for preset, cost in costs.items())

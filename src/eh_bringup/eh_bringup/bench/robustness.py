@@ -8,12 +8,13 @@ load amplitude scale (x0.5..x2); the controllers keep their nominal design
 model (they do not know the perturbation). Every controller meets the same
 200 plants, the same Chen reference and the paper's disturbance.
 
-Speed: the closed loop of one run is compiled (numba) end to end: the
-controller's own kernel (:mod:`eh_controller.core._kernels`, the very law
+Speed: the closed loop of one run is the compiled loop
+(``eh_bringup.closed_loop.simulate``, :func:`eh_controller.core.closed_loop.simulate`):
+the controller's own kernel (:mod:`eh_controller.core._kernels`, the very law
 the Python classes call) and the plant's RK4 kernel
 (``eh_plant_sim.core._kernels.advance``), with the reference sampled once
 beforehand (it is the same for all runs). Runs are spread over the cores
-with multiprocessing. :func:`closed_loop` reproduces the Python loop
+with multiprocessing. The compiled loop reproduces the Python loop
 (``eh_bringup.closed_loop.run``) to rounding; ``bench.controller`` prints
 the difference.
 """
@@ -22,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import multiprocessing
 import os
 import time
@@ -31,202 +31,18 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
-from eh_controller.core import _kernels as law
-from eh_controller.core import delay as delay_law
-from eh_controller.core.registry import CONTROLLER_KINDS, make_controller
-from eh_plant_sim.core import _kernels as plant_kernels
+from eh_bringup.closed_loop import (
+    control_variation,
+    controller_arrays,
+    reference_table,
+    rms_after,
+    simulate,
+)
+from eh_controller.core.registry import CONTROLLER_KINDS
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
-from eh_plant_sim.core.plant import disturbance_array, plant_array
 
 FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-
-LAW_BCSM = 0
-LAW_PID = 1
-LAW_BCSM_DELAY = 2
-"""The bcsm law designed for a known command delay (``delay.periods`` > 0, ``eh_controller.core.delay``)."""
-
-EVALUATION_START = 2.0
-"""Errors are measured for t >= 2 s (after the engagement blend), as in eh-sim."""
-
-BLOW_UP = 1.0
-"""|x1 - r| [m] beyond which a run is stopped and counted as diverged."""
-
-
-@njit(cache=True)
-def closed_loop(
-    kind: int,
-    c: FloatArray,
-    s: FloatArray,
-    x: FloatArray,
-    memory: FloatArray,
-    p: FloatArray,
-    d: FloatArray,
-    substeps: int,
-    substep: float,
-    per_sample: int,
-    period: float,
-    design_model: bool,
-    references: FloatArray,
-    errors: FloatArray,
-    commands: FloatArray,
-    delays: IntArray,
-) -> int:
-    """Run one closed loop in place; return the periods completed (fewer if it diverged).
-
-    ``references`` is (n, 6): t, r, r_d1..r_d4. The plant state ``x`` (5
-    values) advances with u held for one ``period`` per row; ``errors`` and
-    ``commands`` receive x1 - r and u at each t_k.
-
-    ``delays[k]`` is the number of whole periods the command computed at t_k
-    takes to reach the plant (all zero: the offline loop, no latency). Over
-    each period the plant applies the newest command that has arrived and
-    holds the previous one until then, as the real-time simulator does
-    (``eh_plant_sim`` applies the newest command it holds at each period).
-    """
-    n = int(references.shape[0])
-    applied = -1
-    for k in range(n):
-        t = references[k, 0]
-        r = references[k, 1]
-        if kind == LAW_BCSM:
-            u, _ = law.bcsm_step(
-                c,
-                s,
-                x[0],
-                x[1],
-                x[2],
-                x[3],
-                r,
-                references[k, 2],
-                references[k, 3],
-                references[k, 4],
-                references[k, 5],
-            )
-        elif kind == LAW_BCSM_DELAY:
-            u, _ = delay_law.delay_step(
-                c,
-                s,
-                x[0],
-                x[1],
-                x[2],
-                x[3],
-                r,
-                references[k, 2],
-                references[k, 3],
-                references[k, 4],
-                references[k, 5],
-            )
-        else:
-            u, _ = law.pid_step(
-                c,
-                s,
-                x[0],
-                x[1],
-                x[2],
-                x[3],
-                r,
-                references[k, 2],
-                references[k, 3],
-                references[k, 4],
-                references[k, 5],
-            )
-        errors[k] = x[0] - r
-        commands[k] = u
-        if not abs(errors[k]) < BLOW_UP:
-            return k
-        newest = k
-        while newest > applied and newest + delays[newest] > k:
-            newest -= 1
-        applied = max(applied, newest)
-        held = commands[applied] if applied >= 0 else 0.0
-        if not plant_kernels.advance(x, memory, held, t, substeps, substep, per_sample, p, d, design_model):
-            return k
-    return n
-
-
-def reference_table(config: SimulationConfig, duration: float) -> FloatArray:
-    """The default Chen reference (reference.yaml), engaged at the plant's start, as an (n, 6) table."""
-    from eh_msgs_py.config import config_file  # noqa: PLC0415 - keep the module import light
-    from eh_msgs_py.params import load_yaml  # noqa: PLC0415
-    from eh_reference.core import ReferenceConfig, make_reference  # noqa: PLC0415
-
-    reference_config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
-    reference = make_reference(reference_config, start_position=config.initial_state[0], start_time=0.0)
-    n = round(duration / config.control_period)
-    table = np.empty((n, 6))
-    for k in range(n):
-        t = k * config.control_period
-        sample = reference.sample(t)
-        table[k] = (t, sample.r, sample.r_d1, sample.r_d2, sample.r_d3, sample.r_d4)
-    return table
-
-
-def controller_arrays(
-    kind: str, preset: str | None = None, overrides: dict[str, Any] | None = None
-) -> tuple[int, FloatArray, int]:
-    """(law id, packed constants, state size) of a registry controller."""
-    controller: Any = make_controller(kind, preset, overrides)
-    if kind == "pid":
-        return LAW_PID, controller.constants, law.T_SIZE
-    if controller.config.delay.periods > 0:
-        return LAW_BCSM_DELAY, controller.constants, delay_law.E_SIZE
-    return LAW_BCSM, controller.constants, law.S_SIZE
-
-
-def simulate(
-    law_id: int,
-    constants: FloatArray,
-    state_size: int,
-    config: SimulationConfig,
-    references: FloatArray,
-    delays: IntArray | None = None,
-) -> tuple[FloatArray, FloatArray, int]:
-    """One compiled closed loop from the config's initial state: (errors, commands, periods completed).
-
-    ``delays``: per period, how many periods late its command reaches the plant (None: none).
-    """
-    state = np.zeros(state_size)
-    if law_id in (LAW_BCSM, LAW_BCSM_DELAY):
-        state[law.S_SPOOL] = math.nan
-        state[law.S_LAST_X3] = math.nan
-    x = np.asarray(config.initial_state, dtype=float).copy()
-    memory = np.array([x[1], 0.0])
-    n = references.shape[0]
-    errors = np.full(n, np.nan)
-    commands = np.full(n, np.nan)
-    late = np.zeros(n, dtype=np.int64) if delays is None else np.asarray(delays, dtype=np.int64)
-    if late.shape != (n,) or (late < 0).any():
-        raise ValueError(f"delays must be {n} non-negative whole periods")
-    done: int = closed_loop(
-        law_id,
-        constants,
-        state,
-        x,
-        memory,
-        plant_array(config.plant),
-        disturbance_array(config.disturbance),
-        config.substeps,
-        config.substep,
-        config.substeps_per_friction_sample,
-        config.control_period,
-        False,
-        references,
-        errors,
-        commands,
-        late,
-    )
-    return errors, commands, int(done)
-
-
-def rms_after(errors: FloatArray, done: int, period: float, start: float = EVALUATION_START) -> float:
-    """RMS of the error for t >= start [m]; inf when the run diverged."""
-    if done < errors.shape[0]:
-        return math.inf
-    window = errors[round(start / period) :]
-    return float(np.sqrt(np.mean(window**2)))
 
 
 def perturbations(runs: int, seed: int) -> FloatArray:
@@ -264,16 +80,6 @@ def _init_worker(duration: float, kinds: tuple[str, ...]) -> None:
     _WORKER["config"] = config
     _WORKER["references"] = reference_table(config, duration)
     _WORKER["controllers"] = {kind: controller_arrays(kind) for kind in kinds}
-
-
-def control_variation(
-    commands: FloatArray, done: int, period: float, start: float = EVALUATION_START
-) -> float:
-    """Mean |u[k] - u[k-1]| per second for t >= start [1/s] (eh-sim's chattering measure); inf if diverged."""
-    if done < commands.shape[0]:
-        return math.inf
-    window = commands[round(start / period) :]
-    return float(np.mean(np.abs(np.diff(window)))) / period
 
 
 def _run_one(job: tuple[str, tuple[float, ...]]) -> tuple[float, float]:

@@ -17,10 +17,10 @@ velocity estimators side by side (closed loop, and their x2 error along
 the rig run's readings); the cost of one controller step with the
 estimator; the robustness Monte Carlo of ``bench.robustness`` (same draws)
 with rig sensors and no velocity sensor, each plant with its own noise
-seed (``--runs`` plants, default 200), on a compiled loop
-(:func:`sensed_loop`: the laws' and the plant's kernels, the sensor model's
-own draws and :func:`eh_plant_sim.sensors.quantise`), checked against the
-offline loop on the nominal plant.
+seed (``--runs`` plants, default 200), on the compiled loop
+(``eh_bringup.closed_loop.simulate``: the laws' and the plant's kernels, the
+sensor model's own draws and :func:`eh_plant_sim.sensors.quantise`), checked
+against the offline loop on the nominal plant.
 """
 
 from __future__ import annotations
@@ -30,47 +30,32 @@ import dataclasses
 import math
 import multiprocessing
 import os
-import statistics
 import time
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
 from eh_bag.metrics import tracking_metrics
-from eh_bringup.bench.robustness import (
-    BLOW_UP,
-    LAW_BCSM,
+from eh_bringup.bench.robustness import perturbations, perturbed
+from eh_bringup.bench.stepcost import step_cost
+from eh_bringup.closed_loop import (
+    Trace,
     control_variation,
     controller_arrays,
-    perturbations,
-    perturbed,
+    nominal_loop,
     reference_table,
     rms_after,
+    run,
+    simulate,
 )
-from eh_bringup.closed_loop import Trace, run
 from eh_bringup.offline import sensor_overrides
-from eh_controller.core import _kernels as law
 from eh_controller.core.config import VelocityEstimation
 from eh_controller.core.estimator import VelocityEstimator
 from eh_controller.core.registry import make_controller
-from eh_msgs_py.config import config_file
-from eh_msgs_py.params import load_yaml
-from eh_msgs_py.samples import Measurement, ReferenceSample
-from eh_plant_sim.core import _kernels as plant_kernels
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
-from eh_plant_sim.core.plant import SimulationPlant, disturbance_array, plant_array
-from eh_plant_sim.sensors import (
-    SensorModel,
-    Sensors,
-    load_sensor_model,
-    noise_table,
-    quantisation_steps,
-    quantise,
-)
-from eh_reference.core import ReferenceConfig, make_reference
+from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -98,9 +83,7 @@ def closed_loop(
     duration: float = 20.0,
 ) -> tuple[dict[str, float], Trace | None]:
     """Metrics (t >= 2 s) and trace of one offline run of ``kind`` under ``sensors`` (None: it diverged)."""
-    plant = SimulationPlant(load_simulation_config() if config is None else config)
-    reference_config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
-    reference = make_reference(reference_config, start_position=float(plant.state[0]), start_time=plant.time)
+    plant, reference = nominal_loop(config)
     controller: Any = make_controller(kind, None, sensor_overrides(kind, sensors, dict(overrides or {})))
     reader = None if sensors == SensorModel() else Sensors(sensors)
     try:
@@ -145,124 +128,12 @@ def estimate_error(trace: Trace, sensors: SensorModel, estimation: VelocityEstim
     return float(np.sqrt(np.mean(window**2))), float(np.max(np.abs(window)))
 
 
-def step_cost(kind: str, piston_velocity: bool, trace: Trace) -> float:
-    """Median wall time [s] of one ``Controller.step`` along a recorded run (x2 NaN: with the estimator)."""
-    controller = make_controller(kind)
-    clock = time.perf_counter_ns
-    samples = []
-    for k in range(len(trace)):
-        m = Measurement(
-            trace.t[k], trace.x1[k], trace.x2[k] if piston_velocity else math.nan, trace.x3[k], trace.x4[k]
-        )
-        r = ReferenceSample(
-            trace.t[k], trace.r[k], trace.r_d1[k], trace.r_d2[k], trace.r_d3[k], trace.r_d4[k]
-        )
-        begin = clock()
-        controller.step(m, r)
-        samples.append(clock() - begin)
-    return statistics.median(samples) * 1e-9
-
-
-@njit(cache=True)
-def sensed_loop(
-    kind: int,
-    c: FloatArray,
-    s: FloatArray,
-    x: FloatArray,
-    memory: FloatArray,
-    p: FloatArray,
-    d: FloatArray,
-    substeps: int,
-    substep: float,
-    per_sample: int,
-    references: FloatArray,
-    noise: FloatArray,
-    steps: FloatArray,
-    errors: FloatArray,
-    commands: FloatArray,
-) -> int:
-    """One compiled closed loop without a velocity sensor; return the periods completed.
-
-    As :func:`eh_bringup.bench.robustness.closed_loop` without delays, with the readings of the
-    sensor model: reading k of x_i is ``quantise(x_i + noise[k, i], steps[i])``
-    (:func:`eh_plant_sim.sensors.noise_table`, the simulator's own draws), and x2 NaN.
-    """
-    n = int(references.shape[0])
-    for k in range(n):
-        t = references[k, 0]
-        r = references[k, 1]
-        m1 = quantise(x[0] + noise[k, 0], steps[0])
-        m3 = quantise(x[2] + noise[k, 2], steps[2])
-        m4 = quantise(x[3] + noise[k, 3], steps[3])
-        if kind == LAW_BCSM:
-            u, _ = law.bcsm_step(
-                c,
-                s,
-                m1,
-                math.nan,
-                m3,
-                m4,
-                r,
-                references[k, 2],
-                references[k, 3],
-                references[k, 4],
-                references[k, 5],
-            )
-        else:
-            u, _ = law.pid_step(
-                c,
-                s,
-                m1,
-                math.nan,
-                m3,
-                m4,
-                r,
-                references[k, 2],
-                references[k, 3],
-                references[k, 4],
-                references[k, 5],
-            )
-        errors[k] = x[0] - r
-        commands[k] = u
-        if not abs(errors[k]) < BLOW_UP:
-            return k
-        if not plant_kernels.advance(x, memory, u, t, substeps, substep, per_sample, p, d, False):
-            return k
-    return n
-
-
 def simulate_sensed(
     kind: str, sensors: SensorModel, config: SimulationConfig, references: FloatArray
 ) -> tuple[FloatArray, FloatArray, int]:
     """(errors x1 - r [m], commands, periods completed) of ``kind`` without a velocity sensor, compiled."""
-    law_id, constants, size = controller_arrays(kind, None, sensor_overrides(kind, sensors, {}))
-    state = np.zeros(size)
-    if law_id == LAW_BCSM:
-        state[law.S_SPOOL] = math.nan
-        state[law.S_LAST_X3] = math.nan
-    x = np.asarray(config.initial_state, dtype=float).copy()
-    memory = np.array([x[1], 0.0])
-    n = references.shape[0]
-    errors = np.full(n, np.nan)
-    commands = np.full(n, np.nan)
-    done: int = sensed_loop(
-        law_id,
-        constants,
-        state,
-        x,
-        memory,
-        plant_array(config.plant),
-        disturbance_array(config.disturbance),
-        config.substeps,
-        config.substep,
-        config.substeps_per_friction_sample,
-        references,
-        noise_table(sensors, n),
-        quantisation_steps(sensors),
-        errors,
-        commands,
-    )
-    return errors, commands, int(done)
+    arrays = controller_arrays(kind, None, sensor_overrides(kind, sensors, {}))
+    return simulate(*arrays, config, references, sensors=sensors, piston_velocity=False)
 
 
 _WORKER: dict[str, Any] = {}
@@ -367,7 +238,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(_row("observer always (rig, tachometer)", metrics))
     trace = traces["bcsm-hinf", "ideal"]
     assert trace is not None
-    measured, estimated = step_cost("bcsm-hinf", True, trace), step_cost("bcsm-hinf", False, trace)
+    measured = step_cost(make_controller("bcsm-hinf"), trace)
+    estimated = step_cost(make_controller("bcsm-hinf"), trace, piston_velocity=False)
     print(
         f"\none controller step (bcsm-hinf, median): {measured * 1e6:.2f} us measured x2, "
         f"{estimated * 1e6:.2f} us estimated (goal <= 20 us)"
