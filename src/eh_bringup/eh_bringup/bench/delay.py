@@ -34,16 +34,14 @@ RMS, max and the RMS command change per period (``du``), which shows the chatter
 from __future__ import annotations
 
 import argparse
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from eh_bringup.bench.stepcost import recorded_trace, step_cost
-from eh_bringup.closed_loop import controller_arrays, reference_table, rms_after, simulate
+from eh_bringup.closed_loop import controller_arrays, reference_table, rms_after, run, simulate
 from eh_controller.core.registry import CONTROLLER_KINDS, PRESETS, make_controller
-from eh_msgs_py.samples import Measurement
 from eh_plant_sim.core import SimulationConfig, SimulationPlant
 from eh_plant_sim.core.parameters import load_simulation_config
 from eh_reference.core import ReferenceConfig, make_reference
@@ -94,23 +92,11 @@ def delayed_errors(
     """
     plant = SimulationPlant(SimulationConfig())
     reference = make_reference(ReferenceConfig(), start_position=float(plant.state[0]))
-    controller = make_controller(kind)
-    pending: deque[float] = deque([0.0] * delay_periods)
-    errors: list[float] = []
-    lags = np.random.default_rng(0).uniform(0.0, reference_lag, round(duration_s / CONTROL_PERIOD_S))
-    for k in range(round(duration_s / CONTROL_PERIOD_S)):
-        t = k * CONTROL_PERIOD_S
-        x = plant.state
-        sample = reference.sample(t)
-        given = reference.sample(max(t - lags[k], 0.0)) if reference_lag > 0.0 else sample
-        if align:
-            given = given.at(t)
-        out = controller.step(Measurement(t, x[0], x[1], x[2], x[3]), given)
-        pending.append(out.u)
-        if t >= METRICS_START_S:
-            errors.append(float(x[0]) - sample.r)
-        plant.step(pending.popleft())
-    err = np.asarray(errors)
+    periods = round(duration_s / CONTROL_PERIOD_S)
+    ages = np.random.default_rng(0).uniform(0.0, reference_lag, periods) if reference_lag > 0.0 else None
+    delays = np.full(periods, delay_periods, dtype=np.int64)
+    trace = run(plant, reference, make_controller(kind), duration_s, False, None, True, delays, ages, align)
+    err = trace.error()[trace.t >= METRICS_START_S]
     return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
 
 
@@ -152,19 +138,8 @@ def cycle_errors(preset: str, switch: int, stall_periods: int, duration_s: float
     stalled = np.zeros(periods, dtype=bool)
     for first in stalls:
         stalled[first : first + stall_periods] = True
-    errors, commands = np.empty(periods), np.empty(periods)
-    u = 0.0
-    for k in range(periods):
-        t = k * CONTROL_PERIOD_S
-        x = plant.state
-        sample = reference.sample(t)
-        errors[k] = float(x[0]) - sample.r
-        new = u
-        if not stalled[k]:
-            out = law.step(Measurement(t, x[0], x[1], x[2], x[3]), sample)
-            new = out.u if out.ok else 0.0
-        plant.step_switching(u, new, switch)
-        commands[k] = u = new
+    trace = run(plant, reference, law, duration_s, False, command_substep=switch, stalled=stalled)
+    errors, commands = trace.error(), trace.u
     tail = np.abs(errors[start:])
     ends = [float(np.max(np.abs(errors[s : s + stall_periods + 1]))) for s in stalls] or [0.0]
     after = [float(np.max(np.abs(errors[s : s + stall_periods + 200]))) for s in stalls] or [0.0]

@@ -39,8 +39,10 @@ from eh_bringup.closed_loop import (
     rms_after,
     simulate,
 )
+from eh_bringup.offline import sensor_overrides
 from eh_controller.core.registry import CONTROLLER_KINDS
 from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
+from eh_plant_sim.sensors import SensorModel
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -75,38 +77,65 @@ def perturbed(config: SimulationConfig, factors: Sequence[float]) -> SimulationC
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(duration: float, kinds: tuple[str, ...]) -> None:
+def _init_worker(duration: float, kinds: tuple[str, ...], sensors: SensorModel | None) -> None:
     config = load_simulation_config()
     _WORKER["config"] = config
+    _WORKER["sensors"] = sensors
     _WORKER["references"] = reference_table(config, duration)
-    _WORKER["controllers"] = {kind: controller_arrays(kind) for kind in kinds}
+    _WORKER["controllers"] = {
+        kind: controller_arrays(kind)
+        if sensors is None
+        else controller_arrays(kind, None, sensor_overrides(kind, sensors, {}))
+        for kind in kinds
+    }
 
 
-def _run_one(job: tuple[str, tuple[float, ...]]) -> tuple[float, float]:
-    kind, factors = job
+def _run_one(job: tuple[str, int, tuple[float, ...]]) -> tuple[float, float]:
+    kind, index, factors = job
     config = perturbed(_WORKER["config"], factors)
-    law_id, constants, size = _WORKER["controllers"][kind]
-    errors, commands, done = simulate(law_id, constants, size, config, _WORKER["references"])
+    sensors: SensorModel | None = _WORKER["sensors"]
+    arrays: tuple[int, FloatArray, int] = _WORKER["controllers"][kind]
+    if sensors is None:
+        errors, commands, done = simulate(*arrays, config, _WORKER["references"])
+    else:
+        errors, commands, done = simulate(
+            *arrays,
+            config,
+            _WORKER["references"],
+            sensors=dataclasses.replace(sensors, seed=sensors.seed + index),
+            piston_velocity=False,
+        )
     period = config.control_period
     return rms_after(errors, done, period), control_variation(commands, done, period)
 
 
 def sweep(
-    runs: int, duration: float, seed: int, workers: int, kinds: tuple[str, ...] = CONTROLLER_KINDS
+    runs: int,
+    duration: float,
+    seed: int,
+    workers: int,
+    kinds: tuple[str, ...] = CONTROLLER_KINDS,
+    sensors: SensorModel | None = None,
 ) -> tuple[dict[str, list[tuple[float, float]]], float]:
-    """(RMS error [m], control variation [1/s]) per controller on the same plants, and the wall time [s]."""
+    """(RMS error [m], control variation [1/s]) per controller on the same plants, and the wall time [s].
+
+    ``sensors``: the laws read this sensor model without a velocity sensor, plant i with the noise
+    seed ``sensors.seed + i`` (``bench.sensors``); None: the true state.
+    """
     draws = perturbations(runs, seed)
-    jobs = [(kind, tuple(float(v) for v in row)) for kind in kinds for row in draws]
+    jobs = [(kind, i, tuple(float(v) for v in row)) for kind in kinds for i, row in enumerate(draws)]
     start = time.perf_counter()
     if workers > 1:
-        with multiprocessing.get_context("fork").Pool(workers, _init_worker, (duration, kinds)) as pool:
+        with multiprocessing.get_context("fork").Pool(
+            workers, _init_worker, (duration, kinds, sensors)
+        ) as pool:
             values = pool.map(_run_one, jobs, chunksize=max(1, len(jobs) // (8 * workers)))
     else:
-        _init_worker(duration, kinds)
+        _init_worker(duration, kinds, sensors)
         values = [_run_one(job) for job in jobs]
     wall = time.perf_counter() - start
     out: dict[str, list[tuple[float, float]]] = {kind: [] for kind in kinds}
-    for (kind, _), value in zip(jobs, values, strict=True):
+    for (kind, _, _), value in zip(jobs, values, strict=True):
         out[kind].append(value)
     return out, wall
 

@@ -26,11 +26,8 @@ against the offline loop on the nominal plant.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
-import multiprocessing
 import os
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -38,11 +35,10 @@ import numpy as np
 import numpy.typing as npt
 
 from eh_bag.metrics import tracking_metrics
-from eh_bringup.bench.robustness import perturbations, perturbed
+from eh_bringup.bench.robustness import sweep
 from eh_bringup.bench.stepcost import step_cost
 from eh_bringup.closed_loop import (
     Trace,
-    control_variation,
     controller_arrays,
     nominal_loop,
     reference_table,
@@ -136,43 +132,6 @@ def simulate_sensed(
     return simulate(*arrays, config, references, sensors=sensors, piston_velocity=False)
 
 
-_WORKER: dict[str, Any] = {}
-
-
-def _monte_carlo_run(job: tuple[str, int, tuple[float, ...]]) -> tuple[float, float]:
-    kind, index, factors = job
-    sensors = dataclasses.replace(_WORKER["sensors"], seed=_WORKER["sensors"].seed + index)
-    config = perturbed(_WORKER["config"], factors)
-    errors, commands, done = simulate_sensed(kind, sensors, config, _WORKER["references"])
-    period = config.control_period
-    return rms_after(errors, done, period), control_variation(commands, done, period)
-
-
-def _init(sensors: SensorModel, duration: float) -> None:
-    _WORKER["sensors"] = sensors
-    _WORKER["config"] = load_simulation_config()
-    _WORKER["references"] = reference_table(_WORKER["config"], duration)
-
-
-def monte_carlo(
-    runs: int, seed: int, workers: int, sensors: SensorModel, duration: float
-) -> tuple[dict[str, list[tuple[float, float]]], float]:
-    """(RMS [m], control variation [1/s]) per controller over ``runs`` perturbed plants, and the wall time."""
-    draws = perturbations(runs, seed)
-    jobs = [(kind, i, tuple(float(v) for v in row)) for kind in KINDS for i, row in enumerate(draws)]
-    begin = time.perf_counter()
-    if workers > 1:
-        with multiprocessing.get_context("fork").Pool(workers, _init, (sensors, duration)) as pool:
-            values = pool.map(_monte_carlo_run, jobs, chunksize=max(1, len(jobs) // (8 * workers)))
-    else:
-        _init(sensors, duration)
-        values = [_monte_carlo_run(job) for job in jobs]
-    out: dict[str, list[tuple[float, float]]] = {kind: [] for kind in KINDS}
-    for (kind, _, _), value in zip(jobs, values, strict=True):
-        out[kind].append(value)
-    return out, time.perf_counter() - begin
-
-
 def main(argv: Sequence[str] | None = None) -> None:
     """Print the goal lines, the sensor tables, the estimators, the step cost and the Monte Carlo."""
     parser = argparse.ArgumentParser(
@@ -252,7 +211,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     # Compile before the clock starts (workers inherit it), and check the compiled loop against eh-sim's.
     errors, _, done = simulate_sensed("bcsm-hinf", rig_sensors, config, references)
     compiled = rms_after(errors, done, config.control_period)
-    mc, wall = monte_carlo(args.runs, args.seed, args.workers, rig_sensors, args.duration)
+    mc, wall = sweep(args.runs, args.duration, args.seed, args.workers, KINDS, rig_sensors)
     print(
         f"\nrobustness with rig sensors, no x2: {args.runs} plants x {len(KINDS)} controllers "
         f"(bench.robustness draws, seed {args.seed}), {args.duration:g} s each, compiled loop "

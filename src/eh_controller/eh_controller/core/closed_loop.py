@@ -46,6 +46,7 @@ from eh_msgs_py.samples import Measurement, ReferenceSample
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
 
 CSV_COLUMNS = ("t", "r", "r_d1", "r_d2", "r_d3", "r_d4", "x1", "x2", "x3", "x4", "x5", "u")
 """Columns of a trace, in CSV order: t [s], r [m], r_d1..r_d4 [m/s^k], x1 [m], x2 [m/s],
@@ -77,6 +78,14 @@ class Plant(Protocol):
 
     def step(self, u: float) -> FloatArray:
         """Advance one control period with ``u`` held; return the new state."""
+        ...
+
+
+class SwitchingPlant(Plant, Protocol):
+    """A plant that can switch its input during a period (:meth:`SimulationPlant.step_switching`)."""
+
+    def step_switching(self, u_held: float, u_new: float, switch_substeps: int) -> FloatArray:
+        """Advance one period: ``u_held`` for ``switch_substeps`` sub-steps, then ``u_new``."""
         ...
 
 
@@ -157,6 +166,11 @@ def run(
     progress: bool = True,
     sensors: SensorReader | None = None,
     piston_velocity: bool = True,
+    delays: IntArray | None = None,
+    reference_age: FloatArray | None = None,
+    align_reference: bool = False,
+    command_substep: int = 0,
+    stalled: BoolArray | None = None,
 ) -> Trace:
     """Run the loop for ``duration`` [s] from the plant's current time and state.
 
@@ -167,6 +181,18 @@ def run(
     has at least 10 000 periods. ``sensors`` turns the true x1..x4 into the
     controller's readings (None: exact); ``piston_velocity`` False gives the
     controller x2 = NaN (no velocity sensor: it estimates x2).
+
+    ``delays[k]``: the whole periods the command of t_k takes to reach the plant (None: none);
+    over each period the plant applies the newest command that has arrived (0 before the
+    first), as :func:`simulate` does. ``reference_age[k]`` [s]: the controller gets the
+    reference sampled that long before t_k (not before 0), moved to t_k
+    (:meth:`ReferenceSample.at`) when ``align_reference``. The trace's ``u`` is the command
+    computed at t_k; its reference is the one at t_k.
+
+    ``command_substep`` > 0: the command reaches the plant that many of its sub-steps into
+    the period, the previous one acting until then (the plant needs ``step_switching``).
+    ``stalled[k]`` True: the controller does not run in period k and the previous command is
+    held (the loop stalled), the trace's ``u`` that command.
     """
     period = plant.control_period
     if not (math.isfinite(duration) and duration > 0.0):
@@ -174,6 +200,12 @@ def run(
     periods = round(duration / period)
     if periods < 1:
         raise ValueError(f"duration {duration:g} s is shorter than one control period {period:g} s")
+    switching = cast(SwitchingPlant, plant)
+    if command_substep and not hasattr(plant, "step_switching"):
+        raise TypeError("command_substep needs a plant with step_switching")
+    for name, option in (("delays", delays), ("reference_age", reference_age), ("stalled", stalled)):
+        if option is not None and len(option) < periods:
+            raise ValueError(f"{name} has {len(option)} values for {periods} periods")
     controller: Controller | None = None
     open_loop: OpenLoopInput | None = None
     if _is_controller(controller_or_open_loop_input):
@@ -187,12 +219,20 @@ def run(
     five_states = len(x) == 5
     start = plant.time
     bar = _progress_bar(periods, progress)
+    commands: list[float] = []
+    applied = -1
+    held = 0.0
     for k in range(periods):
         t = start + k * period
         ref = reference.sample(t)
-        if controller is not None:
+        given = ref if reference_age is None else reference.sample(max(t - float(reference_age[k]), 0.0))
+        if align_reference:
+            given = given.at(t)
+        if stalled is not None and stalled[k]:
+            u = held
+        elif controller is not None:
             m1, m2, m3, m4 = x[:4] if sensors is None else sensors.read(k, x[0], x[1], x[2], x[3])
-            out = controller.step(Measurement(t, m1, m2 if piston_velocity else math.nan, m3, m4), ref)
+            out = controller.step(Measurement(t, m1, m2 if piston_velocity else math.nan, m3, m4), given)
             u = out.u
             saturated[k] = out.saturated
             fallback[k] = not out.ok
@@ -201,7 +241,17 @@ def run(
         rows.append(
             (t, ref.r, ref.r_d1, ref.r_d2, ref.r_d3, ref.r_d4, *x[:4], x[4] if five_states else math.nan, u)
         )
-        x = plant.step(u).tolist()
+        if delays is not None:
+            commands.append(u)
+            newest = k
+            while newest > applied and newest + int(delays[newest]) > k:
+                newest -= 1
+            applied = max(applied, newest)
+            u = commands[applied] if applied >= 0 else 0.0
+        x = (
+            plant.step(u) if command_substep == 0 else switching.step_switching(held, u, command_substep)
+        ).tolist()
+        held = u
         if bar is not None and (k + 1) % _PROGRESS_CHUNK == 0:
             bar.update(_PROGRESS_CHUNK)
     if bar is not None:
@@ -225,8 +275,6 @@ class _Bar(Protocol):
 
     def close(self) -> None: ...
 
-
-IntArray = npt.NDArray[np.int64]
 
 LAW_BCSM = 0
 LAW_PID = 1
@@ -374,6 +422,7 @@ __all__ = [
     "Plant",
     "Reference",
     "SensorReader",
+    "SwitchingPlant",
     "Trace",
     "control_variation",
     "controller_arrays",
