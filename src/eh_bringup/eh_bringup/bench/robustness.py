@@ -9,7 +9,7 @@ model (they do not know the perturbation). Every controller meets the same
 200 plants, the same Chen reference and the paper's disturbance.
 
 Speed: the closed loop of one run is the compiled loop
-(``eh_bringup.closed_loop.simulate``, :func:`eh_controller.core.closed_loop.simulate`):
+(:func:`eh_bringup.closed_loop.simulate`):
 the controller's own kernel (:mod:`eh_controller.core._kernels`, the very law
 the Python classes call) and the plant's RK4 kernel
 (``eh_plant_sim.core._kernels.advance``), with the reference sampled once

@@ -22,11 +22,10 @@ protocols), so ``eh-sim`` (eh_bringup) and ``eh-bag replay`` (eh_bag) share
 it without eh_bag depending on eh_bringup; ``eh_bringup.closed_loop``
 re-exports it.
 
-The same loop compiled (:func:`simulate`, numba, about 1 us a period) serves
-the Monte Carlo and tuning benchmarks: the law's own kernels, the plant's
-kernels passed in (:class:`CompiledPlant`), with the options the benchmarks
-need (a sensor model's readings, no velocity sensor, a per-period command
-delay). ``eh_bringup.closed_loop.simulate`` binds it to the simulation plant.
+The benchmarks' variants are options of this one loop (a per-period command
+delay, the reference's age, a command landing mid-period, stalled periods);
+its compiled twin for the Monte Carlo and tuning runs, with the laws' and the
+simulation plant's kernels, is ``eh_bringup.closed_loop.simulate``.
 """
 
 from __future__ import annotations
@@ -36,7 +35,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol, cast
+from typing import Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -276,158 +275,13 @@ class _Bar(Protocol):
     def close(self) -> None: ...
 
 
-LAW_BCSM = 0
-LAW_PID = 1
-LAW_BCSM_DELAY = 2
-"""Law ids of the compiled loop: bcsm (hinf or ref13), pid, bcsm designed for a command delay."""
-
-EVALUATION_START = 2.0
-"""Errors are measured for t >= 2 s (after the engagement blend), as in eh-sim."""
-
-
-@dataclass(frozen=True)
-class CompiledPlant:
-    """What the compiled loop needs of a plant: its numba kernels and packed parameters.
-
-    ``advance(x, memory, u, t, substeps, substep, substeps_per_sample, parameters, disturbance,
-    design_model) -> bool`` advances the 5-state ``x`` one period in place (False: it would leave
-    the finite range); ``quantise(value, step)`` is the sensor model's grid.
-    """
-
-    advance: Any
-    quantise: Any
-    parameters: FloatArray
-    disturbance: FloatArray
-    substeps: int
-    substep: float
-    substeps_per_sample: int
-    control_period: float
-    initial_state: FloatArray
-    design_model: bool = False
-
-
-def controller_arrays(
-    kind: str, preset: str | None = None, overrides: dict[str, Any] | None = None
-) -> tuple[int, FloatArray, int]:
-    """(law id, packed constants, state size) of a registry controller, for :func:`simulate`."""
-    from eh_controller.core import _kernels as law  # noqa: PLC0415 - numba only here
-    from eh_controller.core import delay as delay_law  # noqa: PLC0415
-    from eh_controller.core.registry import make_controller  # noqa: PLC0415 - scipy only here
-
-    controller: Any = make_controller(kind, preset, overrides)
-    if kind == "pid":
-        return LAW_PID, controller.constants, law.T_SIZE
-    if controller.config.delay.periods > 0:
-        return LAW_BCSM_DELAY, controller.constants, delay_law.E_SIZE
-    return LAW_BCSM, controller.constants, law.S_SIZE
-
-
-def sample_table(reference: Reference, periods: int, period: float, start: float = 0.0) -> FloatArray:
-    """``reference`` sampled at start + k period, k < periods, as an (n, 6) table t, r, r_d1..r_d4."""
-    table = np.empty((periods, 6))
-    for k in range(periods):
-        t = start + k * period
-        sample = reference.sample(t)
-        table[k] = (t, sample.r, sample.r_d1, sample.r_d2, sample.r_d3, sample.r_d4)
-    return table
-
-
-def simulate(
-    law_id: int,
-    constants: FloatArray,
-    state_size: int,
-    plant: CompiledPlant,
-    references: FloatArray,
-    delays: IntArray | None = None,
-    readings: tuple[FloatArray, FloatArray] | None = None,
-    piston_velocity: bool = True,
-) -> tuple[FloatArray, FloatArray, int]:
-    """One compiled closed loop from the plant's initial state: (errors x1 - r [m], commands, periods done).
-
-    ``references``: :func:`sample_table`. ``delays``: per period, how many periods late its
-    command reaches the plant (None: none; the plant applies the newest command that has
-    arrived). ``readings``: (noise (n, 4), quantisation steps (4)) of a sensor model (None:
-    the law reads the true state). ``piston_velocity`` False: the law gets x2 = NaN. A run
-    whose error exceeds 1 m or whose state leaves the finite range stops: periods done < n.
-    """
-    from eh_controller.core import _kernels as law  # noqa: PLC0415 - numba only here
-    from eh_controller.core._closed_loop_kernel import closed_loop  # noqa: PLC0415
-
-    state = np.zeros(state_size)
-    if law_id in (LAW_BCSM, LAW_BCSM_DELAY):
-        state[law.S_SPOOL] = math.nan
-        state[law.S_LAST_X3] = math.nan
-    x = np.asarray(plant.initial_state, dtype=float).copy()
-    memory = np.array([x[1], 0.0])
-    n = references.shape[0]
-    errors = np.full(n, np.nan)
-    commands = np.full(n, np.nan)
-    late = np.zeros(n, dtype=np.int64) if delays is None else np.asarray(delays, dtype=np.int64)
-    if late.shape != (n,) or (late < 0).any():
-        raise ValueError(f"delays must be {n} non-negative whole periods")
-    noise, steps = (np.zeros((0, 4)), np.zeros(4)) if readings is None else readings
-    if noise.shape[0] not in (0, n):
-        raise ValueError(f"sensor noise must have {n} rows")
-    done: int = closed_loop(
-        plant.advance,
-        plant.quantise,
-        law_id,
-        constants,
-        state,
-        x,
-        memory,
-        plant.parameters,
-        plant.disturbance,
-        plant.substeps,
-        plant.substep,
-        plant.substeps_per_sample,
-        plant.design_model,
-        references,
-        np.ascontiguousarray(noise, dtype=float),
-        np.ascontiguousarray(steps, dtype=float),
-        piston_velocity,
-        errors,
-        commands,
-        late,
-    )
-    return errors, commands, int(done)
-
-
-def rms_after(errors: FloatArray, done: int, period: float, start: float = EVALUATION_START) -> float:
-    """RMS of the error for t >= start [m]; inf when the run diverged (done < len(errors))."""
-    if done < errors.shape[0]:
-        return math.inf
-    window = errors[round(start / period) :]
-    return float(np.sqrt(np.mean(window**2)))
-
-
-def control_variation(
-    commands: FloatArray, done: int, period: float, start: float = EVALUATION_START
-) -> float:
-    """Mean |u[k] - u[k-1]| per second for t >= start [1/s] (eh-sim's chattering measure); inf if diverged."""
-    if done < commands.shape[0]:
-        return math.inf
-    window = commands[round(start / period) :]
-    return float(np.mean(np.abs(np.diff(window)))) / period
-
-
 __all__ = [
     "CSV_COLUMNS",
-    "EVALUATION_START",
-    "LAW_BCSM",
-    "LAW_BCSM_DELAY",
-    "LAW_PID",
-    "CompiledPlant",
     "OpenLoopInput",
     "Plant",
     "Reference",
     "SensorReader",
     "SwitchingPlant",
     "Trace",
-    "control_variation",
-    "controller_arrays",
-    "rms_after",
     "run",
-    "sample_table",
-    "simulate",
 ]

@@ -1,16 +1,15 @@
-"""The compiled (numba) closed loop behind :func:`eh_controller.core.closed_loop.simulate`.
+"""The compiled (numba) closed loop behind :func:`eh_bringup.closed_loop.simulate`.
 
-Kept apart from :mod:`eh_controller.core.closed_loop` so that importing the
-Python loop (``eh-sim``, ``eh-bag replay``) does not import numba. The plant's
-kernels come in as arguments (the controller core does not depend on the
-simulator), so this function is compiled once per process, not cached: numba
-keys a cached function by the identity of a function argument.
+The loop of :func:`eh_controller.core.closed_loop.run` with the controller's
+own kernels and the simulation plant's RK4 kernel. It lives here, where both
+packages are at hand (the controller core does not depend on the simulator),
+and apart from :mod:`eh_bringup.closed_loop` so that importing that module
+does not import numba. ``cache=True``: compiled once per machine.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +17,8 @@ from numba import njit
 
 from eh_controller.core import _kernels as law
 from eh_controller.core import delay as delay_law
+from eh_plant_sim.core._kernels import advance
+from eh_plant_sim.sensors import quantise
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -31,10 +32,8 @@ BLOW_UP = 1.0
 """|x1 - r| [m] beyond which a run is stopped and counted as diverged."""
 
 
-@njit
+@njit(cache=True)
 def closed_loop(
-    advance: Callable[..., bool],
-    quantise: Callable[[float, float], float],
     kind: int,
     c: FloatArray,
     s: FloatArray,
@@ -57,13 +56,14 @@ def closed_loop(
     """Run one closed loop in place; return the periods completed (fewer if it diverged).
 
     ``references`` is (n, 6): t, r, r_d1..r_d4. The plant state ``x`` (5
-    values) advances with ``advance`` (the plant's RK4 kernel) one period per
-    row with the held command; ``errors`` and ``commands`` receive x1 - r and
+    values) advances with the plant's RK4 kernel one period per row with the
+    held command; ``errors`` and ``commands`` receive x1 - r and
     u at each t_k.
 
     Readings: with ``noise`` of shape (n, 4) reading k of x_i is
-    ``quantise(x_i + noise[k, i], steps[i])`` (the sensor model's own draws);
-    with ``noise`` of shape (0, 4) the law reads the true x1..x4. Without
+    ``quantise(x_i + noise[k, i], steps[i])`` (the sensor model's own draws,
+    :func:`eh_plant_sim.sensors.quantise`); with ``noise`` of shape (0, 4) the law reads the
+    true x1..x4. Without
     ``piston_velocity`` the law gets x2 = NaN (it estimates x2).
 
     ``delays[k]`` is the number of whole periods the command computed at t_k
