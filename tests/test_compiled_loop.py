@@ -100,3 +100,34 @@ def test_python_loop_with_a_late_command_and_stalls_is_the_written_out_loop() ->
     np.testing.assert_array_equal(trace.error(), errors)
     np.testing.assert_array_equal(trace.u, commands)
     assert trace.u[310] == trace.u[299]  # held while stalled
+
+
+@pytest.mark.parametrize("align", [False, True])
+def test_python_loop_with_an_old_reference_is_the_written_out_loop(align: bool) -> None:
+    # The controller gets the reference sampled up to 1 ms before the measurement, moved to it if align.
+    periods = round(DURATION / 1e-3)
+    ages = np.random.default_rng(2).uniform(0.0, 1e-3, periods)
+    plant, reference = nominal_loop()
+    trace = run(
+        plant,
+        reference,
+        make_controller("bcsm-hinf"),
+        DURATION,
+        False,
+        reference_age=ages,
+        align_reference=align,
+    )
+    plant, reference = nominal_loop()
+    law = make_controller("bcsm-hinf")
+    errors, commands = np.empty(periods), np.empty(periods)
+    for k in range(periods):
+        t = k * 1e-3
+        x = plant.state
+        sample = reference.sample(t)
+        given = reference.sample(max(t - ages[k], 0.0))
+        errors[k] = float(x[0]) - sample.r
+        commands[k] = law.step(Measurement(t, x[0], x[1], x[2], x[3]), given.at(t) if align else given).u
+        plant.step(commands[k])
+    np.testing.assert_array_equal(trace.error(), errors)
+    np.testing.assert_array_equal(trace.u, commands)
+    np.testing.assert_array_equal(trace.r, [reference.sample(t).r for t in trace.t])  # the trace's: at t_k
