@@ -33,11 +33,6 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-LAW_BCSM = 0
-LAW_PID = 1
-LAW_BCSM_DELAY = 2
-"""Law ids of the compiled loop: bcsm (hinf or ref13), pid, bcsm designed for a command delay."""
-
 EVALUATION_START = 2.0
 """Errors are measured for t >= 2 s (after the engagement blend), as in eh-sim."""
 
@@ -75,7 +70,8 @@ def controller_arrays(
     kind: str, preset: str | None = None, overrides: dict[str, Any] | None = None
 ) -> tuple[int, FloatArray, int]:
     """(law id, packed constants, state size) of a registry controller, for :func:`simulate`."""
-    from eh_controller.core import _kernels as law  # noqa: PLC0415 - numba only here
+    from eh_bringup._closed_loop_kernel import LAW_BCSM, LAW_BCSM_DELAY, LAW_PID  # noqa: PLC0415 - numba
+    from eh_controller.core import _kernels as law  # noqa: PLC0415
     from eh_controller.core import delay as delay_law  # noqa: PLC0415
     from eh_controller.core.registry import make_controller  # noqa: PLC0415 - scipy only here
 
@@ -107,7 +103,7 @@ def simulate(
     A run whose error exceeds 1 m or whose state leaves the finite range stops: periods done < n.
     It reproduces :func:`run` with the same options to rounding (tests/test_compiled_loop.py).
     """
-    from eh_bringup._closed_loop_kernel import closed_loop  # noqa: PLC0415 - numba only here
+    from eh_bringup._closed_loop_kernel import LAW_BCSM, LAW_BCSM_DELAY, closed_loop  # noqa: PLC0415 - numba
     from eh_controller.core import _kernels as law  # noqa: PLC0415
     from eh_plant_sim.core.plant import disturbance_array, plant_array  # noqa: PLC0415
     from eh_plant_sim.sensors import noise_table, quantisation_steps  # noqa: PLC0415
@@ -173,9 +169,6 @@ def control_variation(
 __all__ = [
     "CSV_COLUMNS",
     "EVALUATION_START",
-    "LAW_BCSM",
-    "LAW_BCSM_DELAY",
-    "LAW_PID",
     "OpenLoopInput",
     "Plant",
     "Reference",
