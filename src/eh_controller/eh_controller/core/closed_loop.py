@@ -21,6 +21,11 @@ protocol and the contract's samples (plant, reference and sensors are
 protocols), so ``eh-sim`` (eh_bringup) and ``eh-bag replay`` (eh_bag) share
 it without eh_bag depending on eh_bringup; ``eh_bringup.closed_loop``
 re-exports it.
+
+The benchmarks' variants are options of this one loop (a per-period command
+delay, the reference's age, a command landing mid-period, stalled periods);
+its compiled twin for the Monte Carlo and tuning runs, with the laws' and the
+simulation plant's kernels, is ``eh_bringup.closed_loop.simulate``.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from eh_msgs_py.samples import Measurement, ReferenceSample
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
 
 CSV_COLUMNS = ("t", "r", "r_d1", "r_d2", "r_d3", "r_d4", "x1", "x2", "x3", "x4", "x5", "u")
 """Columns of a trace, in CSV order: t [s], r [m], r_d1..r_d4 [m/s^k], x1 [m], x2 [m/s],
@@ -71,6 +77,14 @@ class Plant(Protocol):
 
     def step(self, u: float) -> FloatArray:
         """Advance one control period with ``u`` held; return the new state."""
+        ...
+
+
+class SwitchingPlant(Plant, Protocol):
+    """A plant that can switch its input during a period (:meth:`SimulationPlant.step_switching`)."""
+
+    def step_switching(self, u_held: float, u_new: float, switch_substeps: int) -> FloatArray:
+        """Advance one period: ``u_held`` for ``switch_substeps`` sub-steps, then ``u_new``."""
         ...
 
 
@@ -151,6 +165,11 @@ def run(
     progress: bool = True,
     sensors: SensorReader | None = None,
     piston_velocity: bool = True,
+    delays: IntArray | None = None,
+    reference_age: FloatArray | None = None,
+    align_reference: bool = False,
+    command_substep: int = 0,
+    stalled: BoolArray | None = None,
 ) -> Trace:
     """Run the loop for ``duration`` [s] from the plant's current time and state.
 
@@ -161,6 +180,18 @@ def run(
     has at least 10 000 periods. ``sensors`` turns the true x1..x4 into the
     controller's readings (None: exact); ``piston_velocity`` False gives the
     controller x2 = NaN (no velocity sensor: it estimates x2).
+
+    ``delays[k]``: the whole periods the command of t_k takes to reach the plant (None: none);
+    over each period the plant applies the newest command that has arrived (0 before the
+    first), as :func:`simulate` does. ``reference_age[k]`` [s]: the controller gets the
+    reference sampled that long before t_k (not before 0), moved to t_k
+    (:meth:`ReferenceSample.at`) when ``align_reference``. The trace's ``u`` is the command
+    computed at t_k; its reference is the one at t_k.
+
+    ``command_substep`` > 0: the command reaches the plant that many of its sub-steps into
+    the period, the previous one acting until then (the plant needs ``step_switching``).
+    ``stalled[k]`` True: the controller does not run in period k and the previous command is
+    held (the loop stalled), the trace's ``u`` that command.
     """
     period = plant.control_period
     if not (math.isfinite(duration) and duration > 0.0):
@@ -168,6 +199,12 @@ def run(
     periods = round(duration / period)
     if periods < 1:
         raise ValueError(f"duration {duration:g} s is shorter than one control period {period:g} s")
+    switching = cast(SwitchingPlant, plant)
+    if command_substep and not hasattr(plant, "step_switching"):
+        raise TypeError("command_substep needs a plant with step_switching")
+    for name, option in (("delays", delays), ("reference_age", reference_age), ("stalled", stalled)):
+        if option is not None and len(option) < periods:
+            raise ValueError(f"{name} has {len(option)} values for {periods} periods")
     controller: Controller | None = None
     open_loop: OpenLoopInput | None = None
     if _is_controller(controller_or_open_loop_input):
@@ -181,12 +218,20 @@ def run(
     five_states = len(x) == 5
     start = plant.time
     bar = _progress_bar(periods, progress)
+    commands: list[float] = []
+    applied = -1
+    held = 0.0
     for k in range(periods):
         t = start + k * period
         ref = reference.sample(t)
-        if controller is not None:
+        given = ref if reference_age is None else reference.sample(max(t - float(reference_age[k]), 0.0))
+        if align_reference:
+            given = given.at(t)
+        if stalled is not None and stalled[k]:
+            u = held
+        elif controller is not None:
             m1, m2, m3, m4 = x[:4] if sensors is None else sensors.read(k, x[0], x[1], x[2], x[3])
-            out = controller.step(Measurement(t, m1, m2 if piston_velocity else math.nan, m3, m4), ref)
+            out = controller.step(Measurement(t, m1, m2 if piston_velocity else math.nan, m3, m4), given)
             u = out.u
             saturated[k] = out.saturated
             fallback[k] = not out.ok
@@ -195,7 +240,17 @@ def run(
         rows.append(
             (t, ref.r, ref.r_d1, ref.r_d2, ref.r_d3, ref.r_d4, *x[:4], x[4] if five_states else math.nan, u)
         )
-        x = plant.step(u).tolist()
+        if delays is not None:
+            commands.append(u)
+            newest = k
+            while newest > applied and newest + int(delays[newest]) > k:
+                newest -= 1
+            applied = max(applied, newest)
+            u = commands[applied] if applied >= 0 else 0.0
+        x = (
+            plant.step(u) if command_substep == 0 else switching.step_switching(held, u, command_substep)
+        ).tolist()
+        held = u
         if bar is not None and (k + 1) % _PROGRESS_CHUNK == 0:
             bar.update(_PROGRESS_CHUNK)
     if bar is not None:
@@ -220,4 +275,13 @@ class _Bar(Protocol):
     def close(self) -> None: ...
 
 
-__all__ = ["CSV_COLUMNS", "OpenLoopInput", "Plant", "Reference", "SensorReader", "Trace", "run"]
+__all__ = [
+    "CSV_COLUMNS",
+    "OpenLoopInput",
+    "Plant",
+    "Reference",
+    "SensorReader",
+    "SwitchingPlant",
+    "Trace",
+    "run",
+]
