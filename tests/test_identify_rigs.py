@@ -197,10 +197,10 @@ def test_eh_bag_identify_says_why_it_keeps_the_nominal_design(
 
 
 def test_a_fit_ending_on_a_bound_is_seen() -> None:
-    from eh_bag.identify import _solve
+    from eh_bag.identify.lsq import solve
 
     # The unconstrained optimum (2, 0.5) lies outside the first bound: the fit ends on it.
-    fit = _solve(lambda p: p - np.array([2.0, 0.5]), np.array([1.0, 0.8]), ([0.0, 0.0], [1.5, 1.0]))
+    fit = solve(lambda p: p - np.array([2.0, 0.5]), np.array([1.0, 0.8]), ([0.0, 0.0], [1.5, 1.0]))
     assert fit.x[0] == pytest.approx(1.5)
     assert fit.at_bound.tolist() == [True, False]
 
@@ -210,9 +210,9 @@ def test_an_estimate_on_a_bound_is_named_and_not_written(monkeypatch: pytest.Mon
     second-order valve's; with the second-order fit on a bound too, the base values."""
     import dataclasses
 
-    from eh_bag import identify
+    from eh_bag.identify import core, valve
 
-    real = identify.fit_valve
+    real = valve.fit_valve
     on_bound = {"first": [False, True], "second": [False, False, False]}
 
     def fit_valve(data: RunArrays, base: dict[str, float]):  # type: ignore[no-untyped-def]
@@ -223,7 +223,7 @@ def test_an_estimate_on_a_bound_is_named_and_not_written(monkeypatch: pytest.Mon
             arx,
         )
 
-    monkeypatch.setattr(identify, "fit_valve", fit_valve)
+    monkeypatch.setattr(core, "fit_valve", fit_valve)
     data = nominal_run(rig("slow valve"))
     base = load_base(None)
     result = identify_arrays(data, base)
@@ -248,15 +248,15 @@ def test_a_poorly_fitting_equation_error_fit_is_named_and_not_written(
     """The pressure fit's residual RMS made 1000x larger (nrmse 2.2): alpha, beta, gamma keep the base."""
     import dataclasses
 
-    from eh_bag import identify
+    from eh_bag.identify import core, pressure
 
-    real = identify.fit_pressure
+    real = pressure.fit_pressure
 
     def fit_pressure(*args, **kwargs):  # type: ignore[no-untyped-def]
         fit = real(*args, **kwargs)
         return dataclasses.replace(fit, rms=1000.0 * fit.rms)
 
-    monkeypatch.setattr(identify, "fit_pressure", fit_pressure)
+    monkeypatch.setattr(core, "fit_pressure", fit_pressure)
     base = load_base(None)
     result = identify_arrays(nominal_run(rig("slow valve")), base)
     assert result.fit_quality["pressure"] == "poor", result.fit
