@@ -21,6 +21,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from eh_bag import cli
 from eh_bag.identify import Identification, RunArrays, identify_arrays, identify_bag, load_base
+from eh_bag.identify.synthetic import changed_config, offline_run, truth
 from eh_bag.info import bag_info
 from eh_bag.storage import BagWriter, TopicInfo, message_definition
 from eh_bringup.bringup import CONTROLLER, SIMULATOR, RunOptions, run_stack
@@ -30,74 +31,8 @@ from eh_msgs_py import topics as contract
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import load_yaml, replace, save_yaml, to_mapping
 from eh_plant_sim.core import SimulationPlant
-from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
-from eh_plant_sim.sensors import Sensors, load_sensor_model
+from eh_plant_sim.core.parameters import load_simulation_config
 from eh_reference.core import ReferenceConfig, make_reference
-
-DURATION = 10.0
-CHANGES = {"mass": 1.15, "alpha": 0.8, "gamma": 1.1}
-FRICTION_SCALE = 1.5
-
-
-def changed_config() -> SimulationConfig:
-    """The paper's plant with the issue's changes."""
-    config = load_simulation_config()
-    plant = replace(config.plant, **{k: getattr(config.plant, k) * f for k, f in CHANGES.items()})
-    return replace(
-        config, plant=plant, disturbance=replace(config.disturbance, friction_scale=FRICTION_SCALE)
-    )
-
-
-def truth(config: SimulationConfig) -> dict[str, float]:
-    p, d = config.plant, config.disturbance
-    return {
-        "m": p.mass,
-        "ks": p.spring_stiffness,
-        "bd": p.viscous_damping,
-        "alpha": p.alpha,
-        "beta": p.beta,
-        "gamma": p.gamma,
-        "an": p.valve_an,
-        "bn": p.valve_bn,
-        "cn": p.valve_cn,
-        "load_offset": d.load_offset,
-        "load_amplitude": d.load_amplitude * d.load_scale,
-        "load_frequency": d.load_frequency,
-        "static_friction": d.static_friction * d.friction_scale,
-        "coulomb_friction": d.coulomb_friction * d.friction_scale,
-        "stribeck_velocity": d.stribeck_velocity,
-    }
-
-
-class RecordingSensors:
-    """The simulator's sensor model, keeping each period's readings (what a bag would hold)."""
-
-    def __init__(self, preset: str) -> None:
-        self._sensors = Sensors(load_sensor_model(preset))
-        self.rows: list[tuple[float, float, float, float]] = []
-
-    def read(
-        self, period: int, x1: float, x2: float, x3: float, x4: float
-    ) -> tuple[float, float, float, float]:
-        out = self._sensors.read(period, x1, x2, x3, x4)
-        if period == len(self.rows):
-            self.rows.append(out)
-        return out
-
-
-def offline_run(config: SimulationConfig, kind: str, sensors: str | None = None) -> RunArrays:
-    """A run of the nominal bcsm-hinf design on ``config``, as the sensors read it."""
-    reference_config = replace(
-        load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml")), kind=kind
-    )
-    plant = SimulationPlant(config)
-    reference = make_reference(reference_config, 0.0, 0.0)
-    reader = RecordingSensors(sensors) if sensors else None
-    trace = run(plant, reference, make_controller("bcsm-hinf"), DURATION, progress=False, sensors=reader)
-    if reader is None:
-        return RunArrays(trace.t, trace.x1, trace.x2, trace.x3, trace.x4, trace.u)
-    m = np.asarray(reader.rows)
-    return RunArrays(trace.t, m[:, 0].copy(), m[:, 1].copy(), m[:, 2].copy(), m[:, 3].copy(), trace.u)
 
 
 @pytest.fixture(scope="module")

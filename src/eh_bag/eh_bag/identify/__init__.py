@@ -70,6 +70,7 @@ The modules, one job each:
 - :mod:`~eh_bag.identify.plantfile`: the base plant file in, the identified plant file out
 - :mod:`~eh_bag.identify.output`, :mod:`~eh_bag.identify.plot`: the result as text, JSON, figure
 - :mod:`~eh_bag.identify.bag`: ``eh-bag identify`` on a bag (read, identify, check the design, write)
+- :mod:`~eh_bag.identify.synthetic`: runs of a changed plant with known parameters (tests, benchmark)
 """
 
 from __future__ import annotations

@@ -31,6 +31,7 @@ import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
 from eh_bag.identify import RunArrays, identify_arrays, identify_bag, load_base, write_plant_yaml
+from eh_bag.identify.synthetic import CHANGES, FRICTION_SCALE, changed_config, offline_run, truth
 from eh_bag.metrics import tracking_metrics
 from eh_bag.storage import BagWriter, TopicInfo, message_definition
 from eh_controller.core.closed_loop import run
@@ -39,12 +40,9 @@ from eh_msgs_py import topics as contract
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import load_yaml, replace, save_yaml
 from eh_plant_sim.core import SimulationPlant
-from eh_plant_sim.core.parameters import SimulationConfig, load_simulation_config
-from eh_plant_sim.sensors import Sensors, load_sensor_model
+from eh_plant_sim.core.parameters import SimulationConfig
 from eh_reference.core import ReferenceConfig, make_reference
 
-CHANGES = {"mass": 1.15, "alpha": 0.8, "gamma": 1.1}
-FRICTION = 1.5
 NAMES = (
     "m",
     "ks",
@@ -65,68 +63,9 @@ NAMES = (
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
-def changed_plant() -> SimulationConfig:
-    """The paper's plant with the issue's changes, friction levels scaled in place."""
-    config = load_simulation_config()
-    plant = replace(config.plant, **{k: getattr(config.plant, k) * f for k, f in CHANGES.items()})
-    d = config.disturbance
-    disturbance = replace(
-        d, static_friction=d.static_friction * FRICTION, coulomb_friction=d.coulomb_friction * FRICTION
-    )
-    return replace(config, plant=plant, disturbance=disturbance)
-
-
-def truth(config: SimulationConfig) -> dict[str, float]:
-    """The identified quantities of ``config``."""
-    p, d = config.plant, config.disturbance
-    return {
-        "m": p.mass,
-        "ks": p.spring_stiffness,
-        "bd": p.viscous_damping,
-        "alpha": p.alpha,
-        "beta": p.beta,
-        "gamma": p.gamma,
-        "an": p.valve_an,
-        "bn": p.valve_bn,
-        "cn": p.valve_cn,
-        "load_offset": d.load_offset,
-        "load_amplitude": d.load_amplitude * d.load_scale,
-        "load_frequency": d.load_frequency,
-        "static_friction": d.static_friction * d.friction_scale,
-        "coulomb_friction": d.coulomb_friction * d.friction_scale,
-        "stribeck_velocity": d.stribeck_velocity,
-    }
-
-
-class _Recorder:
-    """The sensor model, keeping each period's readings (what the bag holds)."""
-
-    def __init__(self, preset: str) -> None:
-        self._sensors = Sensors(load_sensor_model(preset))
-        self.rows: list[tuple[float, float, float, float]] = []
-
-    def read(
-        self, period: int, x1: float, x2: float, x3: float, x4: float
-    ) -> tuple[float, float, float, float]:
-        out = self._sensors.read(period, x1, x2, x3, x4)
-        if period == len(self.rows):
-            self.rows.append(out)
-        return out
-
-
 def _reference(kind: str) -> Any:
     config = load_yaml(ReferenceConfig, config_file("eh_reference", "reference.yaml"))
     return make_reference(replace(config, kind=kind), 0.0, 0.0)
-
-
-def record(config: SimulationConfig, kind: str, sensors: str, duration: float) -> RunArrays:
-    """A run of the nominal design on ``config`` as its sensors read it."""
-    reader = _Recorder(sensors)
-    trace = run(
-        SimulationPlant(config), _reference(kind), make_controller("bcsm-hinf"), duration, False, reader
-    )
-    m = np.asarray(reader.rows)
-    return RunArrays(trace.t, m[:, 0].copy(), m[:, 1].copy(), m[:, 2].copy(), m[:, 3].copy(), trace.u)
 
 
 def _stamp(ns: int) -> Any:
@@ -194,20 +133,20 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace, work: Path) -> None:
-    config = changed_plant()
+    config = changed_config()
     expected = truth(config)
     base = load_base(None)
     plants: dict[str, Path] = {}
     print(
         f"changed plant: mass x{CHANGES['mass']}, alpha x{CHANGES['alpha']}, gamma x{CHANGES['gamma']}, "
-        f"friction x{FRICTION}; nominal bcsm-hinf design recording {args.duration:g} s"
+        f"friction x{FRICTION_SCALE}; nominal bcsm-hinf design recording {args.duration:g} s"
     )
     print(f"\n{'recording':<22} {'read + fit':>10} {'fit':>7}  warnings")
     results = {}
     for kind in ("chen", "excitation"):
         for sensors in args.sensors:
             label = f"{kind}/{sensors}"
-            data = record(config, kind, sensors, args.duration)
+            data = offline_run(config, kind, sensors, args.duration)
             bag = work / label.replace("/", "_")
             write_bag(bag, data)
             begin = time.perf_counter()
