@@ -20,7 +20,14 @@ import yaml
 from rosbags.typesys import Stores, get_typestore
 
 from eh_bag import cli
-from eh_bag.identify import Identification, RunArrays, identify_arrays, identify_bag, load_base
+from eh_bag.identify import (
+    Identification,
+    RunArrays,
+    format_identification,
+    identify_arrays,
+    identify_bag,
+    load_base,
+)
 from eh_bag.identify.synthetic import changed_config, offline_run, truth
 from eh_bag.info import bag_info
 from eh_bag.storage import BagWriter, TopicInfo, message_definition
@@ -269,6 +276,30 @@ def test_identify_a_bag_without_piston_velocity(tmp_path: Path, capsys: pytest.C
         ("an", 0.02),
     ):
         assert result.estimates[name].value == pytest.approx(expected[name], rel=tol), name
+
+
+def test_identify_streams_a_long_run_in_windows_and_pools_them(tmp_path: Path) -> None:
+    """eh-bag identify reads the bag as a stream and fits it window by window (issue 31: memory flat in
+    the bag's length): a 10 s run in windows of 3 s is three windows (3, 3 and the 4 s tail), pooled
+    near the truth, with each fit's quality and the first window's curves (the others' dropped)."""
+    from eh_bag.identify.bag import identify_stream
+
+    data = offline_run(changed_config(), "chen")
+    bag = write_bag(tmp_path / "bag", data)
+    whole = identify_stream(bag, load_base(None), progress=False)
+    assert "windows" not in whole.fit  # a run of up to 1.5 windows is fitted whole
+    result = identify_stream(bag, load_base(None), progress=False, window_s=3.0)
+    assert result.fit["windows"] == 3.0
+    assert result.duration_s == pytest.approx(whole.duration_s, abs=0.01)
+    assert result.estimates["m"].note == "pooled over 3 of 3 windows"
+    expected = truth(changed_config())
+    for name in ("m", "alpha", "gamma", "an"):
+        assert result.estimates[name].value == pytest.approx(expected[name], rel=0.02), name
+    assert set(result.fit_quality) == {"mechanics", "pressure", "valve_first_order", "valve_second_order"}
+    span = result.curves["t_valve"]
+    assert span.size > 1000
+    assert span[-1] - span[0] < 3.0
+    assert "fits: mechanics good" in format_identification(result)
 
 
 def _bad(data: RunArrays, **changes: Any) -> RunArrays:

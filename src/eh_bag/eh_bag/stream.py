@@ -776,6 +776,12 @@ def stream_report(
 # --- eh-bag identify ------------------------------------------------------------------------------------
 
 
+def missing_for_identification(run: StreamRun) -> list[str]:
+    """The topics identification needs that the run read no usable sample of."""
+    needed = (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND)
+    return [t.resolve(run.namespace) for t in needed if not run.accepted.get(t.resolve(run.namespace))]
+
+
 def run_arrays(bag: Path | str, progress: bool = True) -> Any:
     """The run of ``bag`` as :class:`eh_bag.identify.RunArrays` (what ``eh-bag identify`` fits), read by
     the stream: only the five identification columns of the ticks are held, not the run's messages.
@@ -786,8 +792,7 @@ def run_arrays(bag: Path | str, progress: bool = True) -> Any:
     for chunk in iter_rows(folder, run, progress=progress):
         for name in _ID_COLUMNS:
             parts[name].append(chunk[name])
-    needed = (contract.JOINT_STATES, contract.LOAD_PRESSURE, contract.SPOOL, contract.SERVOVALVE_COMMAND)
-    absent = [t.resolve(run.namespace) for t in needed if not run.accepted.get(t.resolve(run.namespace))]
+    absent = missing_for_identification(run)
     if absent:
         raise BagError(f"{bag}: cannot identify without {', '.join(absent)}")
     columns = {name: np.concatenate(values) for name, values in parts.items()}

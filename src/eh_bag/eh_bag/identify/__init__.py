@@ -78,7 +78,7 @@ from __future__ import annotations
 from eh_bag.identify.bag import arrays_from_bag, identify_bag
 from eh_bag.identify.checks import check_arrays
 from eh_bag.identify.core import identify_arrays
-from eh_bag.identify.errors import FitError, IdentifyError, NotIdentifiableError, PlantFileError
+from eh_bag.identify.errors import IdentifyError, NotIdentifiableError, PlantFileError
 from eh_bag.identify.lsq import CI_SIGMAS
 from eh_bag.identify.output import format_identification, identification_document
 from eh_bag.identify.plantfile import base_values, load_base, plant_document, write_plant_yaml
@@ -92,7 +92,6 @@ __all__ = [
     "UNITS",
     "VELOCITY_WINDOW",
     "Estimate",
-    "FitError",
     "FloatArray",
     "Identification",
     "IdentifyError",

@@ -19,9 +19,5 @@ class NotIdentifiableError(IdentifyError):
     hardly moving."""
 
 
-class FitError(IdentifyError):
-    """A fit failed numerically (a singular system, a value the fit could not handle)."""
-
-
 class PlantFileError(IdentifyError):
     """The base plant file is not valid, or the identified plant is not (then nothing is written)."""
