@@ -18,9 +18,10 @@ from test_bag_cli import (  # type: ignore[import-not-found]
     write_run,
 )
 
+from eh_bag.identify.windows import pool_estimates
 from eh_bag.report import make_report, make_report_batch
 from eh_bag.season import cusum_alarm, detect_changes
-from eh_bag.stream import StreamRun, iter_rows, pool_estimates
+from eh_bag.stream import StreamRun, iter_rows
 from eh_msgs_py import topics as contract
 
 

@@ -99,12 +99,6 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-PENDING = {"eh_bag.identify", "eh_bag.report", "eh_bag.stream"}
-"""Modules of a circle through imports inside functions that the split of eh_bag's identification
-(issue 28, another change) removes: stream -> identify (the windows' fits) -> stream (run_arrays), and
-stream -> report (its types) -> stream (make_report)."""
-
-
 def test_no_import_circle_at_import_time() -> None:
     known = modules()
     assert "eh_bringup.bench.delay" in known
@@ -116,5 +110,5 @@ def test_no_import_circle_at_import_time() -> None:
 def test_no_import_circle_counting_imports_inside_functions() -> None:
     known = modules()
     graph = {name: imports(name, path, known) for name, path in known.items()}
-    assert "eh_bag.stream" in graph["eh_bag.identify"]  # an import inside a function counts
-    assert [cycle for cycle in cycles(graph) if not set(cycle) <= PENDING] == []
+    assert "eh_bag.report" in graph["eh_bag.season"]  # an import inside a function counts
+    assert cycles(graph) == []

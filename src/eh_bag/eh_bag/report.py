@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,14 @@ import numpy as np
 from eh_bag.align import CSV_COLUMNS, align, control_period, run_mode, stamp_origin
 from eh_bag.bagread import FloatArray, RunData, load_run
 from eh_bag.metrics import tracking_metrics
+from eh_bag.stream import (
+    Decimator,
+    DiagnosticsAccumulator,
+    MetricsAccumulator,
+    StreamRun,
+    control_period_of,
+    iter_rows,
+)
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics as contract
 
@@ -222,10 +231,8 @@ def _metrics(
 
 
 def make_report(bag: Path | str, out: Path | None, t_start: float = 2.0, progress: bool = True) -> Report:
-    """Compute the report of ``bag`` streaming (:func:`eh_bag.stream.stream_report`: memory flat in the
+    """Compute the report of ``bag`` streaming (:func:`stream_report`: memory flat in the
     bag's length); with ``out``, write figures, ``trace.csv`` and ``report.json`` there."""
-    from eh_bag.stream import stream_report  # noqa: PLC0415
-
     report: Report = stream_report(bag, out, t_start=t_start, progress=progress)
     return report
 
@@ -329,3 +336,114 @@ def format_report(report: Report) -> str:
     for path in report.files:
         lines.append(f"wrote {path}")
     return "\n".join(lines)
+
+
+# --- eh-bag report, streaming ---------------------------------------------------------------------------
+
+
+def stream_report(
+    bag: Path | str,
+    out: Path | None,
+    t_start: float = 2.0,
+    progress: bool = True,
+    consumers: tuple[Callable[[dict[str, FloatArray]], None], ...] = (),
+    run: StreamRun | None = None,
+) -> Any:
+    """``eh-bag report`` in one pass over ``bag`` (:class:`eh_bag.report.Report`); with ``out`` the
+    trace.csv (every tick, written chunk by chunk), the figures (of at most :data:`FIGURE_POINTS`
+    ticks) and report.json. ``consumers`` get every chunk too (the season's identification)."""
+
+    folder = Path(bag)
+    run = run if run is not None else StreamRun(folder)
+    statuses = DiagnosticsAccumulator(WINDOW_KEYS, TOTAL_KEYS)
+    metrics_acc: MetricsAccumulator | None = None
+    decimator: Decimator | None = None
+    csv = None
+    low: float | None = None  # the piston's extremes over the run (the envelope's closest approaches)
+    high: float | None = None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        csv = (out / "trace.csv").open("w", encoding="utf-8")
+        csv.write(",".join(CSV_COLUMNS) + "\n")
+    try:
+        for chunk in iter_rows(folder, run, progress=progress, on_status=statuses):
+            if metrics_acc is None:
+                metrics_acc = MetricsAccumulator(t_start, run.u_max)
+                expected = run.topic_counts.get(contract.SERVOVALVE_COMMAND.resolve(run.namespace), 0)
+                decimator = Decimator(expected)
+            metrics_acc.add(chunk)
+            x1 = chunk["x1"][np.isfinite(chunk["x1"])]
+            if x1.size:
+                low = min(low, float(x1.min())) if low is not None else float(x1.min())
+                high = max(high, float(x1.max())) if high is not None else float(x1.max())
+            if decimator is not None and out is not None:
+                decimator.add(chunk)
+            if csv is not None:
+                np.savetxt(
+                    csv, np.column_stack([chunk[name] for name in CSV_COLUMNS]), fmt="%.12g", delimiter=","
+                )
+            for consume in consumers:
+                consume(chunk)
+    finally:
+        if csv is not None:
+            csv.close()
+    metrics: dict[str, float] | None = None
+    note = ""
+    command = contract.SERVOVALVE_COMMAND.resolve(run.namespace)
+    if metrics_acc is None:
+        note = f"no tracking metrics: no {command} messages"
+    else:
+        absent = [
+            t.resolve(run.namespace)
+            for t in (contract.REFERENCE, contract.JOINT_STATES)
+            if t.resolve(run.namespace) in run.missing
+        ]
+        if absent:
+            note = f"no tracking metrics: {', '.join(absent)} missing"
+        else:
+            try:
+                metrics = metrics_acc.result(control_period_of(metrics_acc.stamps_head))
+            except ValueError as err:
+                note = f"no tracking metrics: {err}"
+            if metrics_acc.skipped:
+                note = (
+                    note or f"{metrics_acc.skipped} ticks before the first reference/piston sample left out"
+                )
+    if run.rows == 0 and run.mode != "lockstep" and statuses.first_stamp is not None:
+        run.t_origin = statuses.first_stamp
+    watchdog = [
+        {
+            "t_s": stamp - run.t_origin,
+            "stamp_s": stamp + run.stamp_origin_ns * 1e-9,
+            "level": diag.LEVEL_NAMES.get(level, str(level)),
+            "message": message,
+        }
+        for stamp, level, message in statuses.events
+    ]
+    report = Report(
+        bag=folder,
+        mode=statuses.latest.get(diag.KEY_MODE) or run.mode,
+        controller=statuses.latest.get("controller"),
+        rows=run.rows,
+        missing=run.missing,
+        problems=run.problems,
+        rejected=run.rejected,
+        metrics=metrics,
+        metrics_note=note,
+        loop_timing=statuses.timing(),
+        totals=statuses.totals,
+        watchdog=watchdog,
+        envelope=envelope_from(statuses.last_envelope, low, high),
+    )
+    run.watchdog_counts = statuses.watchdog_counts()
+    if out is not None:
+        from eh_bag.figures import write_figures  # noqa: PLC0415 (matplotlib: only with figures)
+
+        trace = (
+            decimator.trace() if decimator is not None else {n: np.empty(0) for n in ("stamp", *CSV_COLUMNS)}
+        )
+        report.files = [out / "trace.csv", *write_figures(trace, out, f"{folder.name} ({report.mode})")]
+        json_path = out / "report.json"
+        json_path.write_text(json.dumps(report.document(), indent=2) + "\n", encoding="utf-8")
+        report.files.append(json_path)
+    return report

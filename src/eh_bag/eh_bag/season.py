@@ -152,7 +152,9 @@ def analyse_bag(path: str, base_path: str | None = None, t_start: float = 2.0) -
     ``<name>_excited``, ``<name>_trusted``; ``error`` names what failed (the rest of the row stays what
     could be had)."""
     from eh_bag.identify import CI_SIGMAS, load_base  # noqa: PLC0415
-    from eh_bag.stream import StreamRun, WindowedIdentification, stream_report  # noqa: PLC0415
+    from eh_bag.identify.windows import WindowedIdentification  # noqa: PLC0415
+    from eh_bag.report import stream_report  # noqa: PLC0415
+    from eh_bag.stream import StreamRun  # noqa: PLC0415
 
     began = time.perf_counter()
     entry = file_bag(Path(path))

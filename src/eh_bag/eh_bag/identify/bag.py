@@ -17,23 +17,21 @@ from eh_bag.identify.errors import IdentifyError
 from eh_bag.identify.plantfile import load_base, plant_document, write_plant_yaml
 from eh_bag.identify.plot import plot_identification
 from eh_bag.identify.types import Identification, RunArrays
-from eh_bag.storage import BagError
-from eh_bag.stream import (
-    IDENTIFY_WINDOW_S,
-    StreamRun,
+from eh_bag.identify.windows import (
     WindowedIdentification,
     WindowResult,
-    iter_rows,
     missing_for_identification,
     run_arrays,
 )
+from eh_bag.storage import BagError
+from eh_bag.stream import IDENTIFY_WINDOW_S, StreamRun, iter_rows
 from eh_msgs_py.params import ParameterError
 
 
 def arrays_from_bag(bag: Path | str, progress: bool = True) -> RunArrays:
     """The run of a bag on the command ticks; BagError naming each topic that is missing.
 
-    Read by the streaming reader (:func:`eh_bag.stream.run_arrays`): an even grid of the
+    Read by the streaming reader (:func:`eh_bag.identify.windows.run_arrays`): an even grid of the
     controller's ticks, a missing tick a NaN row; in lockstep only the sample the controller answered
     (stamped exactly at the tick), in real time the newest one at or before it.
     """
@@ -76,8 +74,8 @@ def identify_stream(
     bag: Path | str, base: dict[str, Any], progress: bool = True, window_s: float = IDENTIFY_WINDOW_S
 ) -> Identification:
     """The run of ``bag`` identified window by window as the stream reads it
-    (windows of ``window_s``: :class:`eh_bag.stream.WindowedIdentification`,
-    :func:`eh_bag.stream.pool_estimates`): one window's
+    (windows of ``window_s``: :class:`eh_bag.identify.windows.WindowedIdentification`,
+    :func:`eh_bag.identify.windows.pool_estimates`): one window's
     columns are held, and of the windows' results only the first one's curves (for ``--plot``).
 
     One window (a run of up to 1.5 windows): its result, or its error as ``identify_arrays`` raises it. More:
