@@ -10,7 +10,7 @@ PACKAGES := eh_msgs_py eh_plant_sim eh_reference eh_controller eh_bag eh_bringup
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 # ROS_DOMAIN_ID is not fixed here: every test, the bringup and each
-# benchmark lease a free domain of their own (eh_msgs_py.rosenv), so
+# benchmark lease a free domain of their own (eh_msgs_py.runtime.environment), so
 # concurrent runs never see each other. Set it to pin one on a robot.
 export PYTHONDONTWRITEBYTECODE := 1
 export MPLBACKEND := Agg

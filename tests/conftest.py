@@ -1,7 +1,7 @@
 """Shared fixtures of the ROS tests: a leased domain, node processes that never outlive a test, a probe.
 
 - ``ros_env``: an environment dict for child processes, on a ROS domain
-  leased for this test (``eh_msgs_py.rosenv``), loopback discovery only.
+  leased for this test (``eh_msgs_py.runtime.environment``), loopback discovery only.
 - ``ros_processes``: an :class:`eh_bringup.processes.ProcessGroup` in that
   environment, logs in the test's tmp dir; every process it started is
   stopped (SIGINT, bounded wait, SIGKILL of the group) when the test ends,
@@ -24,7 +24,7 @@ from typing import Any
 import pytest
 
 from eh_bringup.processes import ProcessGroup
-from eh_msgs_py.rosenv import dds_profile_env, lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import dds_profile_env, lease_domain, local_ros_env
 
 # Any rclpy context this test process creates stays on loopback, with the project's DDS profile
 # (read by Fast DDS once, at the process's first participant: set before any rclpy.init).

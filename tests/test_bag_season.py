@@ -31,7 +31,7 @@ import yaml
 
 from eh_bringup.bringup import RunOptions, run_stack
 from eh_msgs_py.config import config_file
-from eh_msgs_py.rosenv import lease_domain
+from eh_msgs_py.runtime.environment import lease_domain
 
 BIN = Path(sys.executable).parent
 GAMMA_FACTOR = 0.7

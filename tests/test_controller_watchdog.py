@@ -25,7 +25,7 @@ from rclpy.serialization import serialize_message
 
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
-from eh_msgs_py.executors import bring_up
+from eh_msgs_py.runtime.startup import bring_up
 from eh_msgs_py.samples import ReferenceSample
 
 pytestmark = pytest.mark.ros
@@ -208,7 +208,7 @@ def test_the_cycle_handover_checks_the_stamps_against_one_clock_reading_a_period
     """cycle_input (the container's period): the four messages checked against one ROS-time window, read
     once; a stamp from the future beyond max_stamp_lead_s is still rejected, one inside it accepted."""
     import eh_controller.node
-    from eh_msgs_py.executors import ros_now as real_now
+    from eh_msgs_py.runtime.clocks import ros_now as real_now
 
     reads: list[float] = []
 

@@ -19,7 +19,7 @@ from conftest import wait_until  # type: ignore[import-not-found]
 
 from eh_bringup.bringup import REFERENCE, RunOptions, build_params
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
-from eh_msgs_py.rosenv import (
+from eh_msgs_py.runtime.environment import (
     DDS_PROFILE_VARIABLES,
     dds_profile_env,
     dds_profile_path,

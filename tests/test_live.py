@@ -28,7 +28,7 @@ from mcap.reader import make_reader
 
 from eh_live.layout import PLOTS, build_layout, layout_json, shipped_layout, state_path
 from eh_msgs_py import cdr, topics, views
-from eh_msgs_py.rosenv import lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import lease_domain, local_ros_env
 
 BIN = Path(sys.executable).parent
 NS = topics.DEFAULT_NAMESPACE

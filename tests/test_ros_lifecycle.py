@@ -166,7 +166,7 @@ def test_a_deactivated_simulator_centres_the_valve(ros_domain: int) -> None:
     from rclpy.serialization import serialize_message
 
     from eh_msgs_py import conversions as conv
-    from eh_msgs_py.executors import bring_up
+    from eh_msgs_py.runtime.startup import bring_up
     from eh_msgs_py.samples import Command
     from eh_plant_sim.node import PlantSimNode
 

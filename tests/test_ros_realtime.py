@@ -47,7 +47,7 @@ from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
-from eh_msgs_py.rosenv import lease_domain
+from eh_msgs_py.runtime.environment import lease_domain
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -14,7 +14,7 @@ from conftest import wait_until  # type: ignore[import-not-found]
 
 from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, NodeLaunch
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
-from eh_msgs_py.executors import parse_cpus
+from eh_msgs_py.runtime.scheduling import parse_cpus
 
 pytestmark = [pytest.mark.ros]
 

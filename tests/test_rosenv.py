@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from eh_msgs_py.rosenv import lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import lease_domain, local_ros_env
 
 
 def test_concurrent_leases_get_distinct_domains() -> None:

@@ -1,4 +1,4 @@
-"""The nodes' stop-signal handler (eh_msgs_py.executors.install_shutdown_signals), in a real process.
+"""The nodes' stop-signal handler (eh_msgs_py.signals.install_shutdown_signals), in a real process.
 
 A stop signal that arrives while the handler for the previous one is inside ``SHUTDOWN.set()``
 (holding the event's lock) must not deadlock the process: a killed ``eh-bringup`` sends its
@@ -15,7 +15,7 @@ import textwrap
 CHILD = textwrap.dedent(
     """
     import os, signal, threading
-    from eh_msgs_py import executors
+    from eh_msgs_py.runtime import signals
 
     class Nesting(threading.Event):
         # Event.set with a second SIGTERM delivered while the event's lock is held.
@@ -27,10 +27,10 @@ CHILD = textwrap.dedent(
                 self._flag = True
                 self._cond.notify_all()
 
-    executors.SHUTDOWN = Nesting()
-    executors.install_shutdown_signals()
+    signals.SHUTDOWN = Nesting()
+    signals.install_shutdown_signals()
     os.kill(os.getpid(), signal.SIGTERM)
-    print("stopped" if executors.SHUTDOWN.wait(5.0) else "not stopped", flush=True)
+    print("stopped" if signals.SHUTDOWN.wait(5.0) else "not stopped", flush=True)
     """
 )
 

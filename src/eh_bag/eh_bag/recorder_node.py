@@ -101,10 +101,12 @@ from eh_msgs_py import qos as contract_qos
 from eh_msgs_py import topics as contract
 from eh_msgs_py import views
 from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_state
-from eh_msgs_py.executors import check_parameter_overrides, init_ros, stop_with_parent
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.ros2_control import load_map
-from eh_msgs_py.rosenv import dds_profile_env
+from eh_msgs_py.runtime.environment import dds_profile_env
+from eh_msgs_py.runtime.scheduling import fifo_all_threads
+from eh_msgs_py.runtime.signals import stop_with_parent
+from eh_msgs_py.runtime.startup import check_parameter_overrides, init_ros
 from eh_msgs_py.validation import ParamSpecs, check_declared, descriptor, time_mode_of
 
 RECORDER_DEPTH = 5000
@@ -465,23 +467,6 @@ class Recorder(Node):
             f"  {name}: {self.received[i]} received, {self.writer.topic_counts[i]} written"
             for i, name in enumerate(self.topic_names)
         )
-
-
-def fifo_all_threads(priority: int) -> str:
-    """Put every thread of this process (DDS receive threads included) under SCHED_FIFO ``priority``.
-
-    A starved recorder loses samples: a reliable publisher keeps only its
-    history depth (10 periods in the contract) for a subscriber that does
-    not acknowledge. Returns a note for the log ("" when ``priority`` is 0).
-    """
-    if priority <= 0:
-        return ""
-    try:
-        for task in Path("/proc/self/task").iterdir():
-            os.sched_setscheduler(int(task.name), os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, OSError) as err:
-        return f" (SCHED_FIFO {priority} not applied: {err.strerror or err})"
-    return f" (all threads SCHED_FIFO {priority})"
 
 
 def _never_called(data: bytes) -> None:

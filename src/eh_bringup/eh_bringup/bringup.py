@@ -8,7 +8,7 @@
 Each node (reference, controller, simulator, recorder) runs as its own
 process in its own process group, in a ROS domain leased for the run (or
 the ``ROS_DOMAIN_ID`` of the environment), loopback only unless the
-environment says otherwise (:mod:`eh_msgs_py.rosenv`). Parameters: the
+environment says otherwise (:mod:`eh_msgs_py.runtime.environment`). Parameters: the
 preset ``eh_bringup/config/<mode>.yaml`` (the file the launch file loads)
 with this run's overrides, written to ``<run dir>/params.yaml``.
 
@@ -58,7 +58,7 @@ from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
 from eh_msgs_py.params import ParameterError, from_mapping, load_yaml
 from eh_msgs_py.robot_description import JointLimits, parse_robot_description, read_robot_description
-from eh_msgs_py.rosenv import DomainLease, dds_profile_env, lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import DomainLease, dds_profile_env, lease_domain, local_ros_env
 
 PROG = "eh-bringup"
 MODES = topics.TIME_MODES

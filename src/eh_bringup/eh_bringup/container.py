@@ -77,21 +77,13 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 
 from eh_bag.storage import BagError
-from eh_msgs_py.executors import (
-    HELPER_PRIORITY_BELOW,
-    PARENT_PID_ENV,
-    SHUTDOWN,
-    bring_up,
-    check_parameter_overrides,
-    fifo_priorities,
-    freeze_heap,
-    init_ros,
-    install_shutdown_signals,
-    make_executor,
-    rcl_error_text,
-)
 from eh_msgs_py.params import ParameterError
-from eh_msgs_py.rosenv import dds_profile_env
+from eh_msgs_py.runtime.environment import dds_profile_env
+from eh_msgs_py.runtime.heap import freeze_heap
+from eh_msgs_py.runtime.scheduling import HELPER_PRIORITY_BELOW, fifo_priorities
+from eh_msgs_py.runtime.signals import PARENT_PID_ENV, SHUTDOWN, install_shutdown_signals
+from eh_msgs_py.runtime.spinning import make_executor
+from eh_msgs_py.runtime.startup import bring_up, check_parameter_overrides, init_ros, rcl_error_text
 
 PROG = "container"
 NODE_KINDS = ("recorder", "reference", "controller", "simulator")

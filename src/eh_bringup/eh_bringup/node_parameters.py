@@ -3,7 +3,7 @@
 rclpy ignores an override of a parameter that a node never declares, so
 ``eh-bringup run --param plant_sim_node.no_such=1`` or a typo in a params
 file would run as if nothing was said. Each node refuses such a parameter
-at start (:func:`eh_msgs_py.executors.check_parameter_overrides`, exit 2);
+at start (:func:`eh_msgs_py.runtime.startup.check_parameter_overrides`, exit 2);
 ``eh-bringup`` checks the same before it starts any process, against the
 names in ``eh_bringup/config/node_parameters.yaml`` (and the shipped
 presets' names), with the same rule (:func:`eh_msgs_py.params.check_known_parameters`):
@@ -87,7 +87,7 @@ def check_run_parameters(
 
 def introspect() -> dict[str, list[str]]:
     """What each node declares, by constructing it here (a development tool: this starts the nodes)."""
-    from eh_msgs_py.rosenv import lease_domain, local_ros_env  # noqa: PLC0415 - rclpy only for this tool
+    from eh_msgs_py.runtime.environment import lease_domain, local_ros_env  # noqa: PLC0415 - rclpy only for this tool
 
     with lease_domain() as lease, tempfile.TemporaryDirectory() as tmp:
         os.environ.update(local_ros_env(lease.domain_id, force=True))

@@ -2,11 +2,11 @@
 
 Each node runs as its own process in its own process group (a new session),
 with the environment of a leased ROS domain (``ROS_DOMAIN_ID`` and
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, see :mod:`eh_msgs_py.rosenv`).
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, see :mod:`eh_msgs_py.runtime.environment`).
 Stopping is SIGINT to the group (rclpy shuts down cleanly, the recorder
 finishes its bag), a bounded wait, then SIGKILL to the group. Every child
 also gets ``EH_PARENT_PID``: it stops itself cleanly when this process dies,
-however it dies (:func:`eh_msgs_py.executors.stop_with_parent`).
+however it dies (:func:`eh_msgs_py.runtime.signals.stop_with_parent`).
 :class:`ProcessGroup` is a context manager that stops everything it started
 on exit, also when the body raised, so tests and the bringup share one
 cleanup path.
@@ -32,7 +32,7 @@ from typing import IO, Any
 
 import yaml
 
-from eh_msgs_py.executors import PARENT_PID_ENV
+from eh_msgs_py.runtime.signals import PARENT_PID_ENV
 from eh_msgs_py.topics import DEFAULT_NAMESPACE
 
 STOP_TIMEOUT_S = 10.0

@@ -45,17 +45,13 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64MultiArray
 
 from eh_msgs_py.cdr import encode_fluid_pressure, encode_joint_state
-from eh_msgs_py.executors import (
-    SHUTDOWN,
-    fifo_priorities,
-    freeze_heap,
-    install_shutdown_signals,
-    make_executor,
-    stop_with_parent,
-)
 from eh_msgs_py.qos import CONTROL_QOS, SENSOR_REALTIME_QOS
 from eh_msgs_py.ros2_control import COMMAND_FIELDS, COMMAND_TYPES
-from eh_msgs_py.rosenv import dds_profile_env
+from eh_msgs_py.runtime.environment import dds_profile_env
+from eh_msgs_py.runtime.heap import freeze_heap
+from eh_msgs_py.runtime.scheduling import fifo_priorities
+from eh_msgs_py.runtime.signals import SHUTDOWN, install_shutdown_signals, stop_with_parent
+from eh_msgs_py.runtime.spinning import make_executor
 from eh_plant_sim.core.parameters import load_simulation_config
 from eh_plant_sim.core.plant import SimulationPlant
 

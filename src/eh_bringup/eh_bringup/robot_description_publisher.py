@@ -19,7 +19,6 @@ from typing import Any
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from eh_msgs_py.executors import make_executor, spin_until, start_node
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.qos import ROBOT_DESCRIPTION_QOS
 from eh_msgs_py.robot_description import (
@@ -27,6 +26,8 @@ from eh_msgs_py.robot_description import (
     parse_robot_description,
     read_robot_description,
 )
+from eh_msgs_py.runtime.spinning import make_executor, spin_until
+from eh_msgs_py.runtime.startup import start_node
 
 NODE_NAME = "robot_description_publisher"
 

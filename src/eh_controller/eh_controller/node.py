@@ -112,20 +112,6 @@ from eh_controller.views import ControllerViews
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
-from eh_msgs_py.executors import (
-    EXECUTORS,
-    GC_MODES,
-    SHUTDOWN,
-    apply_process_tuning,
-    bring_up,
-    make_executor,
-    ros_now,
-    set_cpu_affinity,
-    spin_until,
-    start_node,
-    steady_clock,
-    steady_now,
-)
 from eh_msgs_py.params import ParameterError, yaml_error_text
 from eh_msgs_py.qos import (
     CONTROL_QOS,
@@ -135,6 +121,12 @@ from eh_msgs_py.qos import (
     sensor_subscription_qos,
 )
 from eh_msgs_py.robot_description import ROBOT_DESCRIPTION_TOPIC, JointLimits, parse_robot_description
+from eh_msgs_py.runtime.clocks import ros_now, steady_clock, steady_now
+from eh_msgs_py.runtime.heap import GC_MODES
+from eh_msgs_py.runtime.scheduling import apply_process_tuning, set_cpu_affinity
+from eh_msgs_py.runtime.signals import SHUTDOWN
+from eh_msgs_py.runtime.spinning import EXECUTORS, make_executor, spin_until
+from eh_msgs_py.runtime.startup import bring_up, start_node
 from eh_msgs_py.samples import Command, Measurement, ReferenceSample
 from eh_msgs_py.validation import (
     ParamSpecs,

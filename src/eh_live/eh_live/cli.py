@@ -15,7 +15,7 @@ import foxglove
 from eh_live.layout import layout_json, shipped_layout
 from eh_live.server import DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LiveServer
 from eh_msgs_py import topics
-from eh_msgs_py.executors import SHUTDOWN, install_shutdown_signals
+from eh_msgs_py.runtime.signals import SHUTDOWN, install_shutdown_signals
 
 DESCRIPTION = """\
 Watch the loop live in Foxglove: a Foxglove WebSocket server (foxglove-sdk) relaying the loop's
@@ -148,7 +148,7 @@ def _serve_dds(args: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
 
     from eh_live.relay import RelayNode  # noqa: PLC0415
-    from eh_msgs_py.executors import start_node  # noqa: PLC0415
+    from eh_msgs_py.runtime.startup import start_node  # noqa: PLC0415
 
     server = LiveServer(args.host, args.port, backlog=args.backlog)
     ros_args = ["eh-live", "--ros-args", "-r", f"__ns:={args.namespace}"]

@@ -15,7 +15,7 @@
   opened up for it) still reaches the nodes. Discovery is left to rmw (ROS_AUTOMATIC_DISCOVERY_RANGE).
 
   Every process the project starts gets this file through FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.x)
-  and FASTDDS_DEFAULT_PROFILES_FILE (3.x), see eh_msgs_py.rosenv.dds_profile_env; a profile file
+  and FASTDDS_DEFAULT_PROFILES_FILE (3.x), see eh_msgs_py.runtime.environment.dds_profile_env; a profile file
   already named in the environment wins.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

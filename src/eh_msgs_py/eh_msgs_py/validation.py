@@ -23,8 +23,9 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from eh_msgs_py import topics
 from eh_msgs_py.conversions import Rejection
 from eh_msgs_py.diagnostics import KEY_REJECTED_PREFIX, KEY_REJECTED_TOTAL
-from eh_msgs_py.executors import EXECUTORS, parse_cpus
 from eh_msgs_py.params import ParameterError, Spec, field_spec, from_mapping
+from eh_msgs_py.runtime.scheduling import parse_cpus
+from eh_msgs_py.runtime.spinning import EXECUTORS
 
 T = TypeVar("T")
 
@@ -267,7 +268,7 @@ def node_specs() -> ParamSpecs:
 
 
 def cpu_latency_specs() -> ParamSpecs:
-    """``cpu_latency_us`` of the real-time nodes (controller, simulator; eh_msgs_py.executors)."""
+    """``cpu_latency_us`` of the real-time nodes (controller, simulator; eh_msgs_py.runtime.latency)."""
     return {
         "cpu_latency_us": (
             0,

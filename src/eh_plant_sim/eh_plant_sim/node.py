@@ -79,17 +79,6 @@ from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.cdr import CdrError, decode_joint_state
-from eh_msgs_py.executors import (
-    SHUTDOWN,
-    SubscriberGate,
-    apply_process_tuning,
-    bring_up,
-    make_executor,
-    set_cpu_affinity,
-    spin_until,
-    start_node,
-    steady_clock,
-)
 from eh_msgs_py.params import ParameterError, replace
 from eh_msgs_py.qos import (
     CLOCK_QOS,
@@ -99,6 +88,12 @@ from eh_msgs_py.qos import (
     command_subscription_qos,
 )
 from eh_msgs_py.robot_description import ROBOT_DESCRIPTION_TOPIC, parse_robot_description
+from eh_msgs_py.runtime.clocks import steady_clock
+from eh_msgs_py.runtime.gate import SubscriberGate
+from eh_msgs_py.runtime.scheduling import apply_process_tuning, set_cpu_affinity
+from eh_msgs_py.runtime.signals import SHUTDOWN
+from eh_msgs_py.runtime.spinning import make_executor, spin_until
+from eh_msgs_py.runtime.startup import bring_up, start_node
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,

@@ -64,18 +64,13 @@ from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.config import config_file
-from eh_msgs_py.executors import (
-    SubscriberGate,
-    bring_up,
-    make_executor,
-    ros_now,
-    set_cpu_affinity,
-    spin_until,
-    start_node,
-    steady_clock,
-)
 from eh_msgs_py.params import ParameterError, load_yaml, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
+from eh_msgs_py.runtime.clocks import ros_now, steady_clock
+from eh_msgs_py.runtime.gate import SubscriberGate
+from eh_msgs_py.runtime.scheduling import set_cpu_affinity
+from eh_msgs_py.runtime.spinning import make_executor, spin_until
+from eh_msgs_py.runtime.startup import bring_up, start_node
 from eh_msgs_py.validation import (
     ParamSpecs,
     RejectionCounter,

@@ -44,7 +44,7 @@ from eh_bringup.bringup import SIMULATOR, RunOptions, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.qos import DIAGNOSTICS_QOS, ESTOP_QOS
-from eh_msgs_py.rosenv import lease_domain
+from eh_msgs_py.runtime.environment import lease_domain
 
 TRACK_MM = 1.0
 TRACK_HOLD_S = 0.2

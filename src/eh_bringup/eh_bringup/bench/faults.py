@@ -68,7 +68,7 @@ from eh_bringup.bringup import (
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
-from eh_msgs_py.rosenv import DDS_PROFILE_VARIABLES, dds_profile_env, lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import DDS_PROFILE_VARIABLES, dds_profile_env, lease_domain, local_ros_env
 
 ROLES = {"simulator": SIMULATOR, "controller": CONTROLLER, "reference": REFERENCE, "recorder": RECORDER}
 LAYOUTS = ("processes", "driver")

@@ -40,7 +40,7 @@ from eh_bringup.bench.loop import figures
 from eh_bringup.bringup import CONTROLLER, RunOptions, run_stack
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics, views
-from eh_msgs_py.rosenv import lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import lease_domain, local_ros_env
 
 VARIANTS = ("no views", "views", "eh-live + client", "eh-live + stalled client")
 BIN = Path(sys.executable).parent

@@ -69,7 +69,7 @@ from typing import Any
 
 from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, RunResult, log_metrics, run_stack
 from eh_msgs_py import diagnostics as diag
-from eh_msgs_py.rosenv import lease_domain
+from eh_msgs_py.runtime.environment import lease_domain
 
 LAYOUT_OF = {"default": "composed", "processes": "processes", "driver": "driver"}
 PRESETS = ("tuned", "realtime", "driver")

@@ -61,7 +61,7 @@ import numpy.typing as npt
 
 from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, log_metrics, run_stack
 from eh_msgs_py import diagnostics as diag
-from eh_msgs_py.rosenv import lease_domain
+from eh_msgs_py.runtime.environment import lease_domain
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ import yaml
 from mcap.reader import make_reader
 
 from eh_bringup.processes import ManagedProcess, ProcessGroup, ros_argv, write_params_file
-from eh_msgs_py.rosenv import lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import lease_domain, local_ros_env
 
 DEFAULT_DURATION_S = 20.0
 DURATION_ENV = "EH_BENCH_RECORDER_DURATION"

@@ -34,7 +34,7 @@ import yaml
 
 from eh_bringup.bringup import CONTROLLER_LOG, log_metrics
 from eh_bringup.processes import ProcessGroup, executable
-from eh_msgs_py.rosenv import lease_domain, local_ros_env
+from eh_msgs_py.runtime.environment import lease_domain, local_ros_env
 
 DRIVER_RMS_MM = 0.059
 """bench loop's separate-driver figure (README, 60 s x 5)."""
