@@ -190,7 +190,7 @@ def test_the_check_uses_what_each_node_declares() -> None:
     """One source: the names the check knows for each node are those in node_parameters.yaml, which
     tests/test_ros_params_unknown.py compares with what the constructed nodes declare."""
     schema = yaml.safe_load(
-        (Path(bringup.__file__).parent.parent / "config" / "node_parameters.yaml").read_text()
+        (Path(bringup.__file__).parents[2] / "config" / "node_parameters.yaml").read_text()
     )
     for node, load in NODE_CHECKS.items():
         specs, _ = load()

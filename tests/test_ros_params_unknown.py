@@ -18,6 +18,7 @@ from typing import Any
 import pytest
 
 from eh_bringup import bringup
+from eh_bringup.bringup.params import typed_like
 from eh_bringup.node_parameters import check_run_parameters, declared_parameters
 from eh_bringup.processes import ProcessGroup, executable, ros_argv, write_params_file
 from eh_msgs_py.params import ParameterError, check_known_parameters
@@ -138,7 +139,7 @@ def test_eh_bringup_refuses_unknown_parameters_before_starting_anything(
     ],
 )
 def test_param_values_take_the_presets_type(known: Any, given: Any, expected: Any) -> None:
-    value = bringup._like(known, given)
+    value = typed_like(known, given)
     assert value == expected
     assert type(value) is type(expected)
 
