@@ -12,22 +12,31 @@
 3. Change detection per rig and health parameter (:func:`detect_changes`), ``alarms.json`` and
    ``report.md`` with a trend figure per parameter.
 
-Change detection: a two-sided CUSUM of robust z-scores against the rig's own baseline.
+Change detection: a two-sided CUSUM of robust z-scores against the rig's own baseline, and a
+step test beside it (docs/season.md says why).
 
-- Baseline: the first :data:`BASELINE_RUNS` runs of the rig that excite the parameter. Centre: their
-  median m; scale: sigma_i = sqrt(s_b^2 + se_i^2), with s_b = 1.4826 MAD of the baseline (the
-  run-to-run scatter: loads, sensors, excitation differ from run to run) and se_i the run's own
-  standard error, floored at :data:`RELATIVE_FLOOR` of |m| (a change below that is not wear).
+- Baseline: the first :data:`BASELINE_RUNS` runs of the rig that excite the parameter (and whose fit
+  is trusted). Centre: their median m. Scale: each run's own standard error se_i (floored at
+  :data:`RELATIVE_FLOOR` of |m|), times the baseline's robust Birge ratio R = max(1, 1.4826
+  median_b(|v_b - m| / se_b)) (the median run's own zero residual left out): R is 1 when the stderrs
+  explain the run-to-run scatter, more when loads, sensors, excitation add to it; in quadrature the
+  centre's own uncertainty 1.2533 R median(se_b) / sqrt(n): sigma_i = sqrt((R se_i)^2 + se_m^2).
 - z_i = clip((v_i - m) / sigma_i, -Z_CLIP, Z_CLIP): the clip (a Huber-type bound) caps what one
   bad fit adds, so one outlier never alarms on its own.
-- S+_i = max(0, S+_{i-1} + z_i - K), S-_i likewise: an alarm when either exceeds H. With K = 1,
-  H = 5 and the clip at 4, two consecutive runs beyond 4 sigma alarm at the second (a step within
-  one run), a drift alarms once its z-scores' excess over K sums to 5 (a 5 %-per-run drift with a
-  1 % scatter: at its second run); unchanged parameters (|z| about 1) stay below H.
-- Onset: the first run after the CUSUM's last zero before the alarm (the classic CUSUM
-  change-point estimate) whose z-score exceeds :data:`ONSET_Z` in the alarm's direction. Kind:
-  ``step`` when the jump into the onset run is more than twice the change over the runs after it
-  up to the alarm, else ``drift``. ``change``: the alarm run's value over m, minus 1.
+- S+_i = max(0, S+_{i-1} + z_i - K), S-_i likewise: an alarm when either exceeds H (K = 1, H = 5:
+  two runs beyond 4 sigma alarm at the second; a drift once its z-scores' excess over 1 sums to 5).
+- The step test: two usable runs in a row, each beyond :data:`STEP_EACH_Z` the same way, whose
+  combined z (z_1 + z_2) / sqrt(2) exceeds :data:`STEP_Z` (a 4-sigma mean of the two; each beyond 2 so
+  that one outlier beside an ordinary run is no step): a step whose runs are 3-4 sigma each alarms at
+  its second run, where the CUSUM needed more.
+- The first-order valve (Ka, tau) is left out of a run whose second-order valve (an, bn, cn) is
+  trusted: that valve is then watched through those (a first-order fit of a second-order valve moves
+  with the operating point).
+- Onset: the step test's first run; for the CUSUM, the first run after its last zero before the
+  alarm (the classic CUSUM change-point estimate) whose z-score exceeds :data:`ONSET_Z` in the
+  alarm's direction. Kind: ``step`` when the jump into the onset run is more than twice the change
+  over the runs after it up to the alarm, else ``drift``. ``change``: the alarm run's value over m,
+  minus 1.
 
 Why CUSUM over EWMA or a change-point test: it is the optimal detector (Lorden) of a persistent
 shift against a known baseline, needs one pass and O(1) state per parameter (a season grows a run at
@@ -90,9 +99,15 @@ RELATIVE_FLOOR = 0.005
 Z_CLIP = 4.0
 CUSUM_K = 1.0
 CUSUM_H = 5.0
+STEP_Z = 4.0
+"""The step test: two runs in a row whose mean z-score (z_1 + z_2) / sqrt(2) exceeds this..."""
+STEP_EACH_Z = 2.0
+"""... and each beyond this, the same way (one outlier is no step)."""
 ONSET_Z = 3.0
 """|z| from which a run counts as changed when the onset is placed (0.3 % of ordinary scatter)."""
 MAD_TO_SIGMA = 1.4826
+MEDIAN_EFFICIENCY = 1.2533
+"""sqrt(pi / 2): the standard error of a normal sample's median over that of its mean."""
 
 
 @dataclass(frozen=True)
@@ -233,11 +248,11 @@ class Alarm:
         }
 
 
-def cusum_alarm(
+def robust_z(
     values: Sequence[float], stderrs: Sequence[float], baseline: int = BASELINE_RUNS
-) -> tuple[int, int, str, float] | None:
-    """(onset index, alarm index, kind, relative change) of the first change in ``values`` (runs in
-    order, NaN where not excited), or None. See the module's docstring for the method."""
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """(indices of the usable runs after the baseline, their clipped z-scores, the baseline's centre m),
+    or None when fewer than ``baseline`` + 1 runs are usable. See the module's docstring."""
     v = np.asarray(values, dtype=float)
     s = np.asarray(stderrs, dtype=float)
     usable = np.flatnonzero(np.isfinite(v))
@@ -245,36 +260,76 @@ def cusum_alarm(
         return None
     base = usable[:baseline]
     centre = float(np.median(v[base]))
-    scatter = MAD_TO_SIGMA * float(np.median(np.abs(v[base] - centre)))
     floor = RELATIVE_FLOOR * abs(centre)
+    se_base = np.where(np.isfinite(s[base]), s[base], 0.0)
+    se_base = np.maximum(se_base, floor)
+    # The baseline's scatter in units of each run's own standard error (a robust Birge ratio): 1 when
+    # the stderrs explain the run-to-run scatter, more when loads, sensors, excitation add to it.
+    # With an odd baseline the median run's own residual is 0 by construction: left out (it biased
+    # the ratio low by a quarter with 5 runs, and with it the z-scores high).
+    residual = np.abs(v[base] - centre) / se_base
+    residual = np.delete(residual, int(np.argmin(residual))) if base.size % 2 else residual
+    ratio = max(1.0, MAD_TO_SIGMA * float(np.median(residual))) if residual.size else 1.0
+    # The centre's own uncertainty: the median of n runs, 1.2533 sigma / sqrt(n), sigma a baseline
+    # run's scaled stderr (the same scale as the z-scores').
+    centre_se = MEDIAN_EFFICIENCY * ratio * float(np.median(se_base)) / math.sqrt(base.size)
+    after = usable[baseline:]
+    se = np.where(np.isfinite(s[after]), s[after], 0.0)
+    sigma = np.maximum(np.hypot(ratio * np.maximum(se, floor), centre_se), 1e-300)
+    return after, np.clip((v[after] - centre) / sigma, -Z_CLIP, Z_CLIP), centre
+
+
+def cusum_alarm(
+    values: Sequence[float], stderrs: Sequence[float], baseline: int = BASELINE_RUNS
+) -> tuple[int, int, str, float] | None:
+    """(onset index, alarm index, kind, relative change) of the first change in ``values`` (runs in
+    order, NaN where not excited), or None. See the module's docstring for the method."""
+    v = np.asarray(values, dtype=float)
+    scored = robust_z(values, stderrs, baseline)
+    if scored is None:
+        return None
+    after, z_all, centre = scored
+    usable = np.flatnonzero(np.isfinite(v))
     up = down = 0.0
-    last_zero_up = last_zero_down = int(base[-1])
+    last_zero_up = last_zero_down = int(usable[baseline - 1]) if baseline > 0 else -1
     zs: dict[int, float] = {}
-    for i in usable[baseline:]:
-        se = s[i] if math.isfinite(s[i]) else 0.0
-        sigma = max(math.hypot(scatter, se), floor, 1e-300)
-        z = float(np.clip((v[i] - centre) / sigma, -Z_CLIP, Z_CLIP))
-        zs[int(i)] = z
+    previous_z = 0.0
+    for i_, z_ in zip(after.tolist(), z_all.tolist(), strict=True):
+        i, z = int(i_), float(z_)
+        zs[i] = z
         up = max(0.0, up + z - CUSUM_K)
         down = max(0.0, down - z - CUSUM_K)
         if up == 0.0:
-            last_zero_up = int(i)
+            last_zero_up = i
         if down == 0.0:
-            last_zero_down = int(i)
-        if up > CUSUM_H or down > CUSUM_H:
-            after = last_zero_up if up > CUSUM_H else last_zero_down
-            sign = 1.0 if up > CUSUM_H else -1.0
-            later = [int(j) for j in usable if after < j <= i]
+            last_zero_down = i
+        # The step test beside the CUSUM: two runs in a row beyond STEP_Z, the same way.
+        step = (
+            min(abs(z), abs(previous_z)) > STEP_EACH_Z
+            and z * previous_z > 0.0
+            and abs(z + previous_z) / math.sqrt(2.0) > STEP_Z
+        )
+        previous_z = z
+        if step or up > CUSUM_H or down > CUSUM_H:
+            positive = z > 0.0 if step else up > CUSUM_H
+            sign = 1.0 if positive else -1.0
+            after_zero = last_zero_up if sign > 0.0 else last_zero_down
+            # A step's onset is the first of its two runs; a CUSUM's is past its last zero.
+            later = (
+                [int(j) for j in usable if j <= i][-2:]
+                if step
+                else [int(j) for j in usable if after_zero < j <= i]
+            )
             # The first run past the last zero that stands out (|z| > ONSET_Z, in the alarm's
             # direction): a run of ordinary scatter just before the change does not move the onset.
             onset = next((j for j in later if sign * zs[j] > ONSET_Z), later[0])
             before = usable[usable < onset]
-            previous = float(v[before[-1]]) if before.size else centre
-            jump = abs(v[onset] - previous)
-            rest = abs(v[int(i)] - v[onset])
+            prior = float(v[before[-1]]) if before.size else centre
+            jump = abs(v[onset] - prior)
+            rest = abs(v[i] - v[onset])
             kind = "step" if jump > 2.0 * rest else "drift"
-            change = float(v[int(i)] / centre - 1.0) if centre else math.inf
-            return onset, int(i), kind, change
+            change = float(v[i] / centre - 1.0) if centre else math.inf
+            return onset, i, kind, change
     return None
 
 
@@ -287,7 +342,7 @@ def detect_changes(rows: Sequence[dict[str, Any]], baseline: int = BASELINE_RUNS
     for rig, all_runs in by_rig.items():
         runs = [r for r in all_runs if not r.get("error")]
         for name in HEALTH_PARAMETERS:
-            values = [_value(r, name) for r in runs]
+            values = [_health_value(r, name) for r in runs]
             stderrs = [_number(r.get(f"{name}_stderr")) for r in runs]
             found = cusum_alarm(values, stderrs, baseline)
             if found is not None:
@@ -309,6 +364,20 @@ def _value(row: dict[str, Any], name: str) -> float:
     if not row.get(f"{name}_excited") or not row.get(f"{name}_trusted", True):
         return math.nan
     return _number(row.get(name))
+
+
+FIRST_ORDER_VALVE = ("Ka", "tau")
+SECOND_ORDER_VALVE = ("an", "bn", "cn")
+
+
+def _health_value(row: dict[str, Any], name: str) -> float:
+    """The run's estimate of ``name`` for the change detection: :func:`_value`, but the first-order
+    valve (Ka, tau) left out of a run whose second-order valve (an, bn, cn) is trusted: the valve is
+    then watched through those, and a first-order fit of a second-order valve moves with the operating
+    point (measured: tau -20 % while the flow gain gamma fell 50 %, an, bn, cn within 1.5 %)."""
+    if name in FIRST_ORDER_VALVE and all(math.isfinite(_value(row, n)) for n in SECOND_ORDER_VALVE):
+        return math.nan
+    return _value(row, name)
 
 
 # --- the table, the report --------------------------------------------------------------------------------

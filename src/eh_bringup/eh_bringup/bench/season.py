@@ -248,25 +248,78 @@ def bench_memory_speed(work: Path, short_s: float, long_s: float) -> dict[str, A
     return results
 
 
-def bench_scale(work: Path, folder: Path, duration: float) -> dict[str, float]:
-    """``eh-bag season`` of the bags in ``folder`` with 1 and with 2 local workers."""
-    from eh_bag.season import run_season  # noqa: PLC0415
+def _warm(path: str) -> float:
+    """A worker's first task: import what a season task imports (so that no round pays for it)."""
+    import eh_bag.identify  # noqa: PLC0415
+    import eh_bag.season  # noqa: PLC0415
+    import eh_bag.stream  # noqa: F401, PLC0415
+
+    return time.perf_counter()
+
+
+def bench_scale(work: Path, folder: Path, duration: float, rounds: int = 2) -> dict[str, float]:
+    """``eh-bag season`` of the bags in ``folder`` on a local cluster of 1 and of 2 workers.
+
+    Each cluster (127.0.0.1, one thread a worker, as ``eh-bag season`` starts its own) is started and
+    its workers warmed (the imports) before the clock starts; the season then runs on it through
+    ``--scheduler``'s path (:func:`eh_bag.season.run_season` with the scheduler's address), so the
+    figure is the analysis of the bags, the detection and the report, without the cluster's start-up
+    and shutdown (printed apart). The rounds alternate 1 and 2 workers, so a change of the machine's
+    load shows in both."""
+    from distributed import Client, LocalCluster  # noqa: PLC0415
+
+    from eh_bag.season import read_runs, run_season  # noqa: PLC0415
 
     bags = len(list(folder.iterdir()))
     walls: dict[int, list[float]] = {1: [], 2: []}
-    for round_ in range(2):  # alternating, so that a change of the machine's load shows
+    tasks: dict[int, list[float]] = {1: [], 2: []}
+    startup: dict[int, list[float]] = {1: [], 2: []}
+    for round_ in range(rounds):
         for workers in (1, 2):
             out = work / f"season{workers}-{round_}"
             began = time.perf_counter()
-            with open(os.devnull, "w") as sink:
-                run_season([folder], out, workers=workers, log=sink)
-            walls[workers].append(time.perf_counter() - began)
+            with (
+                LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                ) as cluster,
+                Client(cluster) as client,
+            ):
+                client.wait_for_workers(workers)
+                client.gather(
+                    [
+                        client.submit(_warm, str(i), pure=False, workers=[w])
+                        for i, w in enumerate(client.scheduler_info()["workers"])
+                    ]
+                )
+                startup[workers].append(time.perf_counter() - began)
+                began = time.perf_counter()
+                with open(os.devnull, "w") as sink:
+                    run_season([folder], out, scheduler=cluster.scheduler_address, log=sink)
+                walls[workers].append(time.perf_counter() - began)
+            tasks[workers].append(
+                sum(float(r.get("analysis_s") or 0.0) for r in read_runs(out / "runs.parquet"))
+            )
     one, two = min(walls[1]), min(walls[2])
+    load = os.getloadavg()
     print(
-        f"{bags} bags of {duration:g} s, eh-bag season on a local cluster (127.0.0.1), alternating: 1 worker "
-        f"{', '.join(f'{w:.1f}' for w in walls[1])} s, 2 workers {', '.join(f'{w:.1f}' for w in walls[2])} s "
-        f"wall; speed-up of the best {one / two:.2f}x (nproc {os.cpu_count()}; cluster start-up, detection "
-        "and report included)"
+        f"scale: {bags} bags of {duration:g} s, eh-bag season on a local cluster (127.0.0.1, 1 thread a "
+        f"worker), rounds alternating (cluster started and warmed outside the clock: "
+        f"{', '.join(f'{w:.1f}' for w in startup[1] + startup[2])} s)"
+    )
+    for workers in (1, 2):
+        print(
+            f"  {workers} worker{'s' if workers > 1 else ' '}: "
+            f"{', '.join(f'{w:.1f}' for w in walls[workers])} s wall "
+            f"(the tasks' own times summed: {', '.join(f'{t:.1f}' for t in tasks[workers])} s)"
+        )
+    print(
+        f"  speed-up 2 workers against 1: {one / two:.2f}x (best of each; median "
+        f"{float(np.median(walls[1])) / float(np.median(walls[2])):.2f}x); nproc {os.cpu_count()}, "
+        f"load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} at the end"
     )
     return {"one": one, "two": two}
 
