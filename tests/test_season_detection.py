@@ -42,14 +42,11 @@ def test_measured_season_meets_the_detection_goals() -> None:
     assert drift.first_bag == f"drift-{DRIFT_ONSET:02d}"
     assert drift.alarm_index <= DRIFT_ONSET + 1
     assert drift.change < -0.05
-    # The 50 % friction step is found, as a step, but at run 15, not within one run of run 12: the
-    # friction's scatter (1.7x its 8-10 % stderr in the baseline) makes it 2.8 sigma at run 12 and
-    # 1.5 at run 13 (stderr 21 %); see docs/season.md.
     step = alarms[("step", "coulomb_friction")]
     assert step.kind == "step"
-    assert int(step.first_bag[-2:]) >= STEP_ONSET
-    assert step.alarm_index <= STEP_ONSET + 3
-    assert step.change == pytest.approx(0.5, abs=0.15)
+    assert step.first_bag == f"step-{STEP_ONSET:02d}"
+    assert step.alarm_index <= STEP_ONSET + 1
+    assert step.change == pytest.approx(0.5, abs=0.1)
 
 
 def test_load_is_reported_never_alarmed() -> None:
@@ -90,25 +87,29 @@ SEEDS = 200
 
 def test_drift_of_five_percent_a_run_alarms_within_one_run_of_its_onset() -> None:
     """gamma-like (1.1 % stderr, scatter as the stderr says, as measured): the alarm within one run
-    of the onset in 85 % of the seasons (measured 87 %), the onset at the drift's first or second run."""
+    of the onset in 90 % of the seasons (measured 94.5 %), the onset placed at the drift's first or
+    second run in 90 %."""
     rng = np.random.default_rng(311)
     truth = 7e8 * np.concatenate([np.ones(DRIFT_ONSET), 1.0 - 0.05 * np.arange(1, RUNS - DRIFT_ONSET + 1)])
-    late = 0
+    late = onset_late = 0
     for _ in range(SEEDS):
         values, errors = _season(rng, truth, 0.011, 1.0, 0.0, wide=0.0)
         found = cusum_alarm(values, errors)
         assert found is not None
         onset, at, _kind, change = found
         assert change < 0.0
-        assert onset in (DRIFT_ONSET, DRIFT_ONSET + 1)
+        assert DRIFT_ONSET <= onset <= at
         late += at > DRIFT_ONSET + 1
-    assert late <= 0.15 * SEEDS, late
+        onset_late += onset > DRIFT_ONSET + 1
+    assert late <= 0.10 * SEEDS, late
+    assert onset_late <= 0.10 * SEEDS, onset_late
 
 
 def test_step_of_fifty_percent_alarms_within_one_run() -> None:
     """Coulomb-friction-like (9 % stderr, one run in five twice that, the scatter 1.2x the stderr,
     a third of the runs unusable, as measured): the alarm at the step's run or the next usable one in
-    30 % of the seasons (measured 36 %), within three usable runs in 70 % (76 %), a step in 65 % (76 %)."""
+    35 % of the seasons (measured 43.5 %), within three usable runs in 75 % (80.5 %), a step in 65 %
+    (76.5 %)."""
     rng = np.random.default_rng(312)
     truth = 98.0 * np.where(np.arange(RUNS) >= STEP_ONSET, 1.5, 1.0)
     within = within_three = steps = 0
@@ -123,21 +124,21 @@ def test_step_of_fifty_percent_alarms_within_one_run() -> None:
             within_three += _usable_after(values, STEP_ONSET, at) <= 3
             assert change > 0.0
         steps += kind == "step"
-    assert within >= 0.30 * SEEDS, within
-    assert within_three >= 0.70 * SEEDS, within_three
+    assert within >= 0.35 * SEEDS, within
+    assert within_three >= 0.75 * SEEDS, within_three
     assert steps >= 0.65 * SEEDS, steps
 
 
 @pytest.mark.parametrize(
     ("se", "excess", "unusable", "bound"),
-    [(0.011, 1.0, 0.0, 0.03), (0.09, 1.2, 0.3, 0.03), (0.03, 2.0, 0.05, 0.10), (0.2, 1.0, 0.3, 0.03)],
+    [(0.011, 1.0, 0.0, 0.02), (0.09, 1.2, 0.3, 0.02), (0.03, 2.0, 0.05, 0.10), (0.2, 1.0, 0.3, 0.02)],
     ids=["gamma-like", "friction-like", "mass-like (scatter 2x its stderr)", "leakage-like"],
 )
 def test_unchanged_parameter_rarely_alarms_over_twenty_runs(
     se: float, excess: float, unusable: float, bound: float
 ) -> None:
-    """An unchanged parameter over 20 runs: false alarms in at most 3 % of the seasons (measured
-    0.5-1.5 %), 10 % when its scatter is twice what its stderr says (measured 6 %: five baseline runs
+    """An unchanged parameter over 20 runs: false alarms in at most 2 % of the seasons (measured
+    none in 200), 10 % when its scatter is twice what its stderr says (measured 5.5 %: the first runs
     estimate that ratio poorly)."""
     rng = np.random.default_rng(313)
     truth = np.full(RUNS, 1.0)

@@ -16,8 +16,9 @@ Change detection: a two-sided CUSUM of robust z-scores against the rig's own bas
 step test beside it (docs/season.md says why).
 
 - Baseline: the first :data:`BASELINE_RUNS` runs of the rig that excite the parameter (and whose fit
-  is trusted). Centre: their median m. Scale: each run's own standard error se_i (floored at
-  :data:`RELATIVE_FLOOR` of |m|), times the baseline's robust Birge ratio R = max(1, 1.4826
+  is trusted); self-starting after it: each later run is scored against all the usable runs before
+  it. Centre: their median m. Scale: each run's own standard error se_i (floored at
+  :data:`RELATIVE_FLOOR` of |m|), times those runs' robust Birge ratio R = max(1, 1.4826
   median_b(|v_b - m| / se_b)) (the median run's own zero residual left out): R is 1 when the stderrs
   explain the run-to-run scatter, more when loads, sensors, excitation add to it; in quadrature the
   centre's own uncertainty 1.2533 R median(se_b) / sqrt(n): sigma_i = sqrt((R se_i)^2 + se_m^2).
@@ -32,7 +33,8 @@ step test beside it (docs/season.md says why).
 - The first-order valve (Ka, tau) is left out of a run whose second-order valve (an, bn, cn) is
   trusted: that valve is then watched through those (a first-order fit of a second-order valve moves
   with the operating point).
-- Onset: the step test's first run; for the CUSUM, the first run after its last zero before the
+- Onset: of the step test's two runs the one beyond ONSET_Z (both: the one the value jumped
+  into); for the CUSUM, the first run after its last zero before the
   alarm (the classic CUSUM change-point estimate) whose z-score exceeds :data:`ONSET_Z` in the
   alarm's direction. Kind: ``step`` when the jump into the onset run is more than twice the change
   over the runs after it up to the alarm, else ``drift``. ``change``: the alarm run's value over m,
@@ -248,54 +250,46 @@ class Alarm:
         }
 
 
-def robust_z(
-    values: Sequence[float], stderrs: Sequence[float], baseline: int = BASELINE_RUNS
-) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """(indices of the usable runs after the baseline, their clipped z-scores, the baseline's centre m),
-    or None when fewer than ``baseline`` + 1 runs are usable. See the module's docstring."""
-    v = np.asarray(values, dtype=float)
-    s = np.asarray(stderrs, dtype=float)
-    usable = np.flatnonzero(np.isfinite(v))
-    if usable.size <= baseline:
-        return None
-    base = usable[:baseline]
-    centre = float(np.median(v[base]))
+def _scale(v: np.ndarray, s: np.ndarray, pool: Sequence[int]) -> tuple[float, float, float, float]:
+    """(centre m, Birge ratio R, the centre's standard error, the stderr floor) of the runs ``pool``."""
+    centre = float(np.median(v[pool]))
     floor = RELATIVE_FLOOR * abs(centre)
-    se_base = np.where(np.isfinite(s[base]), s[base], 0.0)
-    se_base = np.maximum(se_base, floor)
-    # The baseline's scatter in units of each run's own standard error (a robust Birge ratio): 1 when
-    # the stderrs explain the run-to-run scatter, more when loads, sensors, excitation add to it.
-    # With an odd baseline the median run's own residual is 0 by construction: left out (it biased
-    # the ratio low by a quarter with 5 runs, and with it the z-scores high).
-    residual = np.abs(v[base] - centre) / se_base
-    residual = np.delete(residual, int(np.argmin(residual))) if base.size % 2 else residual
+    se_pool = np.maximum(np.where(np.isfinite(s[pool]), s[pool], 0.0), floor)
+    # The pool's scatter in units of each run's own standard error (a robust Birge ratio): 1 when the
+    # stderrs explain the run-to-run scatter, more when loads, sensors, excitation add to it. With an
+    # odd pool the median run's own residual is 0 by construction: left out (it biased the ratio low
+    # by a quarter with 5 runs, and with it the z-scores high).
+    residual = np.abs(v[pool] - centre) / se_pool
+    residual = np.delete(residual, int(np.argmin(residual))) if len(pool) % 2 else residual
     ratio = max(1.0, MAD_TO_SIGMA * float(np.median(residual))) if residual.size else 1.0
-    # The centre's own uncertainty: the median of n runs, 1.2533 sigma / sqrt(n), sigma a baseline
+    # The centre's own uncertainty: the median of n runs, 1.2533 sigma / sqrt(n), sigma a pooled
     # run's scaled stderr (the same scale as the z-scores').
-    centre_se = MEDIAN_EFFICIENCY * ratio * float(np.median(se_base)) / math.sqrt(base.size)
-    after = usable[baseline:]
-    se = np.where(np.isfinite(s[after]), s[after], 0.0)
-    sigma = np.maximum(np.hypot(ratio * np.maximum(se, floor), centre_se), 1e-300)
-    return after, np.clip((v[after] - centre) / sigma, -Z_CLIP, Z_CLIP), centre
+    centre_se = MEDIAN_EFFICIENCY * ratio * float(np.median(se_pool)) / math.sqrt(len(pool))
+    return centre, ratio, centre_se, floor
 
 
 def cusum_alarm(
     values: Sequence[float], stderrs: Sequence[float], baseline: int = BASELINE_RUNS
 ) -> tuple[int, int, str, float] | None:
     """(onset index, alarm index, kind, relative change) of the first change in ``values`` (runs in
-    order, NaN where not excited), or None. See the module's docstring for the method."""
+    order, NaN where not excited or not trusted), or None. See the module's docstring for the method."""
     v = np.asarray(values, dtype=float)
-    scored = robust_z(values, stderrs, baseline)
-    if scored is None:
-        return None
-    after, z_all, centre = scored
+    s = np.asarray(stderrs, dtype=float)
     usable = np.flatnonzero(np.isfinite(v))
+    if usable.size <= baseline:
+        return None
+    pool = [int(j) for j in usable[:baseline]]
     up = down = 0.0
-    last_zero_up = last_zero_down = int(usable[baseline - 1]) if baseline > 0 else -1
+    last_zero_up = last_zero_down = pool[-1] if pool else -1
     zs: dict[int, float] = {}
     previous_z = 0.0
-    for i_, z_ in zip(after.tolist(), z_all.tolist(), strict=True):
-        i, z = int(i_), float(z_)
+    centre = math.nan
+    for i in (int(j) for j in usable[baseline:]):
+        # Self-starting: each run is scored against every usable run before it (the baseline's first).
+        centre, ratio, centre_se, floor = _scale(v, s, pool)
+        se = float(s[i]) if math.isfinite(s[i]) else 0.0
+        sigma = max(math.hypot(ratio * max(se, floor), centre_se), 1e-300)
+        z = float(np.clip((v[i] - centre) / sigma, -Z_CLIP, Z_CLIP))
         zs[i] = z
         up = max(0.0, up + z - CUSUM_K)
         down = max(0.0, down - z - CUSUM_K)
@@ -303,7 +297,8 @@ def cusum_alarm(
             last_zero_up = i
         if down == 0.0:
             last_zero_down = i
-        # The step test beside the CUSUM: two runs in a row beyond STEP_Z, the same way.
+        # The step test beside the CUSUM: two runs in a row each beyond STEP_EACH_Z the same way,
+        # their combined z beyond STEP_Z.
         step = (
             min(abs(z), abs(previous_z)) > STEP_EACH_Z
             and z * previous_z > 0.0
@@ -314,15 +309,23 @@ def cusum_alarm(
             positive = z > 0.0 if step else up > CUSUM_H
             sign = 1.0 if positive else -1.0
             after_zero = last_zero_up if sign > 0.0 else last_zero_down
-            # A step's onset is the first of its two runs; a CUSUM's is past its last zero.
-            later = (
-                [int(j) for j in usable if j <= i][-2:]
-                if step
-                else [int(j) for j in usable if after_zero < j <= i]
-            )
-            # The first run past the last zero that stands out (|z| > ONSET_Z, in the alarm's
-            # direction): a run of ordinary scatter just before the change does not move the onset.
-            onset = next((j for j in later if sign * zs[j] > ONSET_Z), later[0])
+            # A CUSUM's onset is the first run past its last zero that stands out (|z| > ONSET_Z, in
+            # the alarm's direction): a run of ordinary scatter just before the change does not move it.
+            if step:
+                # Of the step's two runs, the one that stands out (sign z > ONSET_Z); when both do,
+                # the one the value jumped into (a run of high scatter just before a step is not its
+                # onset); when neither, the first.
+                first, second = [int(j) for j in usable if j <= i][-2:]
+                out = [j for j in (first, second) if sign * zs[j] > ONSET_Z]
+                before_first = usable[usable < first]
+                into_first = v[first] - (float(v[before_first[-1]]) if before_first.size else centre)
+                if len(out) == 2:
+                    onset = second if sign * (v[second] - v[first]) > sign * into_first else first
+                else:
+                    onset = out[0] if out else first
+            else:
+                later = [int(j) for j in usable if after_zero < j <= i]
+                onset = next((j for j in later if sign * zs[j] > ONSET_Z), later[0])
             before = usable[usable < onset]
             prior = float(v[before[-1]]) if before.size else centre
             jump = abs(v[onset] - prior)
@@ -330,6 +333,7 @@ def cusum_alarm(
             kind = "step" if jump > 2.0 * rest else "drift"
             change = float(v[i] / centre - 1.0) if centre else math.inf
             return onset, i, kind, change
+        pool.append(i)
     return None
 
 
