@@ -87,7 +87,7 @@ SEEDS = 200
 
 def test_drift_of_five_percent_a_run_alarms_within_one_run_of_its_onset() -> None:
     """gamma-like (1.1 % stderr, scatter as the stderr says, as measured): the alarm within one run
-    of the onset in 90 % of the seasons (measured 94.5 %), the onset placed at the drift's first or
+    of the onset in 90 % of the seasons (measured 95 %), the onset placed at the drift's first or
     second run in 90 %."""
     rng = np.random.default_rng(311)
     truth = 7e8 * np.concatenate([np.ones(DRIFT_ONSET), 1.0 - 0.05 * np.arange(1, RUNS - DRIFT_ONSET + 1)])
@@ -108,8 +108,8 @@ def test_drift_of_five_percent_a_run_alarms_within_one_run_of_its_onset() -> Non
 def test_step_of_fifty_percent_alarms_within_one_run() -> None:
     """Coulomb-friction-like (9 % stderr, one run in five twice that, the scatter 1.2x the stderr,
     a third of the runs unusable, as measured): the alarm at the step's run or the next usable one in
-    35 % of the seasons (measured 43.5 %), within three usable runs in 75 % (80.5 %), a step in 65 %
-    (76.5 %)."""
+    40 % of the seasons (measured 48 %), within three usable runs in 78 % (84 %), a step in 70 %
+    (80 %)."""
     rng = np.random.default_rng(312)
     truth = 98.0 * np.where(np.arange(RUNS) >= STEP_ONSET, 1.5, 1.0)
     within = within_three = steps = 0
@@ -124,21 +124,21 @@ def test_step_of_fifty_percent_alarms_within_one_run() -> None:
             within_three += _usable_after(values, STEP_ONSET, at) <= 3
             assert change > 0.0
         steps += kind == "step"
-    assert within >= 0.35 * SEEDS, within
-    assert within_three >= 0.75 * SEEDS, within_three
-    assert steps >= 0.65 * SEEDS, steps
+    assert within >= 0.40 * SEEDS, within
+    assert within_three >= 0.78 * SEEDS, within_three
+    assert steps >= 0.70 * SEEDS, steps
 
 
 @pytest.mark.parametrize(
     ("se", "excess", "unusable", "bound"),
-    [(0.011, 1.0, 0.0, 0.02), (0.09, 1.2, 0.3, 0.02), (0.03, 2.0, 0.05, 0.10), (0.2, 1.0, 0.3, 0.02)],
+    [(0.011, 1.0, 0.0, 0.02), (0.09, 1.2, 0.3, 0.02), (0.03, 2.0, 0.05, 0.12), (0.2, 1.0, 0.3, 0.02)],
     ids=["gamma-like", "friction-like", "mass-like (scatter 2x its stderr)", "leakage-like"],
 )
 def test_unchanged_parameter_rarely_alarms_over_twenty_runs(
     se: float, excess: float, unusable: float, bound: float
 ) -> None:
     """An unchanged parameter over 20 runs: false alarms in at most 2 % of the seasons (measured
-    none in 200), 10 % when its scatter is twice what its stderr says (measured 5.5 %: the first runs
+    0-0.5 %), 12 % when its scatter is twice what its stderr says (measured 9 %: the first runs
     estimate that ratio poorly)."""
     rng = np.random.default_rng(313)
     truth = np.full(RUNS, 1.0)

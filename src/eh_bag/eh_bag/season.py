@@ -17,7 +17,8 @@ step test beside it (docs/season.md says why).
 
 - Baseline: the first :data:`BASELINE_RUNS` runs of the rig that excite the parameter (and whose fit
   is trusted); self-starting after it: each later run is scored against all the usable runs before
-  it. Centre: their median m. Scale: each run's own standard error se_i (floored at
+  it (a run beyond :data:`STEP_EACH_Z` joins them one run late: a step's second run is scored
+  without its first). Centre: their median m. Scale: each run's own standard error se_i (floored at
   :data:`RELATIVE_FLOOR` of |m|), times those runs' robust Birge ratio R = max(1, 1.4826
   median_b(|v_b - m| / se_b)) (the median run's own zero residual left out): R is 1 when the stderrs
   explain the run-to-run scatter, more when loads, sensors, excitation add to it; in quadrature the
@@ -284,6 +285,7 @@ def cusum_alarm(
     zs: dict[int, float] = {}
     previous_z = 0.0
     centre = math.nan
+    pending: int | None = None
     for i in (int(j) for j in usable[baseline:]):
         # Self-starting: each run is scored against every usable run before it (the baseline's first).
         centre, ratio, centre_se, floor = _scale(v, s, pool)
@@ -333,7 +335,15 @@ def cusum_alarm(
             kind = "step" if jump > 2.0 * rest else "drift"
             change = float(v[i] / centre - 1.0) if centre else math.inf
             return onset, i, kind, change
-        pool.append(i)
+        # A run beyond STEP_EACH_Z joins the pool one run late: the next run is scored without it,
+        # so that the two runs of a step are both scored against the runs before the step.
+        if pending is not None:
+            pool.append(pending)
+        pending = None
+        if abs(z) > STEP_EACH_Z:
+            pending = i
+        else:
+            pool.append(i)
     return None
 
 
