@@ -12,22 +12,34 @@
 3. Change detection per rig and health parameter (:func:`detect_changes`), ``alarms.json`` and
    ``report.md`` with a trend figure per parameter.
 
-Change detection: a two-sided CUSUM of robust z-scores against the rig's own baseline.
+Change detection: a two-sided CUSUM of robust z-scores against the rig's own baseline, and a
+step test beside it (docs/season.md says why).
 
-- Baseline: the first :data:`BASELINE_RUNS` runs of the rig that excite the parameter. Centre: their
-  median m; scale: sigma_i = sqrt(s_b^2 + se_i^2), with s_b = 1.4826 MAD of the baseline (the
-  run-to-run scatter: loads, sensors, excitation differ from run to run) and se_i the run's own
-  standard error, floored at :data:`RELATIVE_FLOOR` of |m| (a change below that is not wear).
+- Baseline: the first :data:`BASELINE_RUNS` runs of the rig that excite the parameter (and whose fit
+  is trusted); self-starting after it: each later run is scored against all the usable runs before
+  it (a run beyond :data:`STEP_EACH_Z` joins them one run late: a step's second run is scored
+  without its first). Centre: their median m. Scale: each run's own standard error se_i (floored at
+  :data:`RELATIVE_FLOOR` of |m|), times those runs' robust Birge ratio R = max(1, 1.4826
+  median_b(|v_b - m| / se_b)) (the median run's own zero residual left out): R is 1 when the stderrs
+  explain the run-to-run scatter, more when loads, sensors, excitation add to it; in quadrature the
+  centre's own uncertainty 1.2533 R median(se_b) / sqrt(n): sigma_i = sqrt((R se_i)^2 + se_m^2).
 - z_i = clip((v_i - m) / sigma_i, -Z_CLIP, Z_CLIP): the clip (a Huber-type bound) caps what one
   bad fit adds, so one outlier never alarms on its own.
-- S+_i = max(0, S+_{i-1} + z_i - K), S-_i likewise: an alarm when either exceeds H. With K = 1,
-  H = 5 and the clip at 4, two consecutive runs beyond 4 sigma alarm at the second (a step within
-  one run), a drift alarms once its z-scores' excess over K sums to 5 (a 5 %-per-run drift with a
-  1 % scatter: at its second run); unchanged parameters (|z| about 1) stay below H.
-- Onset: the first run after the CUSUM's last zero before the alarm (the classic CUSUM
-  change-point estimate) whose z-score exceeds :data:`ONSET_Z` in the alarm's direction. Kind:
-  ``step`` when the jump into the onset run is more than twice the change over the runs after it
-  up to the alarm, else ``drift``. ``change``: the alarm run's value over m, minus 1.
+- S+_i = max(0, S+_{i-1} + z_i - K), S-_i likewise: an alarm when either exceeds H (K = 1, H = 5:
+  two runs beyond 4 sigma alarm at the second; a drift once its z-scores' excess over 1 sums to 5).
+- The step test: two usable runs in a row, each beyond :data:`STEP_EACH_Z` the same way, whose
+  combined z (z_1 + z_2) / sqrt(2) exceeds :data:`STEP_Z` (a 4-sigma mean of the two; each beyond 2 so
+  that one outlier beside an ordinary run is no step): a step whose runs are 3-4 sigma each alarms at
+  its second run, where the CUSUM needed more.
+- The first-order valve (Ka, tau) is left out of a run whose second-order valve (an, bn, cn) is
+  trusted: that valve is then watched through those (a first-order fit of a second-order valve moves
+  with the operating point).
+- Onset: of the step test's two runs the one beyond ONSET_Z (both: the one the value jumped
+  into); for the CUSUM, the first run after its last zero before the
+  alarm (the classic CUSUM change-point estimate) whose z-score exceeds :data:`ONSET_Z` in the
+  alarm's direction. Kind: ``step`` when the jump into the onset run is more than twice the change
+  over the runs after it up to the alarm, else ``drift``. ``change``: the alarm run's value over m,
+  minus 1.
 
 Why CUSUM over EWMA or a change-point test: it is the optimal detector (Lorden) of a persistent
 shift against a known baseline, needs one pass and O(1) state per parameter (a season grows a run at
@@ -90,9 +102,15 @@ RELATIVE_FLOOR = 0.005
 Z_CLIP = 4.0
 CUSUM_K = 1.0
 CUSUM_H = 5.0
+STEP_Z = 4.0
+"""The step test: two runs in a row whose mean z-score (z_1 + z_2) / sqrt(2) exceeds this..."""
+STEP_EACH_Z = 2.0
+"""... and each beyond this, the same way (one outlier is no step)."""
 ONSET_Z = 3.0
 """|z| from which a run counts as changed when the onset is placed (0.3 % of ordinary scatter)."""
 MAD_TO_SIGMA = 1.4826
+MEDIAN_EFFICIENCY = 1.2533
+"""sqrt(pi / 2): the standard error of a normal sample's median over that of its mean."""
 
 
 @dataclass(frozen=True)
@@ -235,48 +253,99 @@ class Alarm:
         }
 
 
+def _scale(v: np.ndarray, s: np.ndarray, pool: Sequence[int]) -> tuple[float, float, float, float]:
+    """(centre m, Birge ratio R, the centre's standard error, the stderr floor) of the runs ``pool``."""
+    centre = float(np.median(v[pool]))
+    floor = RELATIVE_FLOOR * abs(centre)
+    se_pool = np.maximum(np.where(np.isfinite(s[pool]), s[pool], 0.0), floor)
+    # The pool's scatter in units of each run's own standard error (a robust Birge ratio): 1 when the
+    # stderrs explain the run-to-run scatter, more when loads, sensors, excitation add to it. With an
+    # odd pool the median run's own residual is 0 by construction: left out (it biased the ratio low
+    # by a quarter with 5 runs, and with it the z-scores high).
+    residual = np.abs(v[pool] - centre) / se_pool
+    residual = np.delete(residual, int(np.argmin(residual))) if len(pool) % 2 else residual
+    ratio = max(1.0, MAD_TO_SIGMA * float(np.median(residual))) if residual.size else 1.0
+    # The centre's own uncertainty: the median of n runs, 1.2533 sigma / sqrt(n), sigma a pooled
+    # run's scaled stderr (the same scale as the z-scores').
+    centre_se = MEDIAN_EFFICIENCY * ratio * float(np.median(se_pool)) / math.sqrt(len(pool))
+    return centre, ratio, centre_se, floor
+
+
 def cusum_alarm(
     values: Sequence[float], stderrs: Sequence[float], baseline: int = BASELINE_RUNS
 ) -> tuple[int, int, str, float] | None:
     """(onset index, alarm index, kind, relative change) of the first change in ``values`` (runs in
-    order, NaN where not excited), or None. See the module's docstring for the method."""
+    order, NaN where not excited or not trusted), or None. See the module's docstring for the method."""
     v = np.asarray(values, dtype=float)
     s = np.asarray(stderrs, dtype=float)
     usable = np.flatnonzero(np.isfinite(v))
     if usable.size <= baseline:
         return None
-    base = usable[:baseline]
-    centre = float(np.median(v[base]))
-    scatter = MAD_TO_SIGMA * float(np.median(np.abs(v[base] - centre)))
-    floor = RELATIVE_FLOOR * abs(centre)
+    pool = [int(j) for j in usable[:baseline]]
     up = down = 0.0
-    last_zero_up = last_zero_down = int(base[-1])
+    last_zero_up = last_zero_down = pool[-1] if pool else -1
     zs: dict[int, float] = {}
-    for i in usable[baseline:]:
-        se = s[i] if math.isfinite(s[i]) else 0.0
-        sigma = max(math.hypot(scatter, se), floor, 1e-300)
+    previous_z = 0.0
+    centre = math.nan
+    pending: int | None = None
+    for i in (int(j) for j in usable[baseline:]):
+        # Self-starting: each run is scored against every usable run before it (the baseline's first).
+        centre, ratio, centre_se, floor = _scale(v, s, pool)
+        se = float(s[i]) if math.isfinite(s[i]) else 0.0
+        sigma = max(math.hypot(ratio * max(se, floor), centre_se), 1e-300)
         z = float(np.clip((v[i] - centre) / sigma, -Z_CLIP, Z_CLIP))
-        zs[int(i)] = z
+        zs[i] = z
         up = max(0.0, up + z - CUSUM_K)
         down = max(0.0, down - z - CUSUM_K)
         if up == 0.0:
-            last_zero_up = int(i)
+            last_zero_up = i
         if down == 0.0:
-            last_zero_down = int(i)
-        if up > CUSUM_H or down > CUSUM_H:
-            after = last_zero_up if up > CUSUM_H else last_zero_down
-            sign = 1.0 if up > CUSUM_H else -1.0
-            later = [int(j) for j in usable if after < j <= i]
-            # The first run past the last zero that stands out (|z| > ONSET_Z, in the alarm's
-            # direction): a run of ordinary scatter just before the change does not move the onset.
-            onset = next((j for j in later if sign * zs[j] > ONSET_Z), later[0])
+            last_zero_down = i
+        # The step test beside the CUSUM: two runs in a row each beyond STEP_EACH_Z the same way,
+        # their combined z beyond STEP_Z.
+        step = (
+            min(abs(z), abs(previous_z)) > STEP_EACH_Z
+            and z * previous_z > 0.0
+            and abs(z + previous_z) / math.sqrt(2.0) > STEP_Z
+        )
+        previous_z = z
+        if step or up > CUSUM_H or down > CUSUM_H:
+            positive = z > 0.0 if step else up > CUSUM_H
+            sign = 1.0 if positive else -1.0
+            after_zero = last_zero_up if sign > 0.0 else last_zero_down
+            # A CUSUM's onset is the first run past its last zero that stands out (|z| > ONSET_Z, in
+            # the alarm's direction): a run of ordinary scatter just before the change does not move it.
+            if step:
+                # Of the step's two runs, the one that stands out (sign z > ONSET_Z); when both do,
+                # the one the value jumped into (a run of high scatter just before a step is not its
+                # onset); when neither, the first.
+                first, second = [int(j) for j in usable if j <= i][-2:]
+                out = [j for j in (first, second) if sign * zs[j] > ONSET_Z]
+                before_first = usable[usable < first]
+                into_first = v[first] - (float(v[before_first[-1]]) if before_first.size else centre)
+                if len(out) == 2:
+                    onset = second if sign * (v[second] - v[first]) > sign * into_first else first
+                else:
+                    onset = out[0] if out else first
+            else:
+                later = [int(j) for j in usable if after_zero < j <= i]
+                onset = next((j for j in later if sign * zs[j] > ONSET_Z), later[0])
             before = usable[usable < onset]
-            previous = float(v[before[-1]]) if before.size else centre
-            jump = abs(v[onset] - previous)
-            rest = abs(v[int(i)] - v[onset])
+            prior = float(v[before[-1]]) if before.size else centre
+            jump = abs(v[onset] - prior)
+            rest = abs(v[i] - v[onset])
             kind = "step" if jump > 2.0 * rest else "drift"
-            change = float(v[int(i)] / centre - 1.0) if centre else math.inf
-            return onset, int(i), kind, change
+            change = float(v[i] / centre - 1.0) if centre else math.inf
+            return onset, i, kind, change
+        # A run beyond STEP_EACH_Z joins the pool one run late: the next run is scored without it,
+        # so that the two runs of a step are both scored against the runs before the step.
+        if pending is not None:
+            pool.append(pending)
+        pending = None
+        if abs(z) > STEP_EACH_Z:
+            pending = i
+        else:
+            pool.append(i)
     return None
 
 
@@ -289,7 +358,7 @@ def detect_changes(rows: Sequence[dict[str, Any]], baseline: int = BASELINE_RUNS
     for rig, all_runs in by_rig.items():
         runs = [r for r in all_runs if not r.get("error")]
         for name in HEALTH_PARAMETERS:
-            values = [_value(r, name) for r in runs]
+            values = [_health_value(r, name) for r in runs]
             stderrs = [_number(r.get(f"{name}_stderr")) for r in runs]
             found = cusum_alarm(values, stderrs, baseline)
             if found is not None:
@@ -311,6 +380,20 @@ def _value(row: dict[str, Any], name: str) -> float:
     if not row.get(f"{name}_excited") or not row.get(f"{name}_trusted", True):
         return math.nan
     return _number(row.get(name))
+
+
+FIRST_ORDER_VALVE = ("Ka", "tau")
+SECOND_ORDER_VALVE = ("an", "bn", "cn")
+
+
+def _health_value(row: dict[str, Any], name: str) -> float:
+    """The run's estimate of ``name`` for the change detection: :func:`_value`, but the first-order
+    valve (Ka, tau) left out of a run whose second-order valve (an, bn, cn) is trusted: the valve is
+    then watched through those, and a first-order fit of a second-order valve moves with the operating
+    point (measured: tau -20 % while the flow gain gamma fell 50 %, an, bn, cn within 1.5 %)."""
+    if name in FIRST_ORDER_VALVE and all(math.isfinite(_value(row, n)) for n in SECOND_ORDER_VALVE):
+        return math.nan
+    return _value(row, name)
 
 
 # --- the table, the report --------------------------------------------------------------------------------
