@@ -3,9 +3,16 @@
 One row per servovalve command (the first one of each stamp: the lockstep
 controller re-sends a command when the simulator repeats a step). The
 command's ``header.stamp`` is the stamp of the data it answers, so each row
-takes, from every other stream, the newest sample stamped at or before it:
-in lockstep mode that is exactly the sample the controller used (all
-stamped t_k); in real time it is the newest one published by then.
+takes, from every other stream, the newest sample stamped at or before it
+(within :data:`STAMP_TOLERANCE_NS`): in lockstep mode that is exactly the
+sample the controller used (all stamped t_k); in real time it is the newest
+one published by then.
+
+The tolerance: the controller carries a stamp as float seconds, and a real-time stamp (seconds since
+1970, about 1.8e9 s) has a float resolution of 238 ns, so a command's stamp comes out up to about
+120 ns off the sample it answers, in half the periods below it (measured on a ros2_control run,
+2026-12-21: 42 % of the rows took the sample a period older than the controller's, 0.17 mm RMS
+against the controller log's 0.07 mm).
 
 Columns (:data:`CSV_COLUMNS`, those of ``eh-sim --csv``): t [s], r [m],
 r_d1..r_d4 [m/s^k], x1 [m], x2 [m/s], x3 [Pa], x4 [m], x5 [m/s], u [-].
@@ -51,10 +58,16 @@ def _unique_by_stamp(series: Series) -> tuple[FloatArray, np.ndarray]:
     return stamps, first
 
 
+STAMP_TOLERANCE_NS = 1000
+"""A sample stamped up to this much after a command's stamp [ns] is the one the command answers (the
+float-seconds rounding of real-time stamps, module docstring; a thousandth of the period)."""
+
+
 def latest_at(series: Series, ticks: FloatArray) -> np.ndarray:
-    """For each tick stamp, the index into ``series`` of its newest sample stamped <= the tick (-1: none)."""
+    """For each tick stamp, the index into ``series`` of its newest sample stamped <= the tick (within
+    :data:`STAMP_TOLERANCE_NS`; -1: none)."""
     stamps, first = _unique_by_stamp(series)
-    position = np.searchsorted(stamps, ticks, side="right") - 1
+    position = np.searchsorted(stamps, ticks + STAMP_TOLERANCE_NS * 1e-9, side="right") - 1
     return np.where(position >= 0, first[np.clip(position, 0, None)], -1)
 
 

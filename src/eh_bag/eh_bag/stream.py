@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from eh_bag.align import CSV_COLUMNS
+from eh_bag.align import CSV_COLUMNS, STAMP_TOLERANCE_NS
 from eh_bag.bagread import (
     ANALYSED_TOPICS,
     FloatArray,
@@ -159,11 +159,12 @@ class _Stream:
         stamps = np.concatenate(self.stamp_parts)
         table = np.concatenate(self.row_parts)
         unique, first = np.unique(stamps, return_index=True)
-        position = np.searchsorted(unique, ticks, side="right") - 1
+        # Within the float-seconds rounding of the commands' stamps, as eh_bag.align.latest_at.
+        position = np.searchsorted(unique, ticks + STAMP_TOLERANCE_NS, side="right") - 1
         found = position >= 0
         out[found] = table[first[position[found]]]
         exact = np.zeros(ticks.size)
-        exact[found] = (unique[position[found]] == ticks[found]).astype(float)
+        exact[found] = (np.abs(unique[position[found]] - ticks[found]) <= STAMP_TOLERANCE_NS).astype(float)
         last = int(ticks[-1])
         keep = stamps > last
         at = int(np.searchsorted(unique, last, side="right")) - 1
