@@ -22,7 +22,16 @@ forward_command_controller), with the plant of :mod:`eh_plant_sim.core` as the h
 broadcaster stalled), counted from the first command received; the delay from the last sample to the
 first safe command (u = 0.0) received is measured per pause (steady clock, this process).
 ``--report FILE``: JSON of the counts, those delays and, for JointState commands (stamped), how many
-periods after their sample the commands acted.
+periods after their sample the commands acted. Per stop also where the time went (all from the last
+sample's stamp, the boundary it was taken at, system clock): ``safe_received_ms``, the safe command's
+reception by this process's DDS (rmw's received timestamp: without this loop's wait for its next
+boundary, ``safe_delays_ms`` minus this is that wait); ``safe_stamped_ms`` (JointState commands), the
+controller's stamp of its safe command (ros_now when it sent it). ``round_trip_ms``: for stamped
+commands, from their sample's stamp to their reception here (the path through the adapter and the
+law; median, 99th percentile, max).
+``--command-log FILE``: every command received, CSV ``t_ns,u`` (t the steady clock, CLOCK_MONOTONIC,
+when this loop took it). ``--joint-states-qos best_effort``: /joint_states published best effort (a
+relay); reliable by default, as joint_state_broadcaster.
 """
 
 from __future__ import annotations
@@ -67,6 +76,11 @@ DRAIN_MAX_EVENTS = 16
 """At most this many executor events handled at one boundary."""
 
 
+def _received_ns(info: Any) -> int:
+    """rmw's received timestamp [ns, system clock] of a taken message's info (0: none)."""
+    return int(info["received_timestamp"]) if info else 0
+
+
 class RigStandin(Node):
     """The plant behind ros2_control's topics (module docstring)."""
 
@@ -94,36 +108,60 @@ class RigStandin(Node):
         self._paused_since_ns: int | None = None
         self._answered = False
         self._last_publish_ns = 0
+        self._last_stamp_ns = 0
+        self.safe_received_ms: list[float] = []
+        self.safe_stamped_ms: list[float] = []
+        self._round_trips_ns: list[int] = []
+        self._command_log: list[tuple[int, float]] | None = [] if args.command_log else None
         self._msg = JointState()
         self._msg.name = list(JOINTS)
         self._pressure_msg = FluidPressure()
-        self.pub = self.create_publisher(JointState, args.joint_states_topic, CONTROL_QOS)
+        state_qos = CONTROL_QOS if args.joint_states_qos == "reliable" else SENSOR_REALTIME_QOS
+        self.pub = self.create_publisher(JointState, args.joint_states_topic, state_qos)
         self.pub_pressure = None
         if args.pressure_topic:
             self.pub_pressure = self.create_publisher(FluidPressure, args.pressure_topic, CONTROL_QOS)
         # Reliable, as forward_command_controller subscribes (SystemDefaultsQoS); --command-qos best_effort
         # as the simulator's driver cycle does (a reliable reader holds newer commands behind a lost one).
         qos = CONTROL_QOS if args.command_qos == "reliable" else SENSOR_REALTIME_QOS
-        if args.command_type == "Float64MultiArray":
-            self.create_subscription(Float64MultiArray, args.command_topic, self._on_array, qos)
-        else:
-            self.create_subscription(JointState, args.command_topic, self._on_joint_command, qos)
+        self._command_type = Float64MultiArray if args.command_type == "Float64MultiArray" else JointState
+        self._on_message = (
+            self._on_array if args.command_type == "Float64MultiArray" else self._on_joint_command
+        )
+        self._command_sub = self.create_subscription(
+            self._command_type, args.command_topic, lambda msg: self._on_message(msg, None), qos
+        )
 
-    def _on_array(self, msg: Any) -> None:
+    def take_commands(self) -> None:
+        """The commands received since the last boundary, taken from the subscription directly with
+        rmw's message info (its received timestamp; rclpy's EventsExecutor has no callback with it)."""
+        handle = self._command_sub.handle
+        with handle:
+            for _ in range(DRAIN_MAX_EVENTS):
+                taken = handle.take_message(self._command_type, False)
+                if taken is None:
+                    return
+                self._on_message(taken[0], taken[1])
+
+    def _on_array(self, msg: Any, info: Any) -> None:
         # forward_command_controller refuses a message without one value per joint it commands.
         if len(msg.data) == 1:
-            self._command(float(msg.data[0]))
+            self._command(float(msg.data[0]), 0, _received_ns(info))
 
-    def _on_joint_command(self, msg: Any) -> None:
+    def _on_joint_command(self, msg: Any, info: Any) -> None:
         names = list(msg.name)
         values = list(getattr(msg, self.args.command_field))
         if self.args.command_joint in names and len(values) == len(names):
             stamp = msg.header.stamp
             self._command(
-                float(values[names.index(self.args.command_joint)]), stamp.sec * 10**9 + stamp.nanosec
+                float(values[names.index(self.args.command_joint)]),
+                stamp.sec * 10**9 + stamp.nanosec,
+                _received_ns(info),
             )
 
-    def _command(self, u: float, stamp_ns: int = 0) -> None:
+    def _command(self, u: float, stamp_ns: int, received_ns: int) -> None:
+        """A command taken at ``now``; ``stamp_ns`` its stamp (0: none), ``received_ns`` its reception by
+        this process's DDS (system clock, rmw's received timestamp; 0: not known)."""
         now = time.monotonic_ns()
         if not math.isfinite(u):
             return
@@ -134,9 +172,18 @@ class RigStandin(Node):
             self.u_stamp_ns = stamp_ns
             self.last_command_ns = now
             self.commands += 1
+            if self._command_log is not None:
+                self._command_log.append((now, u))
+            known = stamp_ns and received_ns
+            if known and self._paused_since_ns is None and self._answered_sample(stamp_ns) is not None:
+                self._round_trips_ns.append(received_ns - stamp_ns)
             if self._paused_since_ns is not None and u == 0.0 and not self._answered:
                 self._answered = True
                 self.safe_delays_ms.append((now - self._last_publish_ns) * 1e-6)
+                if received_ns:
+                    self.safe_received_ms.append((received_ns - self._last_stamp_ns) * 1e-6)
+                if stamp_ns:
+                    self.safe_stamped_ms.append((stamp_ns - self._last_stamp_ns) * 1e-6)
 
     def _answered_sample(self, stamp_ns: int) -> int | None:
         """The index of the sample a command stamped ``stamp_ns`` answers (None: none of the newest).
@@ -161,7 +208,7 @@ class RigStandin(Node):
 
     def run(self, executor: Any) -> None:
         """The 1 kHz loop until a stop signal or ``--duration``: at each boundary the commands received
-        meanwhile (the executor drained on this thread, as the simulator's driver cycle does: an
+        meanwhile (taken on this thread, as the simulator's driver cycle drains its executor: an
         executor in another thread let commands wait periods behind the interpreter lock), the
         sample published, the plant integrated over the period with the newest command."""
         a = self.args
@@ -182,11 +229,7 @@ class RigStandin(Node):
             if now < boundary:
                 time.sleep((boundary - now) * 1e-9)
                 continue
-            for _ in range(DRAIN_MAX_EVENTS):
-                taken = self.commands
-                executor.spin_once(timeout_sec=0.0)
-                if self.commands == taken:
-                    break
+            self.take_commands()
             x = self.plant.state
             # Pauses count from the loop's first command (its start-up takes seconds).
             engaged = self.first_command_ns
@@ -218,6 +261,7 @@ class RigStandin(Node):
                     self.pub_pressure.publish(encode_fluid_pressure(self._pressure_msg))
                 self.published += 1
                 self._last_publish_ns = time.monotonic_ns()
+                self._last_stamp_ns = stamp_ns
             else:
                 with self._lock:
                     if self._paused_since_ns is None:
@@ -241,13 +285,31 @@ class RigStandin(Node):
 
     def report(self) -> dict[str, Any]:
         """What happened (the --report JSON)."""
+        trips = sorted(self._round_trips_ns)
         return {
             "published": self.published,
             "commands": self.commands,
             "command_age_periods": {str(k): v for k, v in sorted(self.command_age.items())},
             "safe_delays_ms": self.safe_delays_ms,
+            "safe_received_ms": self.safe_received_ms,
+            "safe_stamped_ms": self.safe_stamped_ms,
             "unanswered_pauses": self.unanswered_pauses,
+            "round_trip_ms": (
+                {
+                    "count": len(trips),
+                    "median": trips[len(trips) // 2] * 1e-6,
+                    "p99": trips[min(len(trips) - 1, len(trips) * 99 // 100)] * 1e-6,
+                    "max": trips[-1] * 1e-6,
+                }
+                if trips
+                else {}
+            ),
         }
+
+    def write_command_log(self, path: Path) -> None:
+        """``--command-log``: the commands received, ``t_ns,u``."""
+        rows = self._command_log or []
+        path.write_text("t_ns,u\n" + "".join(f"{t},{u!r}\n" for t, u in rows), encoding="utf-8")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -275,6 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fifo-priority", type=int, default=50, help="SCHED_FIFO of the loop thread (0: off)")
     p.add_argument("--pause-count", type=int, default=0, help="at most this many pauses (0: no limit)")
     p.add_argument("--report", type=Path, help="JSON file of the counts and safe-command delays")
+    p.add_argument("--command-log", type=Path, help="CSV of every command received (t_ns steady, u)")
+    p.add_argument(
+        "--joint-states-qos",
+        choices=("reliable", "best_effort"),
+        default="reliable",
+        help="/joint_states reliable (joint_state_broadcaster's) or best effort (a relay)",
+    )
     return p
 
 
@@ -299,6 +368,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: {json.dumps(report)}", file=sys.stderr, flush=True)
         if args.report is not None:
             args.report.write_text(json.dumps(report) + "\n", encoding="utf-8")
+        if args.command_log is not None:
+            node.write_command_log(args.command_log)
         executor.shutdown()
         node.destroy_node()
         rclpy.utilities.try_shutdown()

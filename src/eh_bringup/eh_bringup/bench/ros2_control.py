@@ -11,7 +11,9 @@ core at 1 kHz):
    the commands the rig took, and (JointState commands, stamped) how many periods after their sample
    the commands acted;
 2. a run of ``--pauses`` stops of /joint_states (0.3 s each, every 2 s): the delay from the rig's
-   last sample to the first safe command ([0.0]) it received, per stop (the stand-in's steady clock).
+   last sample to the first safe command ([0.0]) it received, per stop (the stand-in's steady clock),
+   and where that time went: the controller's stamp of the safe command and its reception by the rig's
+   DDS, from the last sample's stamp (JointState commands), besides a command's round trip.
 
 Goals (issue 30): RMS within 1.5x of ``bench loop``'s separate-driver figure (0.059 mm: <= 0.089 mm),
 no watchdog fault in 60 s, the safe command within 12 ms. Nothing is asserted. Run it under the
@@ -154,6 +156,22 @@ def main(argv: list[str] | None = None) -> None:
                     f"{statistics.median(delays):.1f} ms median, {max(delays):.1f} ms worst after its last "
                     f"sample (goal 12 ms); unanswered stops {stopped['unanswered_pauses']}"
                 )
+                # Where the time went, each from the last sample's stamp (its boundary, system clock).
+                parts = [("the controller stamped it (sent)", stopped.get("safe_stamped_ms", []))]
+                parts.append(("the rig's DDS received it", stopped.get("safe_received_ms", [])))
+                shown = "; ".join(
+                    f"{name} {statistics.median(v):.2f} ms median, {max(v):.2f} worst"
+                    for name, v in parts
+                    if v
+                )
+                print(f"  from the last sample's stamp: {shown}; the rig's loop took it at its next boundary")
+                trip = stopped.get("round_trip_ms") or standin.get("round_trip_ms")
+                if trip:
+                    print(
+                        f"  a command's round trip (its sample's stamp to its reception at the rig, "
+                        f"{trip['count']} commands): {trip['median']:.3f} ms median, {trip['p99']:.3f} ms "
+                        f"99th percentile, {trip['max']:.3f} ms max"
+                    )
             else:
                 print("  /joint_states stopped: no safe command received", file=sys.stderr)
 
