@@ -25,7 +25,8 @@ first safe command (u = 0.0) received is measured per pause (steady clock, this 
 periods after their sample the commands acted. Per stop also where the time went (all from the last
 sample's stamp, the boundary it was taken at, system clock): ``safe_received_ms``, the safe command's
 reception by this process's DDS (rmw's received timestamp: without this loop's wait for its next
-boundary, ``safe_delays_ms`` minus this is that wait); ``safe_stamped_ms`` (JointState commands), the
+boundary); ``safe_taken_ms``, its take by this loop at that boundary (``safe_delays_ms`` counts from
+the end of the sample's publication instead); ``safe_stamped_ms`` (JointState commands), the
 controller's stamp of its safe command (ros_now when it sent it). ``round_trip_ms``: for stamped
 commands, from their sample's stamp to their reception here (the path through the adapter and the
 law; median, 99th percentile, max).
@@ -109,6 +110,8 @@ class RigStandin(Node):
         self._answered = False
         self._last_publish_ns = 0
         self._last_stamp_ns = 0
+        self._last_boundary_ns = 0
+        self.safe_taken_ms: list[float] = []
         self.safe_received_ms: list[float] = []
         self.safe_stamped_ms: list[float] = []
         self._round_trips_ns: list[int] = []
@@ -180,6 +183,7 @@ class RigStandin(Node):
             if self._paused_since_ns is not None and u == 0.0 and not self._answered:
                 self._answered = True
                 self.safe_delays_ms.append((now - self._last_publish_ns) * 1e-6)
+                self.safe_taken_ms.append((now - self._last_boundary_ns) * 1e-6)
                 if received_ns:
                     self.safe_received_ms.append((received_ns - self._last_stamp_ns) * 1e-6)
                 if stamp_ns:
@@ -262,6 +266,7 @@ class RigStandin(Node):
                 self.published += 1
                 self._last_publish_ns = time.monotonic_ns()
                 self._last_stamp_ns = stamp_ns
+                self._last_boundary_ns = boundary
             else:
                 with self._lock:
                     if self._paused_since_ns is None:
@@ -291,6 +296,7 @@ class RigStandin(Node):
             "commands": self.commands,
             "command_age_periods": {str(k): v for k, v in sorted(self.command_age.items())},
             "safe_delays_ms": self.safe_delays_ms,
+            "safe_taken_ms": self.safe_taken_ms,
             "safe_received_ms": self.safe_received_ms,
             "safe_stamped_ms": self.safe_stamped_ms,
             "unanswered_pauses": self.unanswered_pauses,

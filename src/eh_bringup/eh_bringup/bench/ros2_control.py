@@ -159,12 +159,13 @@ def main(argv: list[str] | None = None) -> None:
                 # Where the time went, each from the last sample's stamp (its boundary, system clock).
                 parts = [("the controller stamped it (sent)", stopped.get("safe_stamped_ms", []))]
                 parts.append(("the rig's DDS received it", stopped.get("safe_received_ms", [])))
+                parts.append(("the rig's loop took it", stopped.get("safe_taken_ms", [])))
                 shown = "; ".join(
                     f"{name} {statistics.median(v):.2f} ms median, {max(v):.2f} worst"
                     for name, v in parts
                     if v
                 )
-                print(f"  from the last sample's stamp: {shown}; the rig's loop took it at its next boundary")
+                print(f"  from the last sample's stamp (its boundary): {shown}")
                 trip = stopped.get("round_trip_ms") or standin.get("round_trip_ms")
                 if trip:
                     print(
