@@ -56,6 +56,7 @@ from std_msgs.msg import Float64MultiArray
 
 from eh_msgs_py.cdr import encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import (
+    HELPER_PRIORITY_BELOW,
     SHUTDOWN,
     fifo_priorities,
     freeze_heap,
@@ -217,8 +218,13 @@ class RigStandin(Node):
         sample published, the plant integrated over the period with the newest command."""
         a = self.args
         if a.fifo_priority > 0:
-            # As ros2_control_node's update loop (SCHED_FIFO 50); a refusal only warns.
-            print(f"{PROG}: cycle thread: {fifo_priorities(a.fifo_priority)}", file=sys.stderr, flush=True)
+            # As ros2_control_node's update loop (SCHED_FIFO 50); a refusal only warns. Its DDS threads
+            # below it, as the simulator as a driver has them (apply_process_tuning): at normal priority
+            # an ordinary busy process delayed the commands' reception by periods (a load average of 10
+            # on the 2-core VM, 2026-12-21: 31 % of the commands acted one period after their sample,
+            # 88 % the run before at a lower load).
+            note = fifo_priorities(a.fifo_priority, max(a.fifo_priority - HELPER_PRIORITY_BELOW, 1))
+            print(f"{PROG}: cycle thread: {note}", file=sys.stderr, flush=True)
         start = time.monotonic_ns()
         offset_ns = time.time_ns() - start
         stamp = self._msg.header.stamp
