@@ -43,7 +43,12 @@ DRIVER_RMS_MM = 0.059
 
 
 def _run(
-    work: Path, env: dict[str, str], duration: float, command_type: str, standin: list[str]
+    work: Path,
+    env: dict[str, str],
+    duration: float,
+    command_type: str,
+    standin: list[str],
+    loop: tuple[str, ...] = (),
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """One run: (the bag report's JSON, the stand-in's report)."""
     rig = work / "rig.yaml"
@@ -82,6 +87,7 @@ def _run(
                 "--bag",
                 str(work / "bag"),
                 "--quiet",
+                *loop,
             ],
             env=env,
             capture_output=True,
@@ -110,19 +116,31 @@ def main(argv: list[str] | None = None) -> None:
         default="reliable",
         help="the stand-in's command subscription (reliable: as forward_command_controller's)",
     )
+    parser.add_argument(
+        "--stale-timeout",
+        type=float,
+        help="[s] the controller's stale_timeout_s for both runs (default: the preset's 0.01)",
+    )
     args = parser.parse_args(argv)
+    loop = (
+        ()
+        if args.stale_timeout is None
+        else ("--param", f"controller_node.stale_timeout_s={args.stale_timeout}")
+    )
     with lease_domain() as lease, tempfile.TemporaryDirectory(prefix="eh-bench-r2c-") as tmp:
         env = local_ros_env(lease.domain_id, force=True)
         work = Path(tmp)
         (work / "track").mkdir()
         qos = ["--command-qos", args.command_qos]
-        report, standin = _run(work / "track", env, args.duration, args.command_type, qos)
+        report, standin = _run(work / "track", env, args.duration, args.command_type, qos, loop)
         metrics, totals = report["metrics"], report["totals"]
         rms_mm = report["log_metrics"]["rms_error_m"] * 1e3
         log_max_mm = report["log_metrics"]["max_error_m"] * 1e3
         print(
             f"ros2_control stand-in, {args.command_type} commands ({args.command_qos} at the rig), "
-            f"{args.duration:g} s real time (t >= 2 s):"
+            f"{args.duration:g} s real time (t >= 2 s)"
+            + ("" if args.stale_timeout is None else f", stale_timeout_s {args.stale_timeout:g} s")
+            + ":"
         )
         print(
             f"  rms error {rms_mm:.3f} mm ({rms_mm / DRIVER_RMS_MM:.2f}x the separate driver's "
@@ -148,7 +166,7 @@ def main(argv: list[str] | None = None) -> None:
             duration = 2.0 + every * args.pauses
             pauses = ["--pause-at", "2", "--pause-for", "0.3", "--pause-every", str(every)]
             pauses += ["--pause-count", str(args.pauses)]
-            _, stopped = _run(work / "pauses", env, duration, args.command_type, [*qos, *pauses])
+            _, stopped = _run(work / "pauses", env, duration, args.command_type, [*qos, *pauses], loop)
             delays = stopped["safe_delays_ms"]
             if delays:
                 print(
