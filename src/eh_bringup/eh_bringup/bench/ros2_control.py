@@ -11,7 +11,9 @@ core at 1 kHz):
    the commands the rig took, and (JointState commands, stamped) how many periods after their sample
    the commands acted;
 2. a run of ``--pauses`` stops of /joint_states (0.3 s each, every 2 s): the delay from the rig's
-   last sample to the first safe command ([0.0]) it received, per stop (the stand-in's steady clock).
+   last sample to the first safe command ([0.0]) it received, per stop (the stand-in's steady clock),
+   and where that time went: the controller's stamp of the safe command and its reception by the rig's
+   DDS, from the last sample's stamp (JointState commands), besides a command's round trip.
 
 Goals (issue 30): RMS within 1.5x of ``bench loop``'s separate-driver figure (0.059 mm: <= 0.089 mm),
 no watchdog fault in 60 s, the safe command within 12 ms. Nothing is asserted. Run it under the
@@ -41,7 +43,12 @@ DRIVER_RMS_MM = 0.059
 
 
 def _run(
-    work: Path, env: dict[str, str], duration: float, command_type: str, standin: list[str]
+    work: Path,
+    env: dict[str, str],
+    duration: float,
+    command_type: str,
+    standin: list[str],
+    loop: tuple[str, ...] = (),
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """One run: (the bag report's JSON, the stand-in's report)."""
     rig = work / "rig.yaml"
@@ -80,6 +87,7 @@ def _run(
                 "--bag",
                 str(work / "bag"),
                 "--quiet",
+                *loop,
             ],
             env=env,
             capture_output=True,
@@ -108,19 +116,31 @@ def main(argv: list[str] | None = None) -> None:
         default="reliable",
         help="the stand-in's command subscription (reliable: as forward_command_controller's)",
     )
+    parser.add_argument(
+        "--stale-timeout",
+        type=float,
+        help="[s] the controller's stale_timeout_s for both runs (default: the preset's 0.01)",
+    )
     args = parser.parse_args(argv)
+    loop = (
+        ()
+        if args.stale_timeout is None
+        else ("--param", f"controller_node.stale_timeout_s={args.stale_timeout}")
+    )
     with lease_domain() as lease, tempfile.TemporaryDirectory(prefix="eh-bench-r2c-") as tmp:
         env = local_ros_env(lease.domain_id, force=True)
         work = Path(tmp)
         (work / "track").mkdir()
         qos = ["--command-qos", args.command_qos]
-        report, standin = _run(work / "track", env, args.duration, args.command_type, qos)
+        report, standin = _run(work / "track", env, args.duration, args.command_type, qos, loop)
         metrics, totals = report["metrics"], report["totals"]
         rms_mm = report["log_metrics"]["rms_error_m"] * 1e3
         log_max_mm = report["log_metrics"]["max_error_m"] * 1e3
         print(
             f"ros2_control stand-in, {args.command_type} commands ({args.command_qos} at the rig), "
-            f"{args.duration:g} s real time (t >= 2 s):"
+            f"{args.duration:g} s real time (t >= 2 s)"
+            + ("" if args.stale_timeout is None else f", stale_timeout_s {args.stale_timeout:g} s")
+            + ":"
         )
         print(
             f"  rms error {rms_mm:.3f} mm ({rms_mm / DRIVER_RMS_MM:.2f}x the separate driver's "
@@ -146,7 +166,7 @@ def main(argv: list[str] | None = None) -> None:
             duration = 2.0 + every * args.pauses
             pauses = ["--pause-at", "2", "--pause-for", "0.3", "--pause-every", str(every)]
             pauses += ["--pause-count", str(args.pauses)]
-            _, stopped = _run(work / "pauses", env, duration, args.command_type, [*qos, *pauses])
+            _, stopped = _run(work / "pauses", env, duration, args.command_type, [*qos, *pauses], loop)
             delays = stopped["safe_delays_ms"]
             if delays:
                 print(
@@ -154,6 +174,23 @@ def main(argv: list[str] | None = None) -> None:
                     f"{statistics.median(delays):.1f} ms median, {max(delays):.1f} ms worst after its last "
                     f"sample (goal 12 ms); unanswered stops {stopped['unanswered_pauses']}"
                 )
+                # Where the time went, each from the last sample's stamp (its boundary, system clock).
+                parts = [("the controller stamped it (sent)", stopped.get("safe_stamped_ms", []))]
+                parts.append(("the rig's DDS received it", stopped.get("safe_received_ms", [])))
+                parts.append(("the rig's loop took it", stopped.get("safe_taken_ms", [])))
+                shown = "; ".join(
+                    f"{name} {statistics.median(v):.2f} ms median, {max(v):.2f} worst"
+                    for name, v in parts
+                    if v
+                )
+                print(f"  from the last sample's stamp (its boundary): {shown}")
+                trip = stopped.get("round_trip_ms") or standin.get("round_trip_ms")
+                if trip:
+                    print(
+                        f"  a command's round trip (its sample's stamp to its reception at the rig, "
+                        f"{trip['count']} commands): {trip['median']:.3f} ms median, {trip['p99']:.3f} ms "
+                        f"99th percentile, {trip['max']:.3f} ms max"
+                    )
             else:
                 print("  /joint_states stopped: no safe command received", file=sys.stderr)
 
