@@ -1,7 +1,8 @@
 """The controller node's stale recheck, on a real rclpy node in this process, fed through its callbacks.
 
 Staleness in real time goes by arrival time on the steady clock, so the
-test replaces the node's steady clock (``eh_controller.node.steady_now``)
+test replaces the node's and its step core's steady clock (``steady_now`` of
+``eh_controller.node`` and ``eh_controller.core.cycle``)
 by one it sets; the samples carry ROS-time stamps.
 
 A sample that has just turned stale is confirmed at the next check before
@@ -45,10 +46,12 @@ class FakeSteady:
 
 @pytest.fixture
 def clock(monkeypatch: pytest.MonkeyPatch) -> FakeSteady:
+    import eh_controller.core.cycle
     import eh_controller.node
 
     fake = FakeSteady()
     monkeypatch.setattr(eh_controller.node, "steady_now", fake)
+    monkeypatch.setattr(eh_controller.core.cycle, "steady_now", fake)
     return fake
 
 
@@ -95,7 +98,7 @@ def _counts(node: Any, monkeypatch: pytest.MonkeyPatch) -> tuple[str, int, int, 
     """(state, faults, safe ticks, rechecks, cleared) as /diagnostics reports them."""
     status = _status(node, monkeypatch)
     return (
-        node._state,
+        node.core.watchdog.state,
         int(status.number("faults_total") or 0),
         int(status.number(diag.KEY_SAFE_TICKS_TOTAL) or 0),
         int(status.number(diag.KEY_STALE_RECHECKS_TOTAL) or 0),
@@ -108,28 +111,28 @@ def test_a_stale_sample_is_confirmed_once_before_the_safe_command(
 ) -> None:
     t0 = clock.now
     _feed(node, clock, t0)
-    stamp0 = node._piston.stamp
+    stamp0 = node.core.latch.piston.stamp
     node.control_step(t0 + 0.0005)
     assert _counts(node, monkeypatch) == ("running", 0, 0, 0, 0)
 
     # Stale at this check: held for one more check, nothing published, no fault.
     node.control_step(t0 + STALE + 0.001)
     assert _counts(node, monkeypatch) == ("running", 0, 0, 1, 0)
-    assert node._last_command.stamp == stamp0
+    assert node.core.last_command.stamp == stamp0
 
     # The fresh sample was waiting behind that tick: the next check finds it and carries on.
     _feed(node, clock, t0 + STALE + 0.0005)
     node.control_step(t0 + STALE + 0.002)
     assert _counts(node, monkeypatch) == ("running", 0, 0, 1, 1)
     # The command carries its measurement's (ROS-time) stamp.
-    assert node._last_command.stamp == node._piston.stamp > stamp0
+    assert node.core.last_command.stamp == node.core.latch.piston.stamp > stamp0
 
     # Still stale at the next check too: the safe command, ERROR, one fault.
     t1 = t0 + STALE + 0.0005
     node.control_step(t1 + STALE + 0.001)
     node.control_step(t1 + STALE + 0.002)
     assert _counts(node, monkeypatch) == ("fault", 1, 1, 2, 1)
-    assert node._last_command.u == 0.0
+    assert node.core.last_command.u == 0.0
     assert _status(node, monkeypatch).level == diag.ERROR
 
 
@@ -151,19 +154,19 @@ def test_an_error_in_the_step_goes_to_the_safe_command(
     t0 = clock.now
     _feed(node, clock, t0)
     node.control_step(t0 + 0.0005)
-    assert node._state == "running"
+    assert node.core.watchdog.state == "running"
 
     def broken(*_: Any) -> Any:
         raise RuntimeError("broken law")
 
     sent: list[Any] = []
-    monkeypatch.setattr(node._law, "step", broken)
+    monkeypatch.setattr(node.core.law, "step", broken)
     monkeypatch.setattr(node._pub_cmd, "publish", sent.append)
     _feed(node, clock, t0 + 0.001)
     node.control_step(t0 + 0.0015)  # raises inside: logged, the safe command instead
     assert len(sent) == 1
     assert list(sent[0].effort) == [0.0]
-    assert node._last_command.u == 0.0
+    assert node.core.last_command.u == 0.0
 
 
 def test_own_stall_after_s_keeps_a_stall_of_the_controller_itself_from_ageing_the_samples(
@@ -228,13 +231,13 @@ def test_the_cycle_handover_checks_the_stamps_against_one_clock_reading_a_period
         )
 
     period(stamp)
-    assert "joint_states" not in node._invalid
-    assert node._piston.stamp == stamp
+    assert "joint_states" not in node.core.latch.invalid
+    assert node.core.latch.piston.stamp == stamp
     assert len(reads) == 1, reads  # one window for the four messages (the step itself stamps by its sample)
     lead = float(node.get_parameter("max_stamp_lead_s").value)
     period(stamp + lead + 1.0)
-    assert node._invalid["joint_states"].reason == "future_stamp"
-    assert node._piston.stamp == stamp  # the rejected sample did not replace the last good one
+    assert node.core.latch.invalid["joint_states"].reason == "future_stamp"
+    assert node.core.latch.piston.stamp == stamp  # the rejected sample did not replace the last good one
     # Outside cycle_input every message reads the clock again.
     before = len(reads)
     _feed(node, clock, clock.now + 0.001)
