@@ -280,6 +280,13 @@ def watchdog_config(value: Callable[[str], Any], realtime: bool) -> WatchdogConf
     )
 
 
+def _description(text: str) -> str:
+    """A descriptor's description without the accepted strings its ``choices`` appended (a column of
+    their own in the table)."""
+    head, sep, _ = text.rpartition(" (one of: ")
+    return head if sep and text.endswith(")") else text
+
+
 def _cell(text: str) -> str:
     return " ".join(str(text).split()).replace("|", "\\|")
 
@@ -303,7 +310,7 @@ def parameter_table() -> str:
         shown = repr(default) if isinstance(default, str) else str(default)
         rows.append(
             f"| `{name}` | `{_cell(shown)}` | {_cell(accepted_text(default, desc))} | "
-            f"{'yes' if desc.read_only else ''} | {_cell(desc.description)} |"
+            f"{'yes' if desc.read_only else ''} | {_cell(_description(desc.description))} |"
         )
     return "\n".join(rows) + "\n"
 
