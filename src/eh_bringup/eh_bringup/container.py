@@ -99,7 +99,7 @@ thread sleeps most of each period (about 0.3 ms of work in 1 ms), so it cannot s
 Linux's RT throttling keeps 5 % for the rest in any case."""
 THREAD_PRIORITY = CYCLE_PRIORITY - HELPER_PRIORITY_BELOW
 """SCHED_FIFO priority of the container's other threads (DDS) in real time: above ordinary processes,
-below the cycle (eh_msgs_py.executors.fifo_priorities)."""
+below the cycle (eh_msgs_py.runtime.scheduling.fifo_priorities)."""
 SWITCH_INTERVAL_S = 5e-4
 """Interpreter-lock switch interval in real time: a waking cycle thread waits at most this long for the
 lock (Python's default 5 ms would be five control periods)."""
