@@ -54,3 +54,27 @@ def test_the_committed_reference_bag_still_reads_its_controller_status() -> None
     assert {diag.CONTROLLER_STATUS, diag.PLANT_STATUS, diag.REFERENCE_STATUS} <= names
     assert len(run.controller_status()) > 10
     assert run.latest_value(diag.KEY_MODE) == "lockstep"
+
+
+@pytest.mark.parametrize(
+    ("node", "namespace", "expected"),
+    [
+        ("/loop_a/controller_node", "/loop_a", True),
+        ("/loop_b/controller_node", "/loop_a", False),
+        ("/loop_a/sub/controller_node", "/loop_a", False),
+        ("/eh/controller_node", "/eh", True),
+        ("/controller_node", "", True),
+        ("/controller_node", "/eh", False),
+        (None, "/loop_a", True),
+    ],
+)
+def test_a_status_is_read_in_the_namespace_of_the_node_that_reported_it(
+    node: str | None, namespace: str, expected: bool
+) -> None:
+    """Loops side by side share /diagnostics and the status names: the reporting node's full name tells
+    them apart (a status without it, from an older bag, is taken as the reader's)."""
+    values = {} if node is None else {diag.KEY_NODE: node}
+    (parsed,) = diag.parse_diagnostics(
+        diag.make_array(0.0, [diag.make_status(diag.CONTROLLER_STATUS, 0, "", values)])
+    )
+    assert diag.in_namespace(parsed, namespace) is expected

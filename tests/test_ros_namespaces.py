@@ -9,9 +9,14 @@ composed layout the controller has no DDS inputs, so that check mostly guards
 the recorder and the simulator; the processes layout, where every input of the
 controller comes over DDS, is run in lockstep (deterministic, two plants on
 different references: each controller must log its own simulator's samples).
-Two real-time loops of the processes or driver layout side by side did not
-engage on the loaded 2-core host of 2026-12-21 (controllers starved, 23-905
-commands in runs of 3 s), so they are not run here.
+Two real-time loops whose controllers take every input over DDS run side by
+side too, one in the driver layout and one in the processes layout, without
+recorders (two such loops with their recorders did not fit the loaded 2-core
+host of 2026-12-21: the controllers starved): each controller must step only
+on its own simulator's samples and both must track. That run also guards
+eh-bringup's monitor: /diagnostics is global and the status names carry no
+namespace, so each node reports its full name (``diagnostics.KEY_NODE``) and a
+run keeps the statuses of its own namespace.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 import pytest
 
 from eh_bag.bagread import load_run
+from eh_bringup.bringup import METRICS_START
 from eh_bringup.processes import executable
 from eh_msgs_py import topics
 
@@ -121,3 +127,110 @@ def test_two_lockstep_loops_of_separate_processes_each_hear_only_their_own_senso
         assert np.array_equal(log["x1"], mine, equal_nan=True), f"{own}: positions not its simulator's"
         # The plants moved apart (else the check above could not tell the loops apart).
         assert np.mean(np.abs(theirs - mine) > 1e-6) > 0.5, own
+
+
+# Two real-time loops whose controllers take every input over DDS, side by side in one domain: one in the
+# default namespace /eh (where a node that ignored the pushed namespace, naming a topic absolutely, would
+# land), in the driver layout (the container with reference and controller, the simulator as a stand-in
+# driver in its own process, the 'driver' law, chen); the other in /loop_b, in the processes layout
+# (every node its own process, sine: the two pistons move apart). No recorders: two such loops with their
+# recorders did not fit the loaded 2-core host of 2026-12-21 (the controllers starved). Each controller's
+# log is the evidence: every tick with the stamp of the sample it stepped on. The third item is the bound
+# on the median RMS error over 0.5 s windows from METRICS_START on: the driver loop, about 3x the 0.053-
+# 0.062 mm it gave in five runs under the machine-wide lock (load average 5-13 from other work); the
+# processes loop has no real-time claim and its reference process is starved now and then on this host
+# (0.4-2.6 mm medians in the same runs, a few reference-stale faults): a few mm, where a plant driven by the
+# other loop's commands, or a controller on the other loop's samples, is tens of mm off.
+TWO_LOOPS = {
+    topics.DEFAULT_NAMESPACE: ("driver", ["--reference", "chen"], 3 * 0.06e-3),
+    "/loop_b": (
+        "processes",
+        ["--reference", "sine", "--param", "controller_node.reference_timeout_s=0.5"],
+        5e-3,
+    ),
+}
+TWO_LOOPS_DURATION = 4.0
+
+
+def test_two_realtime_loops_over_dds_each_hear_only_their_own_loop(
+    tmp_path: Path, ros_env: dict[str, str]
+) -> None:
+    """Each controller steps only on its own simulator's samples: no stamp it logged is one the other
+    loop's controller logged (the two simulators' stamp grids differ in phase), and both track their own
+    references. A node that listened to the other namespace for one topic steps on the other loop's
+    samples (a controller), or drives its plant with the other loop's commands (a simulator), and its
+    loop stops tracking."""
+    procs = {}
+    for ns, (layout, extra, _) in TWO_LOOPS.items():
+        name = ns.strip("/")
+        argv = [
+            executable("eh-bringup"),
+            "run",
+            "--mode",
+            "realtime",
+            "--duration",
+            f"{TWO_LOOPS_DURATION:g}",
+        ]
+        argv += [
+            "--no-record",
+            "--quiet",
+            "--layout",
+            layout,
+            "--namespace",
+            ns,
+            "--run-dir",
+            str(tmp_path / name),
+        ]
+        procs[ns] = subprocess.Popen(
+            argv + extra, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+    outputs = {}
+    try:
+        for ns, proc in procs.items():
+            outputs[ns], _ = proc.communicate(timeout=180)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    for ns, proc in procs.items():
+        assert proc.returncode == 0, (ns, outputs[ns])
+    logs = {
+        ns: np.genfromtxt(tmp_path / ns.strip("/") / "controller.csv", delimiter=",", names=True)
+        for ns in TWO_LOOPS
+    }
+    own_ns, other_ns = list(TWO_LOOPS)
+    found = {}
+    for own, other in ((own_ns, other_ns), (other_ns, own_ns)):
+        layout = TWO_LOOPS[own][0]
+        log = logs[own]
+        engaged = log[int(np.argmax(log["ok"] > 0)) :]
+        stamps = engaged["stamp"][np.isfinite(engaged["stamp"])]
+        # The stamp floats as both controllers compute them from the same header: equal when the sample is.
+        heard = int(np.count_nonzero(np.isin(stamps, logs[other]["stamp"])))
+        t = engaged["t"] - engaged["t"][0]
+        error = engaged["x1"] - engaged["r"]
+        rms = [
+            float(np.sqrt(np.nanmean(error[(t >= b) & (t < b + 0.5)] ** 2)))
+            for b in np.arange(METRICS_START, t[-1] - 0.5 + 1e-9, 0.5)
+        ]
+        safe = int(np.count_nonzero(engaged["ok"] <= 0))
+        found[own] = (engaged.size, np.unique(stamps).size, heard, safe, rms)
+        print(
+            f"{own} ({layout}): {engaged.size} ticks from the engagement, {np.unique(stamps).size} samples, "
+            f"{heard} of them the other loop's; {safe} safe ticks; RMS per 0.5 s [mm]: "
+            + ", ".join(f"{1e3 * r:.3f}" for r in rms)
+        )
+    # No controller stepped on a sample of the other loop ...
+    assert all(heard == 0 for _, _, heard, _, _ in found.values()), found
+    for own, (ticks, samples, _, safe, rms) in found.items():
+        layout, _, bound = TWO_LOOPS[own]
+        assert ticks > 0.8 * TWO_LOOPS_DURATION / 1e-3, (own, ticks)
+        # ... and each loop tracks its own reference.
+        assert len(rms) >= 3, (own, rms)
+        assert float(np.nanmedian(rms)) < bound, (own, rms)
+        if layout == "driver":
+            # The shipped layout: a step on every sample, the law on (a safe tick now and then from the
+            # host beside the other loop: 0-10 of about 4300 seen).
+            assert samples > 0.95 * ticks, (own, samples, ticks)
+            assert safe <= 0.01 * ticks, (own, safe)

@@ -489,7 +489,7 @@ def _log_tail(text: str, lines: int = LOG_TAIL_LINES) -> list[str]:
 class _Monitor:
     """A small rclpy node in the bringup process that keeps the newest /diagnostics status per name."""
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, namespace: str = topics.DEFAULT_NAMESPACE) -> None:
         import rclpy  # noqa: PLC0415 - only a run needs ROS in this process
         from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
         from rclpy.context import Context  # noqa: PLC0415
@@ -503,6 +503,9 @@ class _Monitor:
         dds_profile_env(os.environ)
         self.statuses: dict[str, diag.StatusReport] = {}
         self.controller_history: list[diag.StatusReport] = []
+        # /diagnostics is global and the status names carry no namespace: a loop side by side with this
+        # one reports under the same names, and its controller's OK must not open this run's start gate.
+        self._namespace = namespace
         self._context = Context()
         # No rclpy signal handlers: Ctrl-C must raise KeyboardInterrupt here so the finally stops the nodes.
         rclpy.init(context=self._context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
@@ -515,6 +518,8 @@ class _Monitor:
 
     def _on_diag(self, msg: Any) -> None:
         for status in diag.parse_diagnostics(msg):
+            if not diag.in_namespace(status, self._namespace):
+                continue
             self.statuses[status.name] = status
             if status.name == diag.CONTROLLER_STATUS:
                 self.controller_history.append(status)
@@ -576,7 +581,7 @@ def run_stack(options: RunOptions) -> RunResult:
     cpu: dict[str, float] = {}
     group = ProcessGroup(env, run_dir)
     try:
-        monitor = _Monitor(domain)
+        monitor = _Monitor(domain, options.namespace)
         processes = process_set(
             simulator=options.simulator,
             record=options.record,

@@ -1225,6 +1225,7 @@ class ControllerNode(LifecycleNode):
             **self.stats.window(),
             **rejected,
             **self._envelope.diagnostics(self._limits_source),
+            diag.KEY_NODE: self.get_fully_qualified_name(),
         }
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values

@@ -82,6 +82,9 @@ KEY_REJECTED_TOTAL = "rejected_total"
 KEY_REJECTED_PREFIX = "rejected."
 KEY_SAFE_TICKS_TOTAL = "safe_ticks_total"
 KEY_FAULT = "fault"
+KEY_NODE = "node"
+"""The reporting node's fully qualified name (``/eh/controller_node``): loops side by side in one domain
+share /diagnostics and the status names, so a reader of one loop keeps the statuses of its namespace."""
 KEY_MODE = "mode"
 KEY_PROCESS_CPU = "process_cpu_s"
 """CPU time [s] (user + system, all threads) of the reporting process since it started."""
@@ -248,6 +251,13 @@ def make_status(
     return status
 
 
+def in_namespace(status: StatusReport, namespace: str) -> bool:
+    """Whether ``status`` comes from a node in ``namespace`` (a status without :data:`KEY_NODE`, from an
+    older bag or another tool, is taken as the reader's)."""
+    node = status.values.get(KEY_NODE)
+    return node is None or node.rpartition("/")[0] == namespace.rstrip("/")
+
+
 def make_array(stamp: float, statuses: Iterable[DiagnosticStatus]) -> DiagnosticArray:
     """A DiagnosticArray stamped ``stamp`` [s] holding ``statuses``."""
     array = DiagnosticArray()
@@ -310,6 +320,7 @@ __all__ = [
     "WARN",
     "LoopStats",
     "StatusReport",
+    "in_namespace",
     "make_array",
     "make_status",
     "parse_diagnostics",

@@ -705,6 +705,7 @@ class PlantSimNode(LifecycleNode):
             # The process's own CPU time, for the bringup's summary after this process has exited.
             diag.KEY_PROCESS_CPU: sum(os.times()[:2]),
             **values,
+            diag.KEY_NODE: self.get_fully_qualified_name(),
         }
         self._tick_gap_max_ns = 0
         level = diag.WARN if recent else diag.OK

@@ -392,6 +392,7 @@ class ReferenceNode(LifecycleNode):
             "engagements_total": self._engagements,
             "published_total": self._published,
             **values,
+            diag.KEY_NODE: self.get_fully_qualified_name(),
         }
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.REFERENCE_TASK), level, message, status_values
