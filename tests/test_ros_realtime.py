@@ -43,11 +43,13 @@ from eh_bringup.bringup import (
     log_metrics,
     run_stack,
 )
+from eh_bringup.offline import sensor_overrides
 from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS, DIAGNOSTICS_QOS
 from eh_msgs_py.rosenv import lease_domain
+from eh_plant_sim.sensors import load_sensor_model
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -412,3 +414,48 @@ def test_sensor_timing_falls_back_to_the_timer_and_says_why(
     assert len(_commands(commands, start)) > 300
     assert _wait_tracking(status, 1.0)
     assert len(matched_commands) > 20, "no commands while the driver's stamps matched"
+
+
+NO_VELOCITY_BOUND = 3 * 0.06e-3
+"""Median RMS over 0.5 s windows of the composed real-time loop with the rig's sensors and no velocity
+sensor (x2 estimated by the observer, docs/controller.md section 12): about 3x its figure, 0.062, 0.062
+and 0.090 mm in three runs under the machine-wide lock (load average 16-21 from other work, 2026-12-21;
+quiet windows 0.051-0.068 mm) [m]."""
+
+
+def test_realtime_without_a_velocity_sensor_estimates_x2_and_tracks(tmp_path: Path) -> None:
+    """The composed real-time loop (the shipped default) with the rig sensor preset and the piston velocity
+    not published (``publish_piston_velocity: false``): the controller gets no x2 (logged NaN), its
+    observer estimates it, and the loop tracks within the bound with no watchdog fault."""
+    overrides = sensor_overrides("bcsm-hinf", load_sensor_model("rig"), {})
+    with lease_domain() as lease:
+        result = run_stack(
+            RunOptions(
+                mode="realtime",
+                duration=5.0,
+                record=False,
+                run_dir=tmp_path,
+                progress=False,
+                domain_id=lease.domain_id,
+                overrides="{" + ", ".join(f"{k}: {v!r}" for k, v in overrides.items()) + "}",
+                node_params={SIMULATOR.name: {"sensors_preset": "rig", "publish_piston_velocity": False}},
+            )
+        )
+    assert result.completed, f"run did not complete; logs in {tmp_path}"
+    data = np.genfromtxt(result.controller_log, delimiter=",", names=True)
+    engaged = data[int(np.argmax(data["ok"] > 0)) :]
+    assert engaged.size > 4000
+    # The controller got no velocity: the law ran on its estimate.
+    assert np.isnan(engaged["x2"]).all(), "a piston velocity reached the controller"
+    last = result.statuses[diag.CONTROLLER_STATUS]
+    assert last.number("faults_total") == 0, last.values
+    assert np.count_nonzero(engaged["ok"] <= 0) <= 5
+    rms = windowed_rms(result.controller_log)
+    metrics = log_metrics(result.controller_log, last.number("u_max") or math.inf)
+    print(
+        f"real-time tracking, rig sensors, no velocity sensor: {metrics}, "
+        f"RMS per {WINDOW_S:g} s window [mm]: " + ", ".join(f"{1e3 * r:.3f}" for r in rms)
+    )
+    assert len(rms) >= 5, rms
+    assert float(np.median(rms)) < NO_VELOCITY_BOUND, f"median windowed RMS {1e3 * np.median(rms):.3f} mm"
+    assert metrics["rms_error_m"] < 3 * NO_VELOCITY_BOUND
