@@ -419,3 +419,57 @@ def test_a_tapped_topic_is_recorded_from_dds_again_when_its_publisher_goes(
     index = recorder.topic_names.index(name)
     assert recorder.received[index] == 3
     assert recorder.writer.topic_counts[index] == 3
+
+
+@pytest.mark.parametrize(
+    ("layout", "sig"), [("driver", signal.SIGTERM), ("processes", signal.SIGINT)], ids=["driver", "processes"]
+)
+def test_bringup_of_separate_processes_stops_every_node_on_a_stop_signal(
+    tmp_path: Path, ros_env: dict[str, str], layout: str, sig: signal.Signals
+) -> None:
+    """The layouts with the plant in another process (``--layout driver``: SIGTERM, as systemd stops it;
+    ``--layout processes``: SIGINT, Ctrl-C): every node process stopped, exit status 128 + the signal,
+    the recorder's bag closed and readable with the run's commands."""
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen(
+        [
+            *(str(BIN / "eh-bringup"), "run", "--mode", "realtime", "--duration", "120", "--layout", layout),
+            *("--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
+        ],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    assert proc.stdout is not None
+    children: list[int] = []
+    try:
+        end = time.monotonic() + 90.0
+        for line in proc.stdout:
+            if "controller OK" in line or time.monotonic() > end:
+                break
+        assert proc.poll() is None, "eh-bringup ended before the loop tracked"
+        expected = [p.executable for p in process_set(mode="realtime", layout=layout)]
+        children = _children(proc.pid)
+        assert len(children) == len(expected), (expected, children)
+        time.sleep(1.0)
+        proc.send_signal(sig)
+        try:
+            output, _ = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired as err:
+            stuck = _still_running([proc.pid, *children], tmp_path / "run")
+            raise AssertionError(f"eh-bringup still running 60 s after {sig.name}\n{stuck}") from err
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        for pid in children:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+    assert proc.returncode == 128 + sig, output
+    assert f"{sig.name}: every node stopped" in output
+    assert not [pid for pid in children if _alive(pid)], "a node outlived eh-bringup"
+    # A closed bag (bag_info refuses an unclosed one) with the commands of the second the loop ran (loose:
+    # see the test above).
+    assert _commands_in(bag) > 100, "the bag was not closed with the run's commands"
