@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
+from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from eh_bag.info import bag_info
@@ -425,11 +426,14 @@ def test_a_tapped_topic_is_recorded_from_dds_again_when_its_publisher_goes(
     ("layout", "sig"), [("driver", signal.SIGTERM), ("processes", signal.SIGINT)], ids=["driver", "processes"]
 )
 def test_bringup_of_separate_processes_stops_every_node_on_a_stop_signal(
-    tmp_path: Path, ros_env: dict[str, str], layout: str, sig: signal.Signals
+    tmp_path: Path, ros_env: dict[str, str], ros_probe: RosProbe, layout: str, sig: signal.Signals
 ) -> None:
     """The layouts with the plant in another process (``--layout driver``: SIGTERM, as systemd stops it;
     ``--layout processes``: SIGINT, Ctrl-C): every node process stopped, exit status 128 + the signal,
-    the recorder's bag closed and readable with the run's commands."""
+    the recorder's bag closed and readable with the run's commands. While the loop runs, the graph shows
+    the real-time QoS of these layouts (docs/architecture.md): the controller's sensor subscriptions and
+    the simulator's command subscription best effort (a reliable reader holds newer commands behind a lost
+    datagram), on the loop that tracks."""
     bag = tmp_path / "bag"
     proc = subprocess.Popen(
         [
@@ -453,6 +457,15 @@ def test_bringup_of_separate_processes_stops_every_node_on_a_stop_signal(
         expected = [p.executable for p in process_set(mode="realtime", layout=layout)]
         children = _children(proc.pid)
         assert len(children) == len(expected), (expected, children)
+        best_effort = {
+            "controller_node": (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL),
+            "plant_sim_node": (topics.SERVOVALVE_COMMAND,),
+        }
+        for node, subscribed in best_effort.items():
+            for topic in subscribed:
+                infos = ros_probe.node.get_subscriptions_info_by_topic(topic.resolve())
+                policies = [i.qos_profile.reliability for i in infos if i.node_name == node]
+                assert policies == [ReliabilityPolicy.BEST_EFFORT], (node, topic.name, policies)
         time.sleep(1.0)
         proc.send_signal(sig)
         try:
