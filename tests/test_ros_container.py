@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import RosProbe, wait_until  # type: ignore[import-not-found]
+from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from eh_bag.info import bag_info
@@ -419,3 +420,69 @@ def test_a_tapped_topic_is_recorded_from_dds_again_when_its_publisher_goes(
     index = recorder.topic_names.index(name)
     assert recorder.received[index] == 3
     assert recorder.writer.topic_counts[index] == 3
+
+
+@pytest.mark.parametrize(
+    ("layout", "sig"), [("driver", signal.SIGTERM), ("processes", signal.SIGINT)], ids=["driver", "processes"]
+)
+def test_bringup_of_separate_processes_stops_every_node_on_a_stop_signal(
+    tmp_path: Path, ros_env: dict[str, str], ros_probe: RosProbe, layout: str, sig: signal.Signals
+) -> None:
+    """The layouts with the plant in another process (``--layout driver``: SIGTERM, as systemd stops it;
+    ``--layout processes``: SIGINT, Ctrl-C): every node process stopped, exit status 128 + the signal,
+    the recorder's bag closed and readable with the run's commands. While the loop runs, the graph shows
+    the real-time QoS of these layouts (docs/architecture.md): the controller's sensor subscriptions and
+    the simulator's command subscription best effort (a reliable reader holds newer commands behind a lost
+    datagram), on the loop that tracks."""
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen(
+        [
+            *(str(BIN / "eh-bringup"), "run", "--mode", "realtime", "--duration", "120", "--layout", layout),
+            *("--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
+        ],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    assert proc.stdout is not None
+    children: list[int] = []
+    try:
+        end = time.monotonic() + 90.0
+        for line in proc.stdout:
+            if "controller OK" in line or time.monotonic() > end:
+                break
+        assert proc.poll() is None, "eh-bringup ended before the loop tracked"
+        expected = [p.executable for p in process_set(mode="realtime", layout=layout)]
+        children = _children(proc.pid)
+        assert len(children) == len(expected), (expected, children)
+        best_effort = {
+            "controller_node": (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL),
+            "plant_sim_node": (topics.SERVOVALVE_COMMAND,),
+        }
+        for node, subscribed in best_effort.items():
+            for topic in subscribed:
+                infos = ros_probe.node.get_subscriptions_info_by_topic(topic.resolve())
+                policies = [i.qos_profile.reliability for i in infos if i.node_name == node]
+                assert policies == [ReliabilityPolicy.BEST_EFFORT], (node, topic.name, policies)
+        time.sleep(1.0)
+        proc.send_signal(sig)
+        try:
+            output, _ = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired as err:
+            stuck = _still_running([proc.pid, *children], tmp_path / "run")
+            raise AssertionError(f"eh-bringup still running 60 s after {sig.name}\n{stuck}") from err
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        for pid in children:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+    assert proc.returncode == 128 + sig, output
+    assert f"{sig.name}: every node stopped" in output
+    assert not [pid for pid in children if _alive(pid)], "a node outlived eh-bringup"
+    # A closed bag (bag_info refuses an unclosed one) with the commands of the second the loop ran (loose:
+    # see the test above).
+    assert _commands_in(bag) > 100, "the bag was not closed with the run's commands"

@@ -738,6 +738,7 @@ class ControllerNode(LifecycleNode):
             limits_source=self._limits_source,
             recent_rejections=recent,
             rejected=rejected,
+            node=self.get_fully_qualified_name(),
         )
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values

@@ -20,6 +20,7 @@ def report(
     limits_source: str,
     recent_rejections: int,
     rejected: dict[str, int],
+    node: str = "",
 ) -> tuple[int, str, dict[str, object]]:
     """(level, message, values) of one /diagnostics report: the e-stop, the watchdog's state, the
     envelope, the rejections of the window (``recent_rejections``), and the loop statistics of the
@@ -47,6 +48,7 @@ def report(
     realtime = mode == "realtime"
     values: dict[str, object] = {
         diag.KEY_MODE: mode,
+        **({diag.KEY_NODE: node} if node else {}),
         "controller": law,
         "u_max": core.u_max,
         diag.KEY_FAULT: watchdog.reason,

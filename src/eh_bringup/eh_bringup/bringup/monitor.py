@@ -15,7 +15,7 @@ from eh_msgs_py.runtime.environment import dds_profile_env
 class Monitor:
     """A small rclpy node in the bringup process that keeps the newest /diagnostics status per name."""
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, namespace: str = topics.DEFAULT_NAMESPACE) -> None:
         import rclpy  # noqa: PLC0415 - only a run needs ROS in this process
         from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
         from rclpy.context import Context  # noqa: PLC0415
@@ -29,6 +29,9 @@ class Monitor:
         dds_profile_env(os.environ)
         self.statuses: dict[str, diag.StatusReport] = {}
         self.controller_history: list[diag.StatusReport] = []
+        # /diagnostics is global and the status names carry no namespace: a loop side by side with this
+        # one reports under the same names, and its controller's OK must not open this run's start gate.
+        self._namespace = namespace
         self._context = Context()
         # No rclpy signal handlers: Ctrl-C must raise KeyboardInterrupt here so the finally stops the nodes.
         rclpy.init(context=self._context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
@@ -41,6 +44,8 @@ class Monitor:
 
     def _on_diag(self, msg: Any) -> None:
         for status in diag.parse_diagnostics(msg):
+            if not diag.in_namespace(status, self._namespace):
+                continue
             self.statuses[status.name] = status
             if status.name == diag.CONTROLLER_STATUS:
                 self.controller_history.append(status)

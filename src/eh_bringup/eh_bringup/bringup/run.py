@@ -49,7 +49,7 @@ def run_stack(options: RunOptions) -> RunResult:
     cpu: dict[str, float] = {}
     group = ProcessGroup(env, run_dir)
     try:
-        monitor = Monitor(domain)
+        monitor = Monitor(domain, options.namespace)
         timekeeper = _start(options, group, params_path)
         if options.mode == "realtime":
             _wait_for_tracking(monitor, group)  # wall time counts from the first tick with good data
