@@ -56,8 +56,11 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests
 	$(VENV)/bin/ruff format --check src tests
 
+# The container in mypy's strict mode without the project's relaxation for rclpy's unannotated calls,
+# and without an explicit Any (its errors only: the modules it imports are checked by the first run).
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy
+	$(VENV)/bin/mypy --strict --disallow-any-explicit --follow-imports=silent src/eh_bringup/eh_bringup/container.py
 
 pytest: $(STAMP)
 	$(VENV)/bin/pytest

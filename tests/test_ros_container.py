@@ -262,7 +262,8 @@ def test_a_reference_published_at_100_hz_still_feeds_the_controller_every_period
 
 
 def test_the_cycle_takes_over_the_clocks_of_the_nodes_that_follow_sim_time(ros_domain: int) -> None:
-    """Lockstep in the container: a follower's /clock subscription goes, the cycle sets its clock."""
+    """Lockstep in the container: a follower's /clock subscription goes (its take_clock), the cycle sets
+    its clock; a node on the system clock gives none."""
     import rclpy
     import rclpy.utilities
     from rclpy.clock_type import ClockType
@@ -270,33 +271,35 @@ def test_the_cycle_takes_over_the_clocks_of_the_nodes_that_follow_sim_time(ros_d
     from rclpy.parameter import Parameter
     from rclpy.time import Time
 
-    from eh_bringup.container import take_over_clocks
+    from eh_bringup.container import take_clocks
+    from eh_msgs_py.hosted import HostedNodeMixin
+
+    class Hosted(Node, HostedNodeMixin):
+        pass
 
     rclpy.init(args=[], domain_id=ros_domain)
     sim_time = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
-    nodes = {
-        "reference": Node("follower_a", parameter_overrides=sim_time),
-        "controller": Node("follower_b", parameter_overrides=sim_time),
-        "recorder": Node("wall_clock_node"),
-        "simulator": Node("the_clock_source", parameter_overrides=sim_time),
-    }
+    nodes = [
+        Hosted("follower_a", parameter_overrides=sim_time),
+        Hosted("follower_b", parameter_overrides=sim_time),
+        Hosted("wall_clock_node"),
+    ]
     try:
 
         def clock_subscriptions(node: Node) -> int:
             return sum(1 for s in node.subscriptions if s.topic_name == "/clock")
 
-        assert [clock_subscriptions(n) for n in nodes.values()] == [1, 1, 0, 1]
-        clocks = take_over_clocks(nodes)
-        assert clocks == [nodes["reference"].get_clock(), nodes["controller"].get_clock()]
-        # The followers no longer subscribe; the simulator (it publishes /clock) and a node on the system
-        # clock are left alone.
-        assert [clock_subscriptions(n) for n in nodes.values()] == [0, 0, 0, 1]
+        assert [clock_subscriptions(n) for n in nodes] == [1, 1, 0]
+        clocks = take_clocks(nodes)
+        assert clocks == [nodes[0].get_clock(), nodes[1].get_clock()]
+        # The followers no longer subscribe; a node on the system clock is left alone.
+        assert [clock_subscriptions(n) for n in nodes] == [0, 0, 0]
         for clock in clocks:
             clock.set_ros_time_override(Time(nanoseconds=1_234_000_000, clock_type=ClockType.ROS_TIME))
-        assert [n.get_clock().now().nanoseconds for n in list(nodes.values())[:2]] == [1_234_000_000] * 2
-        assert nodes["recorder"].get_clock().now().nanoseconds > 1_000_000_000 * 1_000_000_000
+        assert [n.get_clock().now().nanoseconds for n in nodes[:2]] == [1_234_000_000] * 2
+        assert nodes[2].get_clock().now().nanoseconds > 1_000_000_000 * 1_000_000_000
     finally:
-        for node in nodes.values():
+        for node in nodes:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
 
@@ -308,7 +311,7 @@ def test_the_hosted_recorder_clock_subscription_is_destroyed_too(ros_domain: int
     import rclpy.utilities
 
     from eh_bag.recorder_node import Recorder
-    from eh_bringup.container import take_over_clocks
+    from eh_bringup.container import take_clocks
 
     output = tmp_path / "bag"
     args = ["--ros-args", "-p", f"output:={output}", "-p", "use_sim_time:=true", "-p", "record_clock:=true"]
@@ -318,7 +321,7 @@ def test_the_hosted_recorder_clock_subscription_is_destroyed_too(ros_domain: int
         names = sorted(s.topic_name for s in recorder.subscriptions)
         # The raw /clock subscription it records and the TimeSource's, both in rclpy's list.
         assert names.count("/clock") == 2, names
-        assert take_over_clocks({"recorder": recorder}) == [recorder.get_clock()]
+        assert take_clocks([recorder]) == [recorder.get_clock()]
         assert sorted(s.topic_name for s in recorder.subscriptions).count("/clock") == 1
     finally:
         recorder.finish()

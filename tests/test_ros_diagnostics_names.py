@@ -20,7 +20,7 @@ def test_a_lockstep_run_reports_diagnostic_updater_names_and_hardware_ids(
             mode="lockstep",
             # Long enough that the bringup's monitor has matched the nodes before the end even when
             # Fast DDS's first discovery announcements were missed (the next come 3 s later); the
-            # container then flushes each node's last report (container._final_diagnostics).
+            # container then flushes each node's last report (HostedNode.final_report).
             duration=5.0,
             record=False,
             run_dir=tmp_path / "run",

@@ -84,6 +84,7 @@ from rcl_interfaces.msg import (  # type: ignore[import-untyped]
     IntegerRange,
     ParameterDescriptor,
 )
+from rclpy.clock import Clock as RosClock
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -102,6 +103,7 @@ from eh_msgs_py import topics as contract
 from eh_msgs_py import views
 from eh_msgs_py.cdr import encode_clock, encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.executors import check_parameter_overrides, init_ros, stop_with_parent
+from eh_msgs_py.hosted import release_clock
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.ros2_control import load_map
 from eh_msgs_py.rosenv import dds_profile_env
@@ -465,6 +467,11 @@ class Recorder(Node):
             f"  {name}: {self.received[i]} received, {self.writer.topic_counts[i]} written"
             for i, name in enumerate(self.topic_names)
         )
+
+    def take_clock(self) -> RosClock | None:
+        """Hosted in the container's lockstep cycle: the clock the cycle sets to each sample's stamp, the
+        /clock subscription of the node's TimeSource destroyed (eh_msgs_py.hosted.release_clock)."""
+        return release_clock(self._time_source, self.get_clock())
 
 
 def fifo_all_threads(priority: int) -> str:

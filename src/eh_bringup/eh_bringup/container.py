@@ -63,16 +63,17 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import rclpy
 import rclpy.utilities
 from rclpy.clock import ROSClock
 from rclpy.clock_type import ClockType
-from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.lifecycle import LifecycleNode
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 
@@ -90,8 +91,13 @@ from eh_msgs_py.executors import (
     make_executor,
     rcl_error_text,
 )
+from eh_msgs_py.interfaces import CycleController, Hardware, HostedNode, ReferenceSource
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.rosenv import dds_profile_env
+
+if TYPE_CHECKING:
+    from eh_bag.recorder_node import Recorder
+    from eh_msgs_py.ros2_control import Ros2ControlMap
 
 PROG = "container"
 NODE_KINDS = ("recorder", "reference", "controller", "simulator")
@@ -146,33 +152,53 @@ class CycleStats:
     error: BaseException | None = None
 
 
-def _factory(
-    kind: str, cycle: bool, built: dict[str, Node], kinds: Sequence[str], fed: bool = False
-) -> Callable[[], Node]:
-    """How to build ``kind``: driven by the cycle (``cycle``), or, for a reference and a controller
+@dataclass
+class Hosted:
+    """The nodes of one container: each by its kind as rclpy's Node (the executor, parameters, the
+    end), the loop's nodes as the interfaces the cycle and the stop use, the recorder and the
+    ros2_control adapter as themselves."""
+
+    nodes: dict[str, Node] = field(default_factory=dict)
+    """Every node, by kind, in construction order."""
+    loop: dict[str, HostedNode] = field(default_factory=dict)
+    """The nodes that are HostedNode (all but the recorder), by kind."""
+    hardware: Hardware | None = None
+    reference: ReferenceSource | None = None
+    controller: CycleController | None = None
+    recorder: Recorder | None = None
+
+
+def _build(kind: str, hosted: Hosted, kinds: Sequence[str], cycle: bool, fed: bool = False) -> None:
+    """Build ``kind`` into ``hosted``: driven by the cycle (``cycle``), or, for a reference and a controller
     without the simulator, the reference sampled by the controller at each sensor sample directly;
     ``fed``: the controller's sensor inputs handed over by the ros2_control adapter."""
-    paired = "reference" in built and not cycle
     # The node packages are imported only when asked for, so a container of two loads no third.
+    node: Node
     if kind == "recorder":
         from eh_bag.recorder_node import Recorder  # noqa: PLC0415
 
-        return Recorder
-    if kind == "reference":
+        node = hosted.recorder = Recorder()
+    elif kind == "reference":
         from eh_reference.node import ReferenceNode  # noqa: PLC0415
 
         # With the controller here, the cycle or the controller samples it: no subscription or timer.
-        return lambda: ReferenceNode(cycle=cycle or "controller" in kinds)
-    if kind == "controller":
+        node = reference = ReferenceNode(cycle=cycle or "controller" in kinds)
+        hosted.loop[kind] = hosted.reference = reference
+    elif kind == "controller":
         from eh_controller.node import ControllerNode  # noqa: PLC0415
 
-        source = getattr(built["reference"], "cycle", None) if paired else None
-        return lambda: ControllerNode(cycle=cycle, reference_source=source, fed=fed)
-    if kind == "simulator":
+        paired = hosted.reference is not None and not cycle
+        source = hosted.reference.sample if hosted.reference is not None and paired else None
+        node = controller = ControllerNode(cycle=cycle, reference_source=source, fed=fed)
+        hosted.loop[kind] = hosted.controller = controller
+    elif kind == "simulator":
         from eh_plant_sim.node import PlantSimNode  # noqa: PLC0415
 
-        return lambda: PlantSimNode(cycle=cycle)
-    raise ValueError(f"--nodes: {kind!r} is not one of {', '.join(NODE_KINDS)}")
+        node = simulator = PlantSimNode(cycle=cycle)
+        hosted.loop[kind] = hosted.hardware = simulator
+    else:
+        raise ValueError(f"--nodes: {kind!r} is not one of {', '.join(NODE_KINDS)}")
+    hosted.nodes[kind] = node
 
 
 def parse_nodes(text: str) -> list[str]:
@@ -195,41 +221,19 @@ def _sleep_until(deadline_ns: int, stop: threading.Event) -> int:
     return now
 
 
-def take_over_clocks(nodes: dict[str, Node]) -> list[Any]:
+def take_clocks(followers: Sequence[HostedNode | Recorder]) -> list[ROSClock]:
     """Lockstep with the cycle: the ROS clocks of the simulator's followers in this process, set by the
-    cycle at each sample instead of by their /clock subscriptions, which are destroyed.
-
-    Each node that follows sim time (``use_sim_time``) has rclpy's TimeSource subscription to /clock; in
-    the container every /clock the simulator publishes went to each of them (a delivery inside the
-    participant, then a callback of the executor, which the cycle polls only every
-    :data:`POLL_EVERY_PERIODS_LOCKSTEP` periods, so their clocks lagged up to that many periods). The
-    cycle sets their clocks to each sample's stamp itself (``set_ros_time_override``, what the TimeSource's
-    callback does); /clock is still published, for other processes and the bag. rclpy has no public
-    accessor for a node's TimeSource: where its ``_time_source`` is missing, the node keeps its
-    subscription (slower, the same times).
-    """
-    clocks: list[Any] = []
-    for kind, node in nodes.items():
-        source = getattr(node, "_time_source", None)
-        subscription = getattr(source, "_clock_sub", None)
-        clock = node.get_clock()
-        if kind == "simulator" or subscription is None:
-            continue
-        if not (isinstance(clock, ROSClock) and clock.ros_time_is_active):
-            continue
-        if not node.destroy_subscription(subscription):
-            continue  # not the node's (rclpy would not destroy it): it keeps following /clock
-        source._clock_sub = None  # type: ignore[union-attr]
-        clocks.append(clock)
-    return clocks
+    cycle at each sample instead of by their /clock subscriptions (each node's ``take_clock``, which
+    destroys its subscription; :func:`eh_msgs_py.hosted.release_clock`)."""
+    return [clock for node in followers if isinstance(clock := node.take_clock(), ROSClock)]
 
 
-def record_at_publication(recorder: Any, nodes: dict[str, Node]) -> list[str]:
+def record_at_publication(recorder: Recorder, nodes: dict[str, Node]) -> list[str]:
     """Hand the hosted recorder the messages of this process's publishers at publication
     (:meth:`eh_bag.recorder_node.Recorder.record_from`), for each recorded topic that one node here
     publishes; the names of those topics. The others (/diagnostics, a topic published here by no node
     or by several) stay subscribed over DDS."""
-    owners: dict[str, list[tuple[Node, Any]]] = {}
+    owners: dict[str, list[tuple[Node, Publisher]]] = {}
     for kind, node in nodes.items():
         if kind != "recorder":
             for publisher in node.publishers:
@@ -238,15 +242,15 @@ def record_at_publication(recorder: Any, nodes: dict[str, Node]) -> list[str]:
 
 
 def run_cycle(
-    sim: Any,
-    reference: Any,
-    controller: Any,
+    hardware: Hardware,
+    reference: ReferenceSource,
+    controller: CycleController,
     stop: threading.Event,
     poll: Callable[[], None] = lambda: None,
-    clocks: Sequence[Any] = (),
+    clocks: Sequence[ROSClock] = (),
     on_start: Callable[[], None] = lambda: None,
 ) -> CycleStats:
-    """Drive the three nodes, one period after another, until ``stop`` or the simulator is done.
+    """Drive the three nodes, one period after another, until ``stop`` or the hardware is done.
 
     Per period k: read (the simulator publishes and returns the sample at
     t_k), update (the reference publishes ref(t_k); the controller steps on
@@ -258,34 +262,32 @@ def run_cycle(
     (lockstep: :data:`POLL_EVERY_PERIODS_LOCKSTEP`), right after the write,
     ``poll`` does the executor's other work (timers, services) on this same
     thread, in the slack before the next boundary. ``clocks`` (lockstep,
-    :func:`take_over_clocks`) are set to each sample's stamp right after the read.
+    :func:`take_clocks`) are set to each sample's stamp right after the read.
     ``on_start`` runs once the start gates opened, before the first period.
     """
     stats = CycleStats()
-    commands: list[Any] = []
-    controller.command_sink = commands.append
-    realtime = sim.mode == "realtime"
+    realtime = hardware.mode == "realtime"
     poll_every = POLL_EVERY_PERIODS if realtime else POLL_EVERY_PERIODS_LOCKSTEP
-    period_ns = int(sim.period_ns)
-    substeps = int(sim.substeps)
+    period_ns = int(hardware.period_ns)
+    substeps = int(hardware.substeps)
     substep_ns = max(period_ns // substeps, 1)
     try:
-        while not (sim.started and reference.started):
-            if stop.is_set() or sim.done:
+        while not (hardware.started and reference.started):
+            if stop.is_set() or hardware.done:
                 return stats
             poll()
             time.sleep(0.001)
         on_start()
         if realtime:
-            sim.restart_schedule()  # the start-up (bring-up, heap freeze) is not late periods
+            hardware.restart_schedule()  # the start-up (bring-up, heap freeze) is not late periods
         begin = time.monotonic()
-        while not stop.is_set() and not sim.done:
-            boundary = int(sim.now_ns())
+        while not stop.is_set() and not hardware.done:
+            boundary = int(hardware.now_ns())
             if realtime:
                 now = _sleep_until(boundary, stop)
                 missed = 0
-                while now - boundary >= period_ns and not sim.done:
-                    sim.cycle_write(None, 0, late=True)
+                while now - boundary >= period_ns and not hardware.done:
+                    hardware.write(None, 0, late=True)
                     missed += 1
                     boundary += period_ns
                 if missed:
@@ -295,21 +297,20 @@ def run_cycle(
                     if len(stats.bursts) < 20:
                         stats.bursts.append((stats.periods, missed))
                 stats.worst_wake_late_s = max(stats.worst_wake_late_s, (now - boundary) * 1e-9)
-            piston, pressure, spool = sim.cycle_read()
+            piston, pressure, spool = hardware.read()
             # boundary: the steady-clock deadline; the sample's stamp (ROS time) is stamp_ns().
-            stamp_ns = int(sim.stamp_ns())
+            stamp_ns = int(hardware.stamp_ns())
             if clocks:
                 sim_time = Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME)
                 for clock in clocks:
                     clock.set_ros_time_override(sim_time)
-            ref = reference.cycle(stamp_ns * 1e-9, piston)
-            commands.clear()
-            controller.cycle_input(ref, piston, pressure, spool)
-            u = commands[-1].u if commands else None
+            ref = reference.sample(stamp_ns * 1e-9, piston)
+            command = controller.update(ref, piston, pressure, spool)
+            u = command.u if command is not None else None
             # Lockstep: the command holds from t_k, as in the offline loop. Real time: from the first
             # sub-step boundary after it was ready, as a rig would apply it.
             switch = -(-(time.monotonic_ns() - boundary) // substep_ns) if realtime else 0
-            sim.cycle_write(u, switch)
+            hardware.write(u, switch)
             if realtime and u is not None:
                 # A command ready after the period ended acts from the next one: counted as all sub-steps.
                 landed = min(switch, substeps)
@@ -320,8 +321,6 @@ def run_cycle(
                 poll()
     except BaseException as err:
         stats.error = err
-    finally:
-        controller.command_sink = None
     return stats
 
 
@@ -382,7 +381,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     cycle = set(kinds) >= CYCLE_NODES
-    rig: Any = None
+    rig: tuple[Ros2ControlMap, float] | None = None
     if args.ros2_control is not None:
         from eh_bringup import ros2_control  # noqa: PLC0415 (loaded only for a ros2_control rig)
 
@@ -397,126 +396,184 @@ def main(argv: Sequence[str] | None = None) -> int:
     dds_profile_env(os.environ)
     init_ros(PROG, args_in, signal_handler_options=SignalHandlerOptions.NO)
     install_shutdown_signals()
-    nodes: dict[str, Node] = {}
+    hosted = Hosted()
     try:
         for kind in kinds:
-            nodes[kind] = _factory(kind, cycle, nodes, kinds, fed=rig is not None)()
-            check_parameter_overrides(nodes[kind])  # an unknown parameter is an error, as in start_node
+            _build(kind, hosted, kinds, cycle, fed=rig is not None)
+            check_parameter_overrides(
+                hosted.nodes[kind]
+            )  # an unknown parameter is an error, as in start_node
         if rig is not None:
+            from eh_bringup.ros2_control import Ros2ControlAdapter  # noqa: PLC0415
+            from eh_controller.node import ControllerNode  # noqa: PLC0415
+
             mapping, piston_area = rig
-            nodes[ADAPTER] = ros2_control.Ros2ControlAdapter(mapping, piston_area, nodes["controller"])
+            controller = hosted.nodes["controller"]
+            assert isinstance(controller, ControllerNode)
+            adapter = Ros2ControlAdapter(mapping, piston_area, controller)
+            hosted.nodes[ADAPTER] = hosted.loop[ADAPTER] = adapter
     except (ParameterError, ParameterException, BagError, ValueError) as err:
-        _abandon(nodes)
+        _abandon(hosted)
         print(f"{PROG}: {' '.join(str(err).split())}", file=sys.stderr)  # the reason last, one line
         return 2
-    # Lifecycle nodes (the controller) are brought to active before the cycle starts.
-    for kind, node in nodes.items():
-        if hasattr(node, "trigger_configure") and not bring_up(node):
-            _abandon(nodes)
+    # Lifecycle nodes (all but the recorder and the adapter) are brought to active before the cycle starts.
+    for kind, node in hosted.nodes.items():
+        if isinstance(node, LifecycleNode) and not bring_up(node):
+            _abandon(hosted)
             # The reason last, alone on its line (eh-bringup shows it as the run's last line).
-            reason = getattr(node, "configure_error", "") or "see the log above"
+            reason = hosted.loop[kind].configure_error or "see the log above"
             print(f"{PROG}: {kind}: configure/activate failed: {reason}", file=sys.stderr)
             return 1
     freeze_heap()
-    return _spin(nodes, cycle, args.executor, args.cycle_priority, args.thread_priority)
+    return _spin(hosted, cycle, args.executor, args.cycle_priority, args.thread_priority)
 
 
-def _abandon(nodes: dict[str, Node]) -> None:
+def _abandon(hosted: Hosted) -> None:
     """A start that failed: close a recorder's bag (readable, with what it got: nothing to recover),
     destroy the nodes built so far, shut rclpy down."""
-    recorder: Any = nodes.get("recorder")
-    if recorder is not None:
-        recorder.finish()
-        print(f"{PROG}: bag {recorder.writer.folder} closed (the start failed)", file=sys.stderr)
-    for node in nodes.values():
-        node.destroy_node()
+    if hosted.recorder is not None:
+        hosted.recorder.finish()
+        print(f"{PROG}: bag {hosted.recorder.writer.folder} closed (the start failed)", file=sys.stderr)
+    for node in hosted.nodes.values():
+        _destroy(node)
     rclpy.utilities.try_shutdown()
 
 
-def _spin(
-    nodes: dict[str, Node], cycle: bool, executor_kind: str, priority: int = 0, helper_priority: int = 0
-) -> int:
-    """Spin until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
-    sim: Any = nodes.get("simulator")
-    clocks = take_over_clocks(nodes) if cycle and sim.mode == "lockstep" else []
-    executor = make_executor(executor_kind)
-    recorder: Any = nodes.get("recorder")
-    for kind, node in nodes.items():
-        if kind != "recorder":
-            executor.add_node(node)
-    stop = threading.Event()
-    stop_recording = threading.Event()
-    recording: threading.Thread | None = None
-    if recorder is not None:
-        from eh_bag.recorder_node import HOSTED_IDLE_SLEEP_S  # noqa: PLC0415 (loaded only with a recorder)
+def _destroy(node: Node) -> None:
+    """``node.destroy_node()`` (rclpy's Node.destroy_node is not annotated; the nodes here override it)."""
+    node.destroy_node()  # type: ignore[no-untyped-call, unused-ignore]
 
-        recording = threading.Thread(
-            target=recorder.run, args=(stop_recording, HOSTED_IDLE_SLEEP_S), name="eh_recorder"
+
+STOP_ORDER = ("simulator", "reference", "controller", ADAPTER)
+"""The loop's end first (the simulator stops the plant), the controller last: its safe command is the last
+one the valve sees; the adapter after the controller: it sends the controller's last (safe) command to
+the rig. The recorder after all of them (:meth:`Run.stop`)."""
+
+
+class Run:
+    """One run of a container's nodes: the executor, the recorder's take loop (a thread), the cycle (a
+    thread) when reference, controller and simulator are all here; :meth:`wait` until the end, then
+    :meth:`stop` in order."""
+
+    def __init__(
+        self, hosted: Hosted, cycle: bool, executor_kind: str, priority: int = 0, helper_priority: int = 0
+    ) -> None:
+        self.hosted = hosted
+        self.hardware = hosted.hardware if cycle else None
+        self.priority = priority
+        self.helper_priority = helper_priority
+        self.clocks: list[ROSClock] = []
+        if self.hardware is not None and self.hardware.mode == "lockstep":
+            followers: list[HostedNode | Recorder] = [
+                node for kind, node in hosted.loop.items() if kind != "simulator"
+            ]
+            self.clocks = take_clocks(followers + ([hosted.recorder] if hosted.recorder is not None else []))
+        self.executor = make_executor(executor_kind)
+        for kind, node in hosted.nodes.items():
+            if kind != "recorder":
+                self.executor.add_node(node)
+        self.stop_event = threading.Event()
+        self.stop_recording = threading.Event()
+        self.recording: threading.Thread | None = None
+        self.stats = CycleStats()
+        self.thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        """The recorder's take loop, then the cycle's thread."""
+        if self.hosted.recorder is not None:
+            from eh_bag.recorder_node import HOSTED_IDLE_SLEEP_S  # noqa: PLC0415 (loaded only with a recorder)
+
+            self.recording = threading.Thread(
+                target=self.hosted.recorder.run,
+                args=(self.stop_recording, HOSTED_IDLE_SLEEP_S),
+                name="eh_recorder",
+            )
+            self.recording.start()
+        if self.hardware is not None:
+            if self.hardware.mode == "realtime":
+                sys.setswitchinterval(SWITCH_INTERVAL_S)
+            self.thread = threading.Thread(target=self._cycle, name="eh_cycle", daemon=True)
+            self.thread.start()
+
+    def _cycle(self) -> None:
+        """The cycle thread's body."""
+        hosted = self.hosted
+        assert self.hardware is not None
+        assert hosted.reference is not None
+        assert hosted.controller is not None
+        if self.hardware.mode == "realtime" and self.priority > 0:
+            note = fifo_priorities(self.priority, self.helper_priority)
+            print(f"{PROG}: cycle thread: {note}", file=sys.stderr, flush=True)
+        self.stats = run_cycle(
+            self.hardware,
+            hosted.reference,
+            hosted.controller,
+            self.stop_event,
+            self._poll,
+            self.clocks,
+            self._on_start,
         )
-        recording.start()
-    stats = CycleStats()
-    thread: threading.Thread | None = None
-    if cycle:
-        if sim.mode == "realtime":
-            sys.setswitchinterval(SWITCH_INTERVAL_S)
 
-        def body() -> None:
-            nonlocal stats
-            if sim.mode == "realtime" and priority > 0:
-                note = fifo_priorities(priority, helper_priority)
-                print(f"{PROG}: cycle thread: {note}", file=sys.stderr, flush=True)
-            stats = run_cycle(sim, nodes["reference"], nodes["controller"], stop, poll, clocks, start)
+    def _on_start(self) -> None:
+        # The start gates counted the recorder's subscriptions; from now on it takes the loop's messages
+        # at publication.
+        recorder = self.hosted.recorder
+        if recorder is not None and (tapped := record_at_publication(recorder, self.hosted.nodes)):
+            print(f"{PROG}: the recorder takes {', '.join(tapped)} at publication", file=sys.stderr)
 
-        def start() -> None:
-            # The start gates counted the recorder's subscriptions; from now on it takes the loop's
-            # messages at publication.
-            if recorder is not None and (tapped := record_at_publication(recorder, nodes)):
-                print(f"{PROG}: the recorder takes {', '.join(tapped)} at publication", file=sys.stderr)
+    def _poll(self) -> None:
+        self.executor.spin_once(timeout_sec=0.0)
 
-        def poll() -> None:
-            executor.spin_once(timeout_sec=0.0)
+    def _ended(self) -> bool:
+        """The cycle's thread ended, the hardware is done, or a node failed."""
+        if self.thread is not None and not self.thread.is_alive():
+            return True
+        sim = self.hosted.hardware
+        if sim is not None and sim.done:
+            return True
+        return any(node.failed for node in self.hosted.loop.values())
 
-        thread = threading.Thread(target=body, name="eh_cycle", daemon=True)
-        thread.start()
-    code = 0
-    try:
+    def wait(self) -> None:
+        """Spin (or, with the cycle, wait for its thread, which polls the executor itself) until
+        SIGINT/SIGTERM/SIGHUP or the end of the run."""
         while rclpy.utilities.ok() and not SHUTDOWN.is_set():
-            if thread is None:
-                executor.spin_once(timeout_sec=0.05)
+            if self.thread is None:
+                self.executor.spin_once(timeout_sec=0.05)
             else:
-                thread.join(timeout=0.05)  # the cycle thread polls the executor itself
-            if thread is not None and not thread.is_alive():
+                self.thread.join(timeout=0.05)
+            if self._ended():
                 break
-            if sim is not None and (sim.done or getattr(sim, "failed", False)):
-                break
-            if any(getattr(node, "failed", False) for node in nodes.values()):
-                break
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        stop.set()
-        if thread is not None:
-            thread.join(timeout=5.0)
-        if stats.error is not None:
-            print(f"{PROG}: the cycle failed: {stats.error!r}", file=sys.stderr)
+
+    def stop(self) -> int:
+        """Stop the cycle, then the nodes in :data:`STOP_ORDER`, then the recorder; the exit status."""
+        self.stop_event.set()
+        if self.thread is not None:
+            self.thread.join(timeout=5.0)
+        code = 0
+        if self.stats.error is not None:
+            print(f"{PROG}: the cycle failed: {self.stats.error!r}", file=sys.stderr)
             code = 1
-        if any(getattr(node, "failed", False) for node in nodes.values()):
+        if any(node.failed for node in self.hosted.loop.values()):
             code = 1
-        # The loop's end first (the simulator stops the plant), the controller last: its safe command
-        # is the last one the valve sees.
-        # The adapter after the controller: it sends the controller's last (safe) command to the rig.
-        for kind in ("simulator", "reference", "controller", ADAPTER):
-            if kind in nodes:
-                executor.remove_node(nodes[kind])
-                _finish(nodes[kind])
-        if recorder is not None and recording is not None:
-            code = max(code, _finish_recorder(recorder, recording, stop_recording))
-        executor.shutdown()
+        for kind in STOP_ORDER:
+            if kind in self.hosted.nodes:
+                self.executor.remove_node(self.hosted.nodes[kind])
+                _finish(self.hosted.nodes[kind], self.hosted.loop[kind])
+        recorder = self.hosted.recorder
+        if recorder is not None and self.recording is not None:
+            code = max(code, _finish_recorder(recorder, self.recording, self.stop_recording))
+        self.executor.shutdown()
         rclpy.utilities.try_shutdown()
-    if cycle:
+        return code
+
+    def print_summary(self) -> None:
+        """The cycle's figures (periods, speed, late wake-ups, where commands landed) on stderr."""
+        if self.hardware is None:
+            return
+        stats = self.stats
         print(
             f"{PROG}: {stats.periods} periods in {stats.wall_s:.2f} s "
-            f"({stats.periods * sim.period_ns * 1e-9 / max(stats.wall_s, 1e-9):.2f}x real time), "
+            f"({stats.periods * self.hardware.period_ns * 1e-9 / max(stats.wall_s, 1e-9):.2f}x real time), "
             f"{stats.late_periods} late in {stats.late_bursts} wake-ups "
             f"(at most {stats.longest_burst} at once), worst wake-up "
             f"{stats.worst_wake_late_s * 1e3:.2f} ms late",
@@ -528,13 +585,29 @@ def _spin(
         if stats.landed:
             shown = ", ".join(f"{step}: {count}" for step, count in sorted(stats.landed.items()))
             print(
-                f"{PROG}: commands acting from sub-step (of {sim.substeps} per period): {shown}",
+                f"{PROG}: commands acting from sub-step (of {self.hardware.substeps} per period): {shown}",
                 file=sys.stderr,
             )
+
+
+def _spin(
+    hosted: Hosted, cycle: bool, executor_kind: str, priority: int = 0, helper_priority: int = 0
+) -> int:
+    """Run until SIGINT/SIGTERM/SIGHUP (or the lockstep run's end); stop the nodes in order."""
+    run = Run(hosted, cycle, executor_kind, priority, helper_priority)
+    code = 0
+    try:
+        run.start()
+        run.wait()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        code = run.stop()
+    run.print_summary()
     return code
 
 
-def _finish_recorder(recorder: Any, thread: threading.Thread, stop: threading.Event) -> int:
+def _finish_recorder(recorder: Recorder, thread: threading.Thread, stop: threading.Event) -> int:
     """Stop the recorder's take loop, take what is still waiting, close the bag; 1 if writing failed."""
     stop.set()
     thread.join()
@@ -545,50 +618,34 @@ def _finish_recorder(recorder: Any, thread: threading.Thread, stop: threading.Ev
     failed = recorder.failure is not None
     if failed:
         print(f"{PROG}: writing {recorder.writer.folder} failed: {recorder.failure}", file=sys.stderr)
-    recorder.destroy_node()
+    _destroy(recorder)
     return int(failed)
 
 
-FINAL_DIAGNOSTICS_TIMEOUT_S = 0.5
-"""How long a stopping node waits for its last /diagnostics report to be acknowledged [s]."""
 MONITOR_MATCH_TIMEOUT_S = 3.5
 """Under eh-bringup: how long a stopping node waits for the bringup's monitor to match [s]."""
 
 
-def _final_diagnostics(node: Node) -> None:
-    """One last /diagnostics report of ``node``, acknowledged (bounded) before the node goes.
-
-    A composed lockstep run of a second of sim time lasts a fraction of a second of wall time, and
-    the reports on its timers may never reach a listener that matched late (the bringup's monitor
-    got none in one loaded run); the last one, with the run's totals, must.
-    """
-    publish = getattr(node, "publish_diagnostics", None) or getattr(node, "_publish_diagnostics", None)
-    publisher = getattr(node, "_pub_diag", None)
-    if publish is None or publisher is None:
-        return
+def _final_report(node: Node, hosted: HostedNode) -> None:
+    """One last /diagnostics report of the node, acknowledged (bounded) before the node goes
+    (:meth:`HostedNode.final_report`). Started by eh-bringup, whose monitor listens, it first waits for
+    the monitor to have matched (Fast DDS announces a participant again every 3 s when the first
+    announcements were missed)."""
+    wait_s = MONITOR_MATCH_TIMEOUT_S if os.environ.get(PARENT_PID_ENV) else 0.0
     try:
-        if os.environ.get(PARENT_PID_ENV):
-            # Started by eh-bringup, whose monitor listens: wait for it to have matched (Fast DDS
-            # announces a participant again every 3 s when the first announcements were missed).
-            end = time.monotonic() + MONITOR_MATCH_TIMEOUT_S
-            while publisher.get_subscription_count() < 1 and time.monotonic() < end:
-                time.sleep(0.01)
-        publish()
-        publisher.wait_for_all_acked(Duration(nanoseconds=round(FINAL_DIAGNOSTICS_TIMEOUT_S * 1e9)))
+        hosted.final_report(wait_s)
     except Exception as err:  # the stop path goes on whatever the report does
         print(f"{PROG}: {node.get_name()}: last /diagnostics report failed: {err!r}", file=sys.stderr)
 
 
-def _finish(node: Node) -> None:
+def _finish(node: Node, hosted: HostedNode) -> None:
     """What the node's own console script does at its end (the controller writes its log), after its
-    last /diagnostics report."""
-    write_log = getattr(node, "write_log", None)
+    last /diagnostics report (``node`` and ``hosted``: one node, as rclpy's Node and as HostedNode)."""
     try:
-        _final_diagnostics(node)
-        node.destroy_node()
+        _final_report(node, hosted)
+        _destroy(node)
     finally:
-        if write_log is not None:
-            write_log()
+        hosted.finish()
 
 
 if __name__ == "__main__":

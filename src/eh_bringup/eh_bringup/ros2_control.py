@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -54,9 +54,13 @@ from eh_msgs_py.cdr import (
     encode_fluid_pressure,
     encode_joint_state,
 )
+from eh_msgs_py.hosted import HostedNodeMixin
 from eh_msgs_py.qos import CONTROL_QOS, SENSOR_REALTIME_QOS
 from eh_msgs_py.ros2_control import Ros2ControlMap, load_map
 from eh_msgs_py.samples import Command
+
+if TYPE_CHECKING:
+    from eh_controller.node import ControllerNode
 
 NODE_NAME = "ros2_control_adapter"
 COMMAND_FLUSH_TIMEOUT_S = 1.0
@@ -86,11 +90,11 @@ def _velocity(values: tuple[float, ...], index: int, count: int) -> tuple[float,
     return () if math.isnan(value) else (value,)
 
 
-class Ros2ControlAdapter(Node):
+class Ros2ControlAdapter(Node, HostedNodeMixin):
     """The rig's ``/joint_states`` in, the contract's sensor messages to the controller, its commands
     out to the rig's command topic (module docstring)."""
 
-    def __init__(self, mapping: Ros2ControlMap, piston_area: float, controller: Any) -> None:
+    def __init__(self, mapping: Ros2ControlMap, piston_area: float, controller: ControllerNode) -> None:
         super().__init__(NODE_NAME)
         self.mapping = mapping
         self.piston_area = piston_area

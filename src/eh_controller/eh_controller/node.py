@@ -1257,6 +1257,47 @@ class ControllerNode(LifecycleNode):
         level = diag.OK if running else diag.WARN
         self._views.publish_state(ros_now(self), level, str(states["lifecycle"]), states)
 
+    # --- interfaces (shim; the controller rewrite replaces this) ---
+
+    def update(
+        self,
+        reference: JointState | None,
+        piston: JointState,
+        pressure: FluidPressure | None,
+        spool: JointState,
+    ) -> Command | None:
+        """CycleController.update: :meth:`cycle_input`; the command published in this call (None: none)."""
+        published: list[Command] = []
+        sink, self.command_sink = self.command_sink, published.append
+        try:
+            self.cycle_input(reference, piston, pressure, spool)
+        finally:
+            self.command_sink = sink
+        return published[-1] if published else None
+
+    @property
+    def failed(self) -> bool:
+        """HostedNode.failed: the controller never ends a run by itself."""
+        return False
+
+    def final_report(self, wait_for_listener_s: float) -> None:
+        """HostedNode.final_report (eh_msgs_py.hosted.send_final_report)."""
+        from eh_msgs_py.hosted import send_final_report  # noqa: PLC0415 (shim)
+
+        send_final_report(
+            (self._pub_diag, self.publish_diagnostics) if self._configured else None, wait_for_listener_s
+        )
+
+    def finish(self) -> None:
+        """HostedNode.finish: the per-tick log."""
+        self.write_log()
+
+    def take_clock(self) -> rclpy.clock.Clock | None:
+        """HostedNode.take_clock (eh_msgs_py.hosted.release_clock)."""
+        from eh_msgs_py.hosted import release_clock  # noqa: PLC0415 (shim)
+
+        return release_clock(self._time_source, self.get_clock())
+
 
 def run_deadline_loop(node: ControllerNode, executor: Executor, busy_tail: float, poll: float = 0.0) -> None:
     """Tick ``node`` on absolute steady-clock deadlines, doing executor work in between.

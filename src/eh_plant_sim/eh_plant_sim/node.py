@@ -29,9 +29,9 @@ jumping piston position (:mod:`eh_plant_sim.faults`). Two time modes (parameter 
 
 - ``cycle`` (constructor argument, set by the container ``eh_bringup.container``
   when the controller runs in the same process): no command subscription and
-  no timer of its own; the container's loop calls :meth:`PlantSimNode.cycle_read`
+  no timer of its own; the container's loop calls :meth:`PlantSimNode.read`
   (publish and return the sample at the period boundary) and
-  :meth:`PlantSimNode.cycle_write` (the period's command, applied from the
+    :meth:`PlantSimNode.write` (the period's command, applied from the
   sub-step it arrived in; ``None``: held) once per period, in that order.
 
 Before the node is destroyed (end of run or SIGINT) it waits up to
@@ -68,6 +68,7 @@ from typing import Any
 import rclpy
 import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock as RosClock
 from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -90,6 +91,7 @@ from eh_msgs_py.executors import (
     start_node,
     steady_clock,
 )
+from eh_msgs_py.hosted import DiagnosticsChannel, HostedNodeMixin
 from eh_msgs_py.params import ParameterError, replace
 from eh_msgs_py.qos import (
     CLOCK_QOS,
@@ -121,7 +123,7 @@ _RESYNC_NS = 100_000_000
 """Real time: take the stamps' offset to ROS time again beyond this drift [ns] (a system-clock step)."""
 
 
-class PlantSimNode(LifecycleNode):
+class PlantSimNode(LifecycleNode, HostedNodeMixin):
     """The simulated rig: see the module docstring for the two time modes and the lifecycle."""
 
     def __init__(self, *, cycle: bool = False) -> None:
@@ -645,12 +647,12 @@ class PlantSimNode(LifecycleNode):
         time: a deadline, not a stamp; the stamp is :meth:`stamp_ns`)."""
         return self._now_ns()
 
-    def cycle_read(self) -> tuple[JointState, FluidPressure, JointState]:
+    def read(self) -> tuple[JointState, FluidPressure, JointState]:
         """Publish the sample at the current period boundary and return its messages (piston,
         load pressure, spool; reused by the next call)."""
         return self._publish_sample()
 
-    def cycle_write(self, u: float | None, switch_substeps: int = 0, late: bool = False) -> None:
+    def write(self, u: float | None, switch_substeps: int = 0, late: bool = False) -> None:
         """Advance one period with the command that arrived ``switch_substeps`` sub-steps into it.
 
         ``u`` None: no command this period (the held one stays; in real time the valve centres
@@ -674,7 +676,15 @@ class PlantSimNode(LifecycleNode):
         if self._duration_ns and self._now_ns() >= self._duration_ns:
             self.done = True
 
+    def take_clock(self) -> RosClock | None:
+        """The simulator owns time (it publishes /clock): no clock to take."""
+        return None
+
     # --- diagnostics --------------------------------------------------------------------------
+
+    def diagnostics_channel(self) -> DiagnosticsChannel:
+        """HostedNode.final_report: the report goes out on /diagnostics."""
+        return self._pub_diag, self._publish_diagnostics
 
     def _publish_diagnostics(self) -> None:
         wall = time.monotonic() - self._wall_start

@@ -32,7 +32,7 @@ engages from, and in lockstep mode to ``/clock``.
 - ``cycle`` (constructor argument, set by the container ``eh_bringup.container``
   when the simulator and the controller run in the same process): no
   subscription and no timer; the container's loop calls
-  :meth:`ReferenceNode.cycle` once per period with the piston sample, which
+  :meth:`ReferenceNode.sample` once per period with the piston sample, which
   publishes ref(t_k) and returns it (engagement as above).
 
 Before the node is destroyed (SIGINT) it waits up to ``flush_timeout_s``
@@ -74,6 +74,7 @@ from eh_msgs_py.executors import (
     start_node,
     steady_clock,
 )
+from eh_msgs_py.hosted import DiagnosticsChannel, HostedNodeMixin
 from eh_msgs_py.params import ParameterError, load_yaml, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
 from eh_msgs_py.validation import (
@@ -89,7 +90,7 @@ from eh_msgs_py.validation import (
 from eh_reference.core import KINDS, ReferenceConfig, ReferenceGenerator, make_reference
 
 
-class ReferenceNode(LifecycleNode):
+class ReferenceNode(LifecycleNode, HostedNodeMixin):
     """Reference publisher; see the module docstring."""
 
     def __init__(self, *, cycle: bool = False) -> None:
@@ -235,7 +236,7 @@ class ReferenceNode(LifecycleNode):
         check_node_values(values)
         return values
 
-    def _on_piston(self, raw: bytes) -> None:
+    def _on_piston(self, raw: bytes | JointState) -> None:
         parsed = conv.parse_piston(raw, self._limits)
         if isinstance(parsed, conv.Rejection):
             self._rejections.add("joint_states", parsed)
@@ -300,7 +301,7 @@ class ReferenceNode(LifecycleNode):
         """Lockstep: ``reference`` has its subscribers (the first sample may go out); real time: always."""
         return bool(self._started)
 
-    def cycle(self, t: float, piston: Any) -> JointState | None:
+    def sample(self, t: float, piston: JointState | bytes) -> JointState | None:
         """The container's period at ``t`` [s]: take the piston sample (engage from it, or re-engage
         after a gap in real time), publish ref(t) and return its message (None: no valid piston
         sample yet; reused by the next call).
@@ -378,6 +379,10 @@ class ReferenceNode(LifecycleNode):
         if not self._pub.wait_for_all_acked(Duration(nanoseconds=round(self._flush_timeout * 1e9))):
             self.get_logger().warning(f"{self._pub.topic_name}: last samples not acknowledged in time")
         super().destroy_node()
+
+    def diagnostics_channel(self) -> DiagnosticsChannel:
+        """HostedNode.final_report: the report goes out on /diagnostics."""
+        return self._pub_diag, self._publish_diagnostics
 
     def _publish_diagnostics(self) -> None:
         recent, values = self._rejections.window()
