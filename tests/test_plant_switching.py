@@ -62,6 +62,7 @@ def sim(ros_domain: int, request: pytest.FixtureRequest) -> Iterator[Any]:
         args=["--ros-args", "-p", "mode:=realtime", "-p", f"command_timing:={timing}"], domain_id=ros_domain
     )
     node = PlantSimNode()
+    node.trigger_configure()  # the rig is built in configure
     try:
         yield node
     finally:
@@ -71,30 +72,32 @@ def sim(ros_domain: int, request: pytest.FixtureRequest) -> Iterator[Any]:
 
 def _queue(node: Any, offsets_ns: list[int], u: list[float]) -> None:
     start = node.now_ns()
-    node._arrivals = deque((start + off, value, start) for off, value in zip(offsets_ns, u, strict=True))
+    node.rig.arrivals = deque((start + off, value, start) for off, value in zip(offsets_ns, u, strict=True))
 
 
 @pytest.mark.ros
 @pytest.mark.parametrize("sim", ["arrival"], indirect=True)
 def test_arrival_timing_applies_the_newest_command_from_its_sub_step(sim: Any) -> None:
-    sim._u = U_OLD
+    rig = sim.rig
+    rig.u = U_OLD
     _queue(sim, [150_000, 420_000], [0.001, U_NEW])  # 0.15 ms and 0.42 ms into the period
-    held, switch = sim._take_commands()
-    assert (held, switch, sim._u) == (U_OLD, 5, U_NEW)  # 0.42 ms -> the sub-step boundary at 0.5 ms
-    assert sim._superseded == 1
+    held, switch = rig.take_commands()
+    assert (held, switch, rig.u) == (U_OLD, 5, U_NEW)  # 0.42 ms -> the sub-step boundary at 0.5 ms
+    assert rig.superseded == 1
     _queue(sim, [1_000_000], [0.002])  # the next period's: not yet
-    assert sim._take_commands() == (U_NEW, 0)
-    assert len(sim._arrivals) == 1
+    assert rig.take_commands() == (U_NEW, 0)
+    assert len(rig.arrivals) == 1
 
 
 @pytest.mark.ros
 @pytest.mark.parametrize("sim", ["next_period"], indirect=True)
 def test_next_period_timing_applies_commands_from_the_boundary_after_their_arrival(sim: Any) -> None:
-    sim._u = U_OLD
+    rig = sim.rig
+    rig.u = U_OLD
     _queue(sim, [420_000], [U_NEW])  # arrived during this period: acts from the next boundary
-    assert sim._take_commands() == (U_OLD, 0)
-    assert sim._u == U_OLD
-    sim._steps += 1  # the period was integrated; the next one starts at the command's next boundary
-    assert sim._take_commands() == (U_NEW, 0)
-    assert sim._u == U_NEW
+    assert rig.take_commands() == (U_OLD, 0)
+    assert rig.u == U_OLD
+    rig.steps += 1  # the period was integrated; the next one starts at the command's next boundary
+    assert rig.take_commands() == (U_NEW, 0)
+    assert rig.u == U_NEW
     assert sim.driver_cycle

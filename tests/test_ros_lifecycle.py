@@ -175,15 +175,15 @@ def test_a_deactivated_simulator_centres_the_valve(ros_domain: int) -> None:
     try:
         assert bring_up(node)
         node._on_command(serialize_message(conv.command_msg(Command(node.stamp_ns() * 1e-9, 0.004))))
-        assert node._arrivals, "an active simulator takes the command (applied at its sub-step)"
-        node._u = 0.004  # as applied
+        assert node.rig.arrivals, "an active simulator takes the command (applied at its sub-step)"
+        node.rig.u = 0.004  # as applied
         node.trigger_deactivate()
-        assert node._u == 0.0
-        assert not node._arrivals
+        assert node.rig.u == 0.0
+        assert not node.rig.arrivals
         # Inactive: commands are ignored, the valve stays centred.
         node._on_command(serialize_message(conv.command_msg(Command(node.stamp_ns() * 1e-9, 0.004))))
-        assert node._u == 0.0
-        assert not node._arrivals
+        assert node.rig.u == 0.0
+        assert not node.rig.arrivals
     finally:
         node.destroy_node()
         rclpy.utilities.try_shutdown()

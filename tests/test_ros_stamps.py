@@ -219,6 +219,7 @@ def test_the_simulator_publishes_clock_before_the_samples(ros_domain: int) -> No
 
     rclpy.init(args=["--ros-args", "-p", "mode:=lockstep"], domain_id=ros_domain)
     node = PlantSimNode()
+    node.trigger_configure()  # its publishers are opened in configure
     try:
         order: list[str] = []
         for name in ("_pub_clock", "_pub_piston", "_pub_pressure", "_pub_spool"):

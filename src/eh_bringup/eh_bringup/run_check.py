@@ -92,14 +92,14 @@ def _reference() -> tuple[dict[str, Any], NodeCheck]:
 
 def _simulator() -> tuple[dict[str, Any], NodeCheck]:
     from eh_msgs_py.validation import check_node_values, resolve_time_mode  # noqa: PLC0415
-    from eh_plant_sim.node import PlantSimNode, declared_specs  # noqa: PLC0415
+    from eh_plant_sim.parameters import declared_specs, sensor_model, simulation_config  # noqa: PLC0415
 
     def check(values: dict[str, Any], given: dict[str, Any]) -> None:
         check_node_values(values)
         resolve_time_mode(values["mode"], bool(values.get("use_sim_time", False)), owns_time=True)
-        PlantSimNode.simulation_config(values)
+        simulation_config(values)
         # The preset gives the sensors.* defaults; each one given wins (as the node declares them).
-        _section(PlantSimNode.sensor_model(values["sensors_preset"]), "sensors.", given)
+        _section(sensor_model(values["sensors_preset"]), "sensors.", given)
 
     return declared_specs(), check
 

@@ -38,12 +38,15 @@ Before the node is destroyed (end of run or SIGINT) it waits up to
 ``flush_timeout_s`` for the reliable subscribers (the recorder) to
 acknowledge the last samples.
 
-Lifecycle (a managed node, ``~/change_state``): built at construction
-(parameters read, the plant compiled); activate: samples flow and commands
-are applied (in real time the schedule continues from the activation);
-deactivate: the valve centred (u = 0), no samples, commands ignored. The
-console script activates at once unless ``autostart`` is false; the
-container before its cycle.
+Lifecycle (a managed node, ``~/change_state``): construction declares and
+checks the parameters (:mod:`eh_plant_sim.parameters`); configure builds the
+rig (the plant compiled, its sensors: :class:`eh_plant_sim.rig.SimulatedRig`,
+the per-period work without rclpy), its topics and timers; cleanup releases
+them; activate: samples flow and commands are applied (in real time the
+schedule continues from the activation); deactivate: the valve centred
+(u = 0), no samples, commands ignored. The console script configures and
+activates at once unless ``autostart`` is false; the container before its
+cycle.
 
 Time is kept in integer nanoseconds so that stamps round-trip exactly.
 Stamps are ROS time: sim time in lockstep (the /clock this node publishes
@@ -54,7 +57,7 @@ at the start and taken again when the two clocks drift more than
 ``_RESYNC_NS`` apart (a step of the system clock), so stamps lie within
 0.1 s of ROS time and the schedule never jumps. A command's stamp (its
 measurement's) is mapped back to the period it answers.
-No mathematics here: the plant is :class:`eh_plant_sim.core.SimulationPlant`.
+No mathematics here: the plant is :class:`eh_plant_sim.core.SimulationPlant`, stepped by the rig.
 """
 
 from __future__ import annotations
@@ -62,7 +65,6 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections import deque
 from typing import Any
 
 import rclpy
@@ -102,23 +104,22 @@ from eh_msgs_py.qos import (
 )
 from eh_msgs_py.robot_description import ROBOT_DESCRIPTION_TOPIC, parse_robot_description
 from eh_msgs_py.validation import (
-    ParamSpecs,
     RejectionCounter,
     check_declared,
     check_node_values,
-    cpu_latency_specs,
-    dataclass_specs,
     declare_dataclass,
-    descriptor,
-    lockstep_start_specs,
-    node_specs,
     time_mode_of,
 )
-from eh_plant_sim.core import EndStops, SimulationConfig, SimulationPlant, load_simulation_config
+from eh_plant_sim.core import EndStops, SimulationConfig
 from eh_plant_sim.faults import PistonSensorFault, SensorFaultConfig
-from eh_plant_sim.sensors import SensorModel, Sensors, load_sensor_model
+from eh_plant_sim.parameters import (
+    parameter_specs,
+    sensor_model,
+    simulation_config,
+)
+from eh_plant_sim.rig import SimulatedRig
+from eh_plant_sim.sensors import Sensors
 
-COMMAND_TIMINGS = ("arrival", "next_period")
 _RESYNC_NS = 100_000_000
 """Real time: take the stamps' offset to ROS time again beyond this drift [ns] (a system-clock step)."""
 
@@ -131,134 +132,46 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         self._cycle = cycle
         self._active = False
         p = self._declare()
+        self._names = list(p)
         self.mode: str = time_mode_of(self, p["mode"], owns_time=True)
         self.autostart: bool = p["autostart"]
-        config = self.simulation_config(p)
-        self._config: SimulationConfig = config
+        # The values checked now too (a bad one ends the start, exit 2); configure builds from them.
+        simulation_config(p)
         # The cylinder's end caps (eh-bringup --urdf sets them from the URDF's joint limit).
         self._end_stops = declare_dataclass(self, "end_stops.", EndStops(), read_only=True)
-        self._plant = SimulationPlant(config, self._end_stops)
-        # One throwaway step compiles the numba kernel now, not in the first period of the run.
-        self._plant.step(0.0)
-        self._plant.reset()
         # The preset gives the defaults of the sensors.* parameters; each one set explicitly wins.
-        self._sensors = Sensors(
-            declare_dataclass(self, "sensors.", self.sensor_model(p["sensors_preset"]), read_only=True)
+        self._sensor_model = declare_dataclass(
+            self, "sensors.", sensor_model(p["sensors_preset"]), read_only=True
         )
-        self._pressure_variance = self._sensors.model.load_pressure_variance
         # Fault injection on the piston position (tests, benchmarks): none unless sensor_fault.kind is set.
-        self._sensor_fault = PistonSensorFault(
-            declare_dataclass(self, "sensor_fault.", SensorFaultConfig(), read_only=True)
-        )
-        self._publish_piston_velocity: bool = p["publish_piston_velocity"]
+        self._fault_config = declare_dataclass(self, "sensor_fault.", SensorFaultConfig(), read_only=True)
         self._limits = conv.SensorLimits()
-        self._period_ns = round(config.control_period * 1e9)
-        self._duration_ns = round(p["duration_s"] * 1e9)
-        self._command_timeout = p["command_timeout_s"]
-        self._publish_spool_velocity: bool = p["publish_spool_velocity"]
-        self._rejections = RejectionCounter()
+        self._next_period = self.mode == "realtime" and p["command_timing"] == "next_period"  # read-only
+        self._flush_timeout = 0.0
+        self._rig: SimulatedRig | None = None
+        self._entities: list[Any] = []
+        self._contract_pubs: list[Any] = []
         self.done = False
         self.failed = False
-        self._messages = (JointState(), FluidPressure(), JointState(), Clock())
-
-        self._u = 0.0
-        self._next_period = self.mode == "realtime" and p["command_timing"] == "next_period"
-        self._last_command_wall = -1.0
-        self._late_periods = 0
-        self._centred = 0
-        # Real time: the stamp of the sample the held command answers, and per step how many whole
-        # periods older than the step's start that sample was (0: the timing of lockstep and eh-sim).
-        self._u_stamp_ns = -1
-        self._command_delays = [0] * len(diag.COMMAND_DELAY_KEYS)
-        self._steps = 0
-        self._resends = 0
-        self._stale_commands = 0
-        # Real time: command timeouts (count, steady time of the last) and the window's longest tick gap.
-        self._command_timeouts = 0
-        self._last_centred_s = -1.0
-        self._last_tick_ns = 0
-        self._tick_gap_max_ns = 0
-        # Real time, separate process: commands by steady arrival time [ns], applied when their period
-        # is integrated (after it has passed, so every arrival in it is known).
-        self._arrivals: deque[tuple[int, float, int]] = deque()
-        self._superseded = 0
-        self.commands_received = 0
-        """Real time: valid commands taken so far (run_driver_cycle drains them at each boundary)."""
-        self._wall_start = time.monotonic()
-        self._start_ns = 0
-        # Real time: ROS time minus steady time [ns] for the stamps (0 in lockstep: sim time).
-        self._offset_ns = 0
-        self._resyncs = 0
-
-        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
-        out_qos = CONTROL_QOS
-        self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.name, out_qos)
-        self._pub_pressure = self.create_publisher(FluidPressure, topics.LOAD_PRESSURE.name, out_qos)
-        self._pub_spool = self.create_publisher(JointState, topics.SPOOL.name, out_qos)
-        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
-        # The rig's URDF (latched), as the controller takes it: the end stops at its piston joint's limit.
-        self.create_subscription(
-            String, ROBOT_DESCRIPTION_TOPIC, self._on_robot_description, ROBOT_DESCRIPTION_QOS
-        )
-        if not cycle:
-            # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
-            self.create_subscription(
-                JointState,
-                topics.SERVOVALVE_COMMAND.name,
-                self._on_command,
-                command_subscription_qos(self.mode),
-                raw=True,
-            )
-        clock = steady_clock()
-        self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock)
-        self._flush_timeout = float(p["flush_timeout_s"])
-        self._contract_pubs = [self._pub_piston, self._pub_pressure, self._pub_spool]
-        self._started = self.mode != "lockstep"
-        if self.mode == "lockstep":
-            self._pub_clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
-            self._contract_pubs.append(self._pub_clock)
-            self._progress_at_check = -1
-            if not cycle:
-                self.create_timer(p["resend_period_s"], self._resend_if_stuck, clock=clock)
-            self._gate = SubscriberGate(
-                [
-                    (self._pub_piston, int(p["min_subscribers.joint_states"])),
-                    (self._pub_pressure, int(p["min_subscribers.load_pressure"])),
-                    (self._pub_spool, int(p["min_subscribers.spool"])),
-                    (self._pub_clock, int(p["min_subscribers.clock"])),
-                ],
-                settle_s=float(p["settle_s"]),
-                timeout_s=float(p["startup_timeout_s"]),
-            )
-            self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
-        else:
-            # Plant time stays 0-based (the load M(t) starts at 0); the schedule is steady-clock,
-            # the stamps ROS time (stamp_ns).
-            self._start_ns = time.monotonic_ns()
-            self._offset_ns = self.get_clock().now().nanoseconds - self._start_ns
-            # next_period (a read-update-write driver): main() runs run_driver_cycle, no timer.
-            if not cycle and not self._next_period:
-                self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock)
-        affinity = set_cpu_affinity(p["cpus"])
-        if not cycle and self.mode == "realtime":
-            # (In the container the cycle thread has its own priority: eh_bringup.container.)
-            tuning = apply_process_tuning("default", int(p["fifo_priority"]), int(p["cpu_latency_us"]))
-            affinity = " ".join([affinity, *tuning])
-        self.get_logger().info(
-            f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
-            f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled} "
-            + affinity
-        )
 
     # --- lifecycle ----------------------------------------------------------------------------
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """The plant, its sensors and topics are built at construction (parameters read then)."""
+        """The parameters read, the rig built (the plant compiled, its sensors), its topics and timers
+        opened."""
+        p = {name: self.get_parameter(name).value for name in self._names}
+        try:
+            config = simulation_config(p)
+        except ParameterError as err:
+            self.get_logger().error(f"configure failed: {err}")
+            self.configure_error = " ".join(str(err).split())
+            return TransitionCallbackReturn.FAILURE
+        self._build(p, config)
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Samples flow and commands are applied; in real time the schedule continues from now."""
-        if self.mode == "realtime" and self._steps:
+        if self.mode == "realtime" and self.rig.steps:
             self.restart_schedule()
         self._active = True
         self.get_logger().info("active: publishing")
@@ -270,7 +183,8 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Unconfigured again (the valve stays centred)."""
+        """Unconfigured again: the rig, its topics and timers released (the valve stays centred)."""
+        self._release()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -280,118 +194,135 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
 
     def _stop(self, label: str) -> None:
         was_active, self._active = self._active, False
-        self._u, self._u_stamp_ns = 0.0, -1
-        self._arrivals.clear()  # commands not applied yet are dropped with the rest
+        if self._rig is not None:
+            self._rig.centre()  # commands not applied yet are dropped with the rest
         if was_active:
             self.get_logger().info(f"{label}: valve centred, publishing stopped")
 
-    @staticmethod
-    def simulation_config(p: dict[str, Any]) -> SimulationConfig:
-        """The plant's configuration from the parameters' values ``p``; ParameterError naming the
-        parameter (eh-bringup calls it too, before start)."""
-        try:
-            config = load_simulation_config(p["config_file"] or None)
-        except (ParameterError, FileNotFoundError) as err:
-            raise ParameterError(f"config_file: {err}") from None
-        return replace(
+    @property
+    def rig(self) -> SimulatedRig:
+        """The per-period work (configured only)."""
+        assert self._rig is not None, "the simulator is not configured"
+        return self._rig
+
+    def _build(self, p: dict[str, Any], config: SimulationConfig) -> None:
+        """What configure builds from the parameters' values ``p``: the rig, the topics, the timers, the
+        start gate."""
+        self._period_ns = round(config.control_period * 1e9)
+        self._duration_ns = round(p["duration_s"] * 1e9)
+        self._command_timeout = p["command_timeout_s"]
+        self._flush_timeout = float(p["flush_timeout_s"])
+        sensors = Sensors(self._sensor_model)
+        self._pressure_variance = sensors.model.load_pressure_variance
+        self._rig = SimulatedRig(
             config,
-            disturbance=replace(
-                config.disturbance,
-                load_enabled=p["load_enabled"],
-                friction_enabled=p["friction_enabled"],
-                load_scale=p["load_scale"],
-                friction_scale=p["friction_scale"],
-            ),
+            self._end_stops,
+            sensors,
+            PistonSensorFault(self._fault_config),
+            next_period=self._next_period,
+            publish_piston_velocity=bool(p["publish_piston_velocity"]),
+            publish_spool_velocity=bool(p["publish_spool_velocity"]),
+            delay_bins=len(diag.COMMAND_DELAY_KEYS),
+        )
+        self._rejections = RejectionCounter()
+        self._messages = (JointState(), FluidPressure(), JointState(), Clock())
+        self._resends = 0
+        self._stale_commands = 0
+        # Real time: command timeouts (count, steady time of the last) and the window's longest tick gap.
+        self._command_timeouts = 0
+        self._last_centred_s = -1.0
+        self._last_tick_ns = 0
+        self._tick_gap_max_ns = 0
+        self.commands_received = 0
+        """Real time: valid commands taken so far (run_driver_cycle drains them at each boundary)."""
+        self._wall_start = time.monotonic()
+        # Real time: ROS time minus steady time [ns] for the stamps (0 in lockstep: sim time).
+        self._offset_ns = 0
+        self._resyncs = 0
+
+        cycle = self._cycle
+        entities = self._entities
+        # Relative names: the namespace is the node's (``__ns``, launch ``namespace``).
+        out_qos = CONTROL_QOS
+        self._pub_piston = self.create_publisher(JointState, topics.JOINT_STATES.name, out_qos)
+        self._pub_pressure = self.create_publisher(FluidPressure, topics.LOAD_PRESSURE.name, out_qos)
+        self._pub_spool = self.create_publisher(JointState, topics.SPOOL.name, out_qos)
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        entities += [self._pub_piston, self._pub_pressure, self._pub_spool, self._pub_diag]
+        # The rig's URDF (latched), as the controller takes it: the end stops at its piston joint's limit.
+        entities.append(
+            self.create_subscription(
+                String, ROBOT_DESCRIPTION_TOPIC, self._on_robot_description, ROBOT_DESCRIPTION_QOS
+            )
+        )
+        if not cycle:
+            # raw=True: the parser decodes the CDR bytes (eh_msgs_py.cdr), far cheaper than a message object.
+            entities.append(
+                self.create_subscription(
+                    JointState,
+                    topics.SERVOVALVE_COMMAND.name,
+                    self._on_command,
+                    command_subscription_qos(self.mode),
+                    raw=True,
+                )
+            )
+        clock = steady_clock()
+        entities.append(self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=clock))
+        self._contract_pubs = [self._pub_piston, self._pub_pressure, self._pub_spool]
+        self._started = self.mode != "lockstep"
+        if self.mode == "lockstep":
+            self._pub_clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
+            entities.append(self._pub_clock)
+            self._contract_pubs.append(self._pub_clock)
+            self._progress_at_check = -1
+            if not cycle:
+                entities.append(self.create_timer(p["resend_period_s"], self._resend_if_stuck, clock=clock))
+            self._gate = SubscriberGate(
+                [
+                    (self._pub_piston, int(p["min_subscribers.joint_states"])),
+                    (self._pub_pressure, int(p["min_subscribers.load_pressure"])),
+                    (self._pub_spool, int(p["min_subscribers.spool"])),
+                    (self._pub_clock, int(p["min_subscribers.clock"])),
+                ],
+                settle_s=float(p["settle_s"]),
+                timeout_s=float(p["startup_timeout_s"]),
+            )
+            self._start_timer = self.create_timer(0.02, self._start_when_matched, clock=clock)
+            entities.append(self._start_timer)
+        else:
+            # Plant time stays 0-based (the load M(t) starts at 0); the schedule is steady-clock,
+            # the stamps ROS time (stamp_ns).
+            self._rig.start_ns = time.monotonic_ns()
+            self._offset_ns = self.get_clock().now().nanoseconds - self._rig.start_ns
+            # next_period (a read-update-write driver): main() runs run_driver_cycle, no timer.
+            if not cycle and not self._next_period:
+                entities.append(self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock))
+        affinity = set_cpu_affinity(p["cpus"])
+        if not cycle and self.mode == "realtime":
+            # (In the container the cycle thread has its own priority: eh_bringup.container.)
+            tuning = apply_process_tuning("default", int(p["fifo_priority"]), int(p["cpu_latency_us"]))
+            affinity = " ".join([affinity, *tuning])
+        self.get_logger().info(
+            f"mode={self.mode} period={config.control_period:g} s duration={p['duration_s']:g} s "
+            f"load={config.disturbance.load_enabled} friction={config.disturbance.friction_enabled} "
+            + affinity
         )
 
-    @staticmethod
-    def sensor_model(preset: str) -> SensorModel:
-        """The defaults of the ``sensors.*`` parameters: the ``sensors_preset`` (empty: ideal sensors)."""
-        try:
-            return load_sensor_model(preset) if preset else SensorModel()
-        except ParameterError as err:
-            raise ParameterError(f"sensors_preset: {err}") from None
-
-    @staticmethod
-    def parameter_specs() -> ParamSpecs:
-        """The parameters the node declares besides ``sensors.*`` (:func:`declared_specs` has all):
-        name -> (default, descriptor); eh-bringup checks a run's values against them before start."""
-        specs: ParamSpecs = {
-            **node_specs(),
-            "config_file": (
-                "",
-                descriptor("plant YAML (empty: eh_plant_sim/config/plant.yaml)", read_only=True),
-            ),
-            "duration_s": (
-                0.0,
-                descriptor("lockstep: stop at this sim time [s] (0: run until SIGINT)", low=0.0),
-            ),
-            "resend_period_s": (
-                0.05,
-                descriptor("lockstep: re-send the sample when no command came for this long [s]", low=0.001),
-            ),
-            "command_timeout_s": (
-                0.1,
-                descriptor("realtime: centre the valve (u = 0) after this long without command [s]", low=0.0),
-            ),
-            "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
-            "publish_spool_velocity": (True, descriptor("publish x5 in spool velocity[]")),
-            "fifo_priority": (
-                0,
-                descriptor(
-                    "SCHED_FIFO priority of the executor thread if permitted (0: off): the stand-in for a "
-                    "hardware driver, whose cycle runs under a real-time priority",
-                    low=0,
-                    high=99,
-                    integer=True,
-                    read_only=True,
-                ),
-            ),
-            **cpu_latency_specs(),
-            "command_timing": (
-                "arrival",
-                descriptor(
-                    "realtime: a command acts from the sub-step it arrived in (arrival), or from the next "
-                    "period boundary, as a read-update-write driver applies it (next_period)",
-                    choices=COMMAND_TIMINGS,
-                    read_only=True,
-                ),
-            ),
-            "publish_piston_velocity": (
-                True,
-                descriptor("publish x2 in joint_states velocity[] (false: empty, a rig without the sensor)"),
-            ),
-            "sensors_preset": (
-                "",
-                descriptor(
-                    "sensor model preset (ideal, rig, poor) or YAML file; empty: the sensors.* values",
-                    read_only=True,
-                ),
-            ),
-            "load_enabled": (True, descriptor("apply the external load M(t) of Sec. IV")),
-            "friction_enabled": (True, descriptor("apply the friction Fr(x2) of eq. (46)")),
-            "load_scale": (
-                1.0,
-                descriptor("factor on the sinusoidal load amplitude [-]", low=0.0, high=100.0),
-            ),
-            "friction_scale": (1.0, descriptor("factor on the friction force [-]", low=0.0, high=100.0)),
-        }
-        specs.update(lockstep_start_specs())
-        for topic in ("joint_states", "load_pressure", "spool", "clock"):
-            specs[f"min_subscribers.{topic}"] = (
-                1,
-                descriptor(
-                    f"lockstep: matched subscriptions of {topic} before the first step",
-                    low=0,
-                    high=100,
-                    integer=True,
-                    read_only=True,
-                ),
-            )
-        return specs
+    def _release(self) -> None:
+        """What cleanup releases: the timers, topics and the rig."""
+        for entity in self._entities:
+            if hasattr(entity, "cancel"):
+                self.destroy_timer(entity)
+            elif hasattr(entity, "publish"):
+                self.destroy_publisher(entity)
+            else:
+                self.destroy_subscription(entity)
+        self._entities = []
+        self._contract_pubs = []
+        self._rig = None
 
     def _declare(self) -> dict[str, Any]:
-        specs = self.parameter_specs()
+        specs = parameter_specs()
         values: dict[str, Any] = {}
         for name, (default, desc) in specs.items():
             values[name] = self.declare_parameter(name, default, desc).value
@@ -407,19 +338,15 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
             self.get_logger().error(f"robot_description topic ignored: {err}")
             return
         stops = replace(self._end_stops, lower=limits.lower, upper=limits.upper)
-        self._plant.set_end_stops(stops)
+        self.rig.plant.set_end_stops(stops)
         self._end_stops = stops
         self.get_logger().info(f"end stops from robot_description: [{stops.lower:g}, {stops.upper:g}] m")
 
     # --- publishing ---------------------------------------------------------------------------
 
-    def _now_ns(self) -> int:
-        """The current period boundary on the schedule's clock (sim time, or steady in real time)."""
-        return self._start_ns + self._steps * self._period_ns
-
     def stamp_ns(self) -> int:
         """ROS-time stamp [ns] of the current period boundary (sim time in lockstep)."""
-        return self._now_ns() + self._offset_ns
+        return self.rig.now_ns() + self._offset_ns
 
     def _resync_stamps(self) -> None:
         """Real time: take the steady-to-ROS offset again when the clocks moved apart (a clock step)."""
@@ -430,8 +357,9 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
 
     def _schedule_ns(self, stamp: float) -> int:
         """The period boundary (schedule clock) a real-time command's ``stamp`` [s] answers."""
-        k = round((round(stamp * 1e9) - self._offset_ns - self._start_ns) / self._period_ns)
-        return self._start_ns + k * self._period_ns
+        start_ns = self.rig.start_ns
+        k = round((round(stamp * 1e9) - self._offset_ns - start_ns) / self._period_ns)
+        return start_ns + k * self._period_ns
 
     def _publish_sample(self) -> tuple[JointState, FluidPressure, JointState]:
         if self.mode == "realtime":
@@ -441,29 +369,17 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         if self.mode == "lockstep":
             # /clock first: a follower's TimeSource (use_sim_time) is at t_k before the samples stamped t_k.
             self._pub_clock.publish(conv.clock_msg(stamp, out[3]))
-        x1, x2, x3, x4, x5 = self._plant.state.tolist()
-        # One reading per step (a re-sent sample repeats it), the same as eh-sim's loop.
-        m1, m2, m3, m4 = self._sensors.read(self._steps, x1, x2, x3, x4)
-        if self._sensor_fault.config.kind != "none":
-            m1 = self._sensor_fault.apply(self._steps * self._period_ns * 1e-9, m1)
-        piston_velocity = m2 if self._publish_piston_velocity else None
+        m1, piston_velocity, m3, m4, spool_velocity = self.rig.reading()
         self._pub_piston.publish(conv.piston_msg(conv.PistonSample(stamp, m1, piston_velocity), out[0]))
         pressure = conv.PressureSample(stamp, m3)
         self._pub_pressure.publish(conv.load_pressure_msg(pressure, self._pressure_variance, out[1]))
-        spool_velocity = x5 if self._publish_spool_velocity else None
         self._pub_spool.publish(conv.spool_msg(conv.SpoolSample(stamp, m4, spool_velocity), out[2]))
         return out[0], out[1], out[2]
 
-    def _step(self, u: float, u_new: float | None = None, switch_substeps: int = 0) -> None:
-        """One period: ``u`` held, or ``u`` until sub-step ``switch_substeps`` and ``u_new`` after it."""
-        try:
-            self._plant.step_switching(u, u if u_new is None else u_new, switch_substeps)
-        except ValueError as err:
-            # The plant core refuses inputs that leave the floating-point range; hold the valve
-            # centred instead of dying, so the recorder and the controller see what happened.
-            self._rejections.add("plant", conv.Rejection("out_of_range", str(err)))
-            self._plant.step(0.0)
-        self._steps += 1
+    def _refused(self, refusal: str | None) -> None:
+        """The plant refused a step's inputs (the rig held the valve centred instead): counted."""
+        if refusal is not None:
+            self._rejections.add("plant", conv.Rejection("out_of_range", refusal))
 
     # --- lockstep -----------------------------------------------------------------------------
 
@@ -480,8 +396,8 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
             return
         if self.mode == "realtime":
             self.commands_received += 1
-            self._arrivals.append((time.monotonic_ns(), parsed.u, self._schedule_ns(parsed.stamp)))
-            self._last_command_wall = time.monotonic()
+            self.rig.arrivals.append((time.monotonic_ns(), parsed.u, self._schedule_ns(parsed.stamp)))
+            self.rig.last_command_wall = time.monotonic()
             return
         if round(parsed.stamp * 1e9) != self.stamp_ns():
             self._stale_commands += 1
@@ -500,8 +416,8 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
     def _advance_lockstep(self, u: float) -> None:
         if self.done:
             return
-        self._step(u)
-        if self._duration_ns and self._now_ns() >= self._duration_ns:
+        self._refused(self.rig.step(u))
+        if self._duration_ns and self.rig.now_ns() >= self._duration_ns:
             self.done = True
             return
         self._publish_sample()
@@ -527,10 +443,10 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
     def _resend_if_stuck(self) -> None:
         if self.done or not self._started or not self._active:
             return
-        if self._steps == self._progress_at_check:
+        if self.rig.steps == self._progress_at_check:
             self._resends += 1
             self._publish_sample()
-        self._progress_at_check = self._steps
+        self._progress_at_check = self.rig.steps
 
     # --- real time ----------------------------------------------------------------------------
 
@@ -538,7 +454,8 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         """Real time: the period schedule continues from now (the plant time does not jump): after an
         activation, or when a loop starts driving the node, the wait since construction is not a run of
         late periods."""
-        self._start_ns = time.monotonic_ns() - self._steps * self._period_ns
+        rig = self.rig
+        rig.start_ns = time.monotonic_ns() - rig.steps * self._period_ns
         self._offset_ns = self.get_clock().now().nanoseconds - time.monotonic_ns()
 
     @property
@@ -547,9 +464,8 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         return self._next_period and not self._cycle
 
     def latch_commands(self, boundary_ns: int) -> None:
-        """The commands taken at the boundary ``boundary_ns`` (steady) arrived before it: a driver's write
-        at t_k sends every command it has by then."""
-        self._arrivals = deque((min(a, boundary_ns - 1), u, s) for a, u, s in self._arrivals)
+        """The commands taken at the boundary ``boundary_ns`` (steady) arrived before it (SimulatedRig)."""
+        self.rig.latch_commands(boundary_ns)
 
     def realtime_tick(self) -> None:
         """One real-time tick: integrate the elapsed periods and publish the newest sample."""
@@ -558,58 +474,27 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
     def _realtime_tick(self) -> None:
         if not self._active:
             return
+        rig = self.rig
         now_ns = time.monotonic_ns()
         if self._last_tick_ns:
             self._tick_gap_max_ns = max(self._tick_gap_max_ns, now_ns - self._last_tick_ns)
         self._last_tick_ns = now_ns
-        due = (now_ns - self._start_ns) // self._period_ns
-        if time.monotonic() - self._last_command_wall > self._command_timeout:
-            if self._u_stamp_ns >= 0:
+        due = (now_ns - rig.start_ns) // self._period_ns
+        if rig.timed_out(self._command_timeout):
+            if rig.u_stamp_ns >= 0:
                 self._command_timeouts += 1
                 self._last_centred_s = now_ns * 1e-9
-            self._u = 0.0
-            self._u_stamp_ns = -1
+            rig.u = 0.0
+            rig.u_stamp_ns = -1
         # Catch up at most 100 periods per tick; beyond that the sim time slips (counted).
-        behind = due - self._steps
+        behind = due - rig.steps
         for _ in range(min(behind, 100)):
-            held, switch = self._take_commands()
-            self._count_command_delay()
-            self._step(held, self._u, switch)
+            held, switch = rig.take_commands()
+            rig.count_command_delay()
+            self._refused(rig.step(held, rig.u, switch))
         if behind > 100:
-            self._start_ns += (behind - 100) * self._period_ns
+            rig.start_ns += (behind - 100) * self._period_ns
         self._publish_sample()
-
-    def _count_command_delay(self) -> None:
-        """Count, for the period about to be integrated, the whole periods between the sample the applied
-        command answers and the period's start (command_delay_<n>_total; none while no command)."""
-        if self._u_stamp_ns >= 0:
-            age = (self._now_ns() - self._u_stamp_ns) // self._period_ns
-            self._command_delays[max(0, min(age, len(self._command_delays) - 1))] += 1
-
-    def _take_commands(self) -> tuple[float, int]:
-        """The commands that act in the period about to be integrated: (u held at its start, sub-step
-        from which ``self._u`` acts). ``arrival``: the newest command that arrived in the period acts
-        from the sub-step after its arrival (a rig's valve does not see it earlier; an older one of the
-        same period is superseded, counted); ``next_period``: commands act from the first boundary
-        after their arrival, one period late at best, as a read-update-write driver applies them."""
-        start = self._now_ns()
-        end = start + self._period_ns
-        cutoff = start if self._next_period else end
-        held, switch, seen = self._u, 0, 0
-        substep = max(self._period_ns // self._plant.substeps, 1)
-        while self._arrivals and self._arrivals[0][0] < cutoff:
-            arrival, u, stamp = self._arrivals.popleft()
-            if arrival < start:
-                held = u  # arrived in a period already integrated (or before this one: next_period)
-                switch = 0
-            else:
-                seen += 1
-                switch = -(-(arrival - start) // substep)
-            self._u, self._u_stamp_ns = u, stamp
-        self._superseded += max(seen - 1, 0)
-        if switch == 0:
-            held = self._u
-        return held, switch
 
     def destroy_node(self) -> None:
         """Wait (bounded) until the reliable subscribers acknowledged the last samples, then destroy."""
@@ -620,7 +505,7 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
                 self.get_logger().warning(f"{pub.topic_name}: last samples not acknowledged in time")
         super().destroy_node()
 
-    # --- the container's cycle ---------------------------------------------------------------
+    # --- the container's cycle (eh_msgs_py.interfaces.Hardware) ------------------------------
 
     @property
     def started(self) -> bool:
@@ -640,12 +525,12 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
     @property
     def substeps(self) -> int:
         """Integration sub-steps per period (the resolution of a command's arrival time)."""
-        return self._plant.substeps
+        return self.rig.plant.substeps
 
     def now_ns(self) -> int:
         """The current period boundary [ns] on the schedule's clock (sim time, or steady time in real
         time: a deadline, not a stamp; the stamp is :meth:`stamp_ns`)."""
-        return self._now_ns()
+        return self.rig.now_ns()
 
     def read(self) -> tuple[JointState, FluidPressure, JointState]:
         """Publish the sample at the current period boundary and return its messages (piston,
@@ -661,19 +546,9 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         """
         if self.done:
             return
-        held = self._u
-        if u is not None:
-            self._last_command_wall = time.monotonic()
-            self._u_stamp_ns = self._now_ns()
-            self._u = u
-        elif self.mode == "realtime" and time.monotonic() - self._last_command_wall > self._command_timeout:
-            self._centred += held != 0.0
-            self._u, self._u_stamp_ns = 0.0, -1
-        if late:
-            self._late_periods += 1
-        self._count_command_delay()
-        self._step(held, self._u, switch_substeps if u is not None else 0)
-        if self._duration_ns and self._now_ns() >= self._duration_ns:
+        timeout = self._command_timeout if self.mode == "realtime" else None
+        self._refused(self.rig.write(u, switch_substeps, late, timeout))
+        if self._duration_ns and self.rig.now_ns() >= self._duration_ns:
             self.done = True
 
     def take_clock(self) -> RosClock | None:
@@ -682,31 +557,34 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
 
     # --- diagnostics --------------------------------------------------------------------------
 
-    def diagnostics_channel(self) -> DiagnosticsChannel:
-        """HostedNode.final_report: the report goes out on /diagnostics."""
-        return self._pub_diag, self._publish_diagnostics
+    def diagnostics_channel(self) -> DiagnosticsChannel | None:
+        """HostedNode.final_report: the report goes out on /diagnostics (configured only)."""
+        return (self._pub_diag, self._publish_diagnostics) if self._rig is not None else None
 
     def _publish_diagnostics(self) -> None:
+        rig = self._rig
+        if rig is None:
+            return  # a timer event queued before cleanup destroyed the timer
         wall = time.monotonic() - self._wall_start
-        sim = self._steps * self._period_ns * 1e-9
+        sim = rig.steps * self._period_ns * 1e-9
         recent, values = self._rejections.window()
         status_values: dict[str, object] = {
             diag.KEY_MODE: self.mode,
             "sim_time_s": sim,
-            "steps_total": self._steps,
+            "steps_total": rig.steps,
             "sim_seconds_per_wall_second": sim / wall if wall > 0 else 0.0,
             "resends_total": self._resends,
             "stale_commands_total": self._stale_commands,
             **(
-                {"late_periods_total": self._late_periods, "centred_total": self._centred}
+                {"late_periods_total": rig.late_periods, "centred_total": rig.centred}
                 if self._cycle
                 else {"command_timing": "next_period" if self._next_period else "arrival"}
             ),
-            **({"superseded_commands_total": self._superseded} if self.mode == "realtime" else {}),
-            **dict(zip(diag.COMMAND_DELAY_KEYS, self._command_delays, strict=True)),
+            **({"superseded_commands_total": rig.superseded} if self.mode == "realtime" else {}),
+            **dict(zip(diag.COMMAND_DELAY_KEYS, rig.command_delays, strict=True)),
             diag.KEY_COMMAND_TIMEOUTS_TOTAL: self._command_timeouts,
             diag.KEY_LAST_CENTRED: self._last_centred_s,
-            diag.KEY_LAST_COMMAND: self._last_command_wall,
+            diag.KEY_LAST_COMMAND: rig.last_command_wall,
             diag.KEY_TICK_GAP_MAX: self._tick_gap_max_ns * 1e-9,
             **({"stamp_resyncs_total": self._resyncs} if self.mode == "realtime" else {}),
             "end_stops": "on" if self._end_stops.enabled else "off",
@@ -770,17 +648,6 @@ def run_driver_cycle(node: PlantSimNode, executor: Executor) -> None:
         executor.remove_node(node)
         node.destroy_node()
         rclpy.utilities.try_shutdown()
-
-
-def declared_specs() -> ParamSpecs:
-    """Every parameter the simulator declares (``sensors.*``, ``end_stops.*``, ``sensor_fault.*`` too):
-    name -> (default, descriptor)."""
-    return {
-        **PlantSimNode.parameter_specs(),
-        **dataclass_specs("sensors.", SensorModel(), read_only=True),
-        **dataclass_specs("end_stops.", EndStops(), read_only=True),
-        **dataclass_specs("sensor_fault.", SensorFaultConfig(), read_only=True),
-    }
 
 
 def main(args: list[str] | None = None) -> None:
