@@ -87,6 +87,7 @@ from eh_msgs_py.executors import (
     SubscriberGate,
     apply_process_tuning,
     bring_up,
+    freeze_heap,
     make_executor,
     set_cpu_affinity,
     spin_until,
@@ -167,6 +168,9 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
             self.configure_error = " ".join(str(err).split())
             return TransitionCallbackReturn.FAILURE
         self._build(p, config)
+        # What configure built (the compiled plant kernel: numba's objects) out of the collector's reach,
+        # as start_node did with the rest after construction (full collections were late periods).
+        freeze_heap()
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
