@@ -98,7 +98,7 @@ import rclpy
 import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult  # type: ignore[import-untyped]
-from rclpy.clock import Clock, ROSClock
+from rclpy.clock import Clock
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -119,6 +119,7 @@ from eh_controller.views import ControllerViews
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import diagnostics as diag
 from eh_msgs_py import topics
+from eh_msgs_py.hosted import release_clock, send_final_report
 from eh_msgs_py.params import ParameterError
 from eh_msgs_py.qos import (
     CONTROL_QOS,
@@ -229,35 +230,21 @@ class ControllerNode(LifecycleNode):
         return self.core.stats
 
     def final_report(self, wait_for_listener_s: float) -> None:
-        """One last /diagnostics report with the run's totals, acknowledged (at most
-        FINAL_REPORT_ACK_TIMEOUT_S), after waiting up to ``wait_for_listener_s`` for a listener."""
+        """One last /diagnostics report with the run's totals, acknowledged (bounded), after waiting up
+        to ``wait_for_listener_s`` for a listener (:func:`eh_msgs_py.hosted.send_final_report`)."""
         publisher = self._pub_diag
-        if not self._configured or publisher is None:
-            return
-        end = time.monotonic() + wait_for_listener_s
-        while publisher.get_subscription_count() < 1 and time.monotonic() < end:
-            time.sleep(0.01)
-        self.publish_diagnostics()
-        publisher.wait_for_all_acked(Duration(nanoseconds=round(FINAL_REPORT_ACK_TIMEOUT_S * 1e9)))
+        if self._configured and publisher is not None:
+            send_final_report((publisher, self.publish_diagnostics), wait_for_listener_s)
 
     def finish(self) -> None:
         """The end of the run: the per-tick log (``log_path``) written, if asked for."""
         self.write_log()
 
     def take_clock(self) -> Clock | None:
-        """Lockstep in the container: destroy this node's /clock subscription (its TimeSource's) and
-        return the clock the cycle sets to each sample's stamp; None when it does not follow sim time
-        (or rclpy's TimeSource has no subscription to give up: it keeps following /clock)."""
-        clock = self.get_clock()
-        if not (isinstance(clock, ROSClock) and clock.ros_time_is_active):
-            return None
-        # rclpy has no public accessor for a node's TimeSource or its /clock subscription.
-        source = getattr(self, "_time_source", None)
-        subscription = getattr(source, "_clock_sub", None)
-        if subscription is None or not self.destroy_subscription(subscription):
-            return None
-        source._clock_sub = None  # type: ignore[union-attr]
-        return clock
+        """Lockstep in the container: this node's TimeSource lets go of it (its /clock subscription
+        destroyed) and the clock the cycle sets to each sample's stamp is returned; None when it does
+        not follow sim time (:func:`eh_msgs_py.hosted.release_clock`)."""
+        return release_clock(self._time_source, self.get_clock())
 
     # --- lifecycle ----------------------------------------------------------------------------
 
