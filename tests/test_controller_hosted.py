@@ -113,7 +113,9 @@ def test_take_clock_gives_up_the_clock_subscription_only_when_following_sim_time
             assert isinstance(clock, ROSClock)
             assert clock is controller.get_clock()
             assert [s for s in controller.subscriptions if s.topic_name == "/clock"] == []
-            assert controller.take_clock() is None  # given up already
+            # Again (rclpy's detach_node is idempotent): the same clock, still no /clock subscription.
+            assert controller.take_clock() is clock
+            assert [s for s in controller.subscriptions if s.topic_name == "/clock"] == []
         else:
             assert clock is None
     finally:
