@@ -1,5 +1,5 @@
 # rosdep keys of the workspace's pip-only dependencies: Python packages that the code imports and that
-# rosdistro's rosdep/python.yaml has no key for (checked by tests/test_workspace_dependencies.py; the
+# rosdistro's rosdep/python.yaml has no key for (checked by tests/workspace/test_workspace_dependencies.py; the
 # versions are pinned in requirements.txt). To let `rosdep install --from-paths src` resolve them:
 #
 #   echo "yaml file://$PWD/rosdep.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-eh-stack.list

@@ -1,7 +1,7 @@
 # Every parameter each node of the loop declares (use_sim_time and qos_overrides.* aside): eh-bringup
 # refuses a --param or params-file entry that is not here, before it starts anything. Written by
 #   python -m eh_bringup.node_parameters --write
-# which constructs each node and lists what it declared (tests/test_ros_params_unknown.py checks it).
+# which constructs each node and lists what it declared (tests/system/test_ros_params_unknown.py checks it).
 controller_node:
 - align_reference
 - autostart

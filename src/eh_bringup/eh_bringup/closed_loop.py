@@ -101,7 +101,7 @@ def simulate(
     ``sensors``: the law reads that sensor model (:func:`eh_plant_sim.sensors.noise_table`, the
     simulator's own draws; None: the true state). ``piston_velocity`` False: the law gets x2 = NaN.
     A run whose error exceeds 1 m or whose state leaves the finite range stops: periods done < n.
-    It reproduces :func:`run` with the same options to rounding (tests/test_compiled_loop.py).
+    It reproduces :func:`run` with the same options to rounding (tests/bringup/test_compiled_loop.py).
     """
     from eh_bringup._closed_loop_kernel import LAW_BCSM, LAW_BCSM_DELAY, closed_loop  # noqa: PLC0415 - numba
     from eh_controller.core import _kernels as law  # noqa: PLC0415

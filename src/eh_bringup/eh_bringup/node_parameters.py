@@ -12,7 +12,7 @@ sections are dotted names (``limits.max_command``).
 
 The YAML is what the nodes declare, written by this module's command (it
 constructs each node in this process, on a leased ROS domain, and reads
-its declared parameters; tests/test_ros_params_unknown.py runs ``--check``):
+its declared parameters; tests/system/test_ros_params_unknown.py runs ``--check``):
 
     python -m eh_bringup.node_parameters --write    # after adding or removing a node parameter
     python -m eh_bringup.node_parameters --check    # exit 1 when a declared parameter is not listed
@@ -43,7 +43,7 @@ _HEADER = """\
 # Every parameter each node of the loop declares (use_sim_time and qos_overrides.* aside): eh-bringup
 # refuses a --param or params-file entry that is not here, before it starts anything. Written by
 #   python -m eh_bringup.node_parameters --write
-# which constructs each node and lists what it declared (tests/test_ros_params_unknown.py checks it).
+# which constructs each node and lists what it declared (tests/system/test_ros_params_unknown.py checks it).
 """
 
 

@@ -31,7 +31,7 @@ class ReferenceSample:
 
         Exact for a quartic; for the Chen reference the fifth-derivative term
         leaves at most 3e-11 m for a 1 ms shift and 8e-10 m for 2 ms (28 s of
-        the record, tests/test_reference_shift.py). A real-time controller
+        the record, tests/reference/test_reference_shift.py). A real-time controller
         uses it to evaluate r at the instant its measurement was taken, since
         the reference and sensor streams tick independently.
         """

@@ -1,5 +1,5 @@
 """Runs of a changed plant with known parameters, for the identification's tests and its benchmark
-(``tests/test_bag_identify.py``, ``python -m eh_bringup.bench identify``).
+(``tests/bag/test_bag_identify.py``, ``python -m eh_bringup.bench identify``).
 
 The plant is the paper's with issue 16's changes (mass +15 %, alpha -20 %, gamma +10 %, friction
 x1.5); the run is the offline closed loop of the nominal bcsm-hinf design, as its sensors read it.

@@ -28,7 +28,7 @@ the command will meet:
    is the one that holds from t_k+d on.
 
 With d = 0 every step above reduces to the plain law (the same operations,
-tests/test_controller_delay.py). Constants: the plain law's ``C_*`` then
+tests/controller/test_controller_delay.py). Constants: the plain law's ``C_*`` then
 ``D_*`` (from ``C_SIZE`` on); states: ``S_*`` then the ``E_*`` below, the
 pending commands last.
 """

@@ -28,7 +28,7 @@ def _interrupt(signum: int, frame: object) -> None:
     thread for good. That happens: ``PR_SET_PDEATHSIG`` fires each time the parent's thread
     that owns the child exits, and a killed multi-threaded supervisor hands the child on from
     thread to thread (measured: 8 nested handlers in a container left running after
-    ``eh-bringup`` was SIGKILLed, 2 of 8 kills under a CPU hog; tests/test_ros_container.py).
+    ``eh-bringup`` was SIGKILLed, 2 of 8 kills under a CPU hog; tests/system/test_ros_container.py).
     """
     global _signalled  # noqa: PLW0603 - the guard must be checkable without a lock
     if _signalled:

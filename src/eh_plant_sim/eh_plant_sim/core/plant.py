@@ -14,7 +14,7 @@ trim part of those 3.5 us (two of five states, none of the nonlinear
 integration), so the compiled fixed-step RK4 is the choice. With the default
 sub-step h = 0.1 ms the fastest mode of the plant (servovalve, 507 rad/s) has
 |lambda h| = 0.05, well inside RK4's stability region;
-``tests/test_plant_accuracy.py`` checks the step-halving change (measured:
+``tests/plant_sim/test_plant_accuracy.py`` checks the step-halving change (measured:
 1e-8 relative in position without load and friction, 2e-4 with them).
 
 Friction (eq. 46) is a discrete-time element: its stick branch uses the sign
