@@ -142,8 +142,8 @@ def test_two_lockstep_loops_of_separate_processes_each_hear_only_their_own_senso
 # (0.4-2.6 mm medians in the same runs, a few reference-stale faults): a few mm, where a plant driven by the
 # other loop's commands, or a controller on the other loop's samples, is tens of mm off.
 TWO_LOOPS = {
-    # The bound is a cross-talk bound, not the layout's tracking claim (tests/system/test_ros_realtime.py holds
-    # each layout alone to 3x its figure): two real-time loops, seven processes, on this 2-core host.
+    # The bound is a cross-talk bound, not the layout's tracking claim (tests/system/test_ros_realtime.py
+    # holds each layout alone to 3x its figure): two real-time loops, seven processes, on a 2-core host.
     # Quiet, the driver loop's median of 0.5 s windows was 0.05-0.07 mm in five runs and 0.68 mm once
     # (a 16 mm window after a stall); a loop driven by the other loop's commands or samples gave 8.5 mm
     # and 77 mm (the planted bugs of issue 27).
