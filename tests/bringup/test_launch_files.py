@@ -11,71 +11,20 @@ substituted from the arguments (defaults or the values under test),
 from __future__ import annotations
 
 import ast
-import re
 import subprocess
 import sys
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 import yaml
+from helpers.launch import launched
 
 from eh_bringup.bringup import DRIVER_PARAMS, LAYOUTS, node_set, preset_file, process_set
 from eh_msgs_py.config import config_file
 
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "src"
-LAUNCH = SRC / "eh_bringup" / "launch" / "eh_loop.launch.xml"
 BIN = Path(sys.executable).parent
-
-
-def _substitute(text: str, args: dict[str, str]) -> str:
-    text = re.sub(r"\$\(find-pkg-share (\w+)\)", lambda m: str(SRC / m.group(1)), text)
-    text = re.sub(r"\$\(env \w+ ([^)]*)\)", lambda m: m.group(1), text)
-    text = re.sub(r"\$\(var (\w+)\)", lambda m: args[m.group(1)], text)
-    # $(eval '<python expression>'), quotes inside escaped as \' (what launch's PythonExpression gets).
-    return re.sub(
-        r"\$\(eval '((?:[^'\\]|\\.)*)'\)",
-        lambda m: str(eval(m.group(1).replace("\\'", "'"), {"__builtins__": {}}, {})),
-        text,
-    )
-
-
-def _condition(element: ET.Element, values: dict[str, str]) -> bool:
-    """launch's if/unless: 'true'/'false' in any case (a Python expression's True/False too)."""
-    for attribute, wanted in (("if", True), ("unless", False)):
-        text = _substitute(element.get(attribute, str(wanted)), values).lower()
-        assert text in ("true", "false"), (attribute, text)
-        if (text == "true") != wanted:
-            return False
-    return True
-
-
-def launched(args: dict[str, str]) -> list[tuple[str, str, str, str, list[Path]]]:
-    """(package, executable, arguments, name, parameter files) of every process the launch file starts
-    with ``args``."""
-    root = ET.parse(LAUNCH).getroot()
-    values = {a.get("name", ""): a.get("default", "") for a in root.iter("arg")}
-    values.update(args)
-    for name, value in list(values.items()):
-        values[name] = _substitute(value, values)
-    nodes = []
-    for element in root:
-        if element.tag == "let":
-            values[element.get("name", "")] = _substitute(element.get("value", ""), values)
-        if element.tag != "node" or not _condition(element, values):
-            continue
-        files = [Path(_substitute(p.get("from", ""), values)) for p in element.iter("param") if p.get("from")]
-        nodes.append(
-            (
-                element.get("pkg", ""),
-                element.get("exec", ""),
-                _substitute(element.get("args", ""), values),
-                element.get("name", ""),
-                files,
-            )
-        )
-    return nodes
 
 
 def _console_scripts(package: str) -> list[str]:

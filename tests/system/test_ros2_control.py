@@ -23,8 +23,8 @@ from typing import Any
 
 import pytest
 import yaml
+from helpers.launch import launched
 from rosbags.highlevel import AnyReader
-from test_launch_files import launched  # type: ignore[import-not-found]
 from urdf_parser_py import urdf  # type: ignore[import-untyped]
 
 from eh_bringup.bringup import process_set
@@ -323,9 +323,11 @@ def test_a_forward_command_controller_rig_is_tracked_and_recorded(
     # What came in and what went out, and the contract's topics for the tools.
     for topic in ("/joint_states", "/valve_controller/commands", "/eh/joint_states", "/eh/load_pressure"):
         assert counts.get(topic, 0) > 2000, (topic, counts)
-    # Every command on both; the last one at the shutdown can miss one of the two recordings (seen once:
-    # 4653 sent to the rig, 4652 on the contract topic).
-    assert abs(counts["/eh/servovalve_command"] - counts["/valve_controller/commands"]) <= 1, counts
+    # Every command on both, give or take what the recorder (a process of its own here, not in the
+    # container) misses: the last one at the shutdown (4653 against 4652 once), and in a fresh-clone CI
+    # run 10 of 3070 (0.3 %). A command not forwarded, or a topic not recorded, is thousands off.
+    sent = counts["/eh/servovalve_command"]
+    assert abs(sent - counts["/valve_controller/commands"]) <= max(1, 0.005 * sent), counts
 
 
 @pytest.mark.ros

@@ -14,6 +14,7 @@ reactivation without commands.
 
 from __future__ import annotations
 
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -26,7 +27,7 @@ from lifecycle_msgs.srv import ChangeState, GetState  # type: ignore[import-unty
 from sensor_msgs.msg import JointState
 
 from eh_bringup.bringup import CONTROLLER, REFERENCE, SIMULATOR, RunOptions, build_params
-from eh_bringup.processes import ProcessGroup, ros_argv, write_params_file
+from eh_bringup.processes import ProcessGroup, executable, ros_argv, write_params_file
 from eh_msgs_py import conversions as conv
 from eh_msgs_py import topics
 from eh_msgs_py.qos import CONTROL_QOS
@@ -297,3 +298,46 @@ def test_simulator_centres_the_valve_on_deactivate_and_shuts_down_from_active_ov
     finally:
         stop.set()
         sender.join(timeout=5.0)
+
+
+def test_the_composed_containers_controller_over_its_lifecycle_services(
+    ros_probe: RosProbe, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """The default layout (reference, controller and simulator in one container, the ordered cycle):
+    the controller deactivated over its service while the cycle runs sends the safe command and
+    nothing after it (the cycle goes on; the simulator holds, then centres the valve); activated again,
+    its commands flow and the law engages; twice; the run then ends as a run does (exit 0)."""
+    commands = ros_probe.subscribe(JointState, topics.SERVOVALVE_COMMAND.resolve(), CONTROL_QOS)
+    argv = [executable("eh-bringup"), "run", "--mode", "realtime", "--duration", "15", "--no-record"]
+    argv += ["--quiet", "--run-dir", str(tmp_path / "run")]
+    proc = subprocess.Popen(argv, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lifecycle = Lifecycle(ros_probe, NODE)
+
+        def engaged_since(t: float) -> bool:
+            return any(u != 0.0 for u in _efforts(commands, t))
+
+        assert wait_until(lambda: engaged_since(0.0), 30.0), "the composed loop never engaged"
+        assert lifecycle.state() == State.PRIMARY_STATE_ACTIVE
+        for round_ in (1, 2):
+            assert lifecycle.change(Transition.TRANSITION_DEACTIVATE), round_
+            deactivated = time.monotonic()
+            assert lifecycle.state() == State.PRIMARY_STATE_INACTIVE
+            time.sleep(0.5)
+            after = commands.since(deactivated + 0.2)
+            assert not after, f"round {round_}: {len(after)} commands after deactivate"
+            assert _efforts(commands, 0.0)[-1] == 0.0, f"round {round_}: the last command is not the safe one"
+            activated = time.monotonic()
+            assert lifecycle.change(Transition.TRANSITION_ACTIVATE), round_
+            assert lifecycle.state() == State.PRIMARY_STATE_ACTIVE
+
+            def resumed(t: float = activated) -> bool:
+                return engaged_since(t)
+
+            assert wait_until(resumed, 10.0), f"round {round_}: no command after activate"
+        output, _ = proc.communicate(timeout=90)
+        assert proc.returncode == 0, output
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -160,12 +160,13 @@ def _where(path: Path, line: int) -> str:
 def required(files: list[Path], own: str | None = None) -> tuple[dict[str, str], list[str]]:
     """(rosdep key -> first place it is imported, imports without a known key) of ``files``.
 
-    Modules next to the files (tests' ``conftest``) are local, not dependencies.
+    Modules next to the files (tests' ``conftest``) are local, not dependencies; so are the tests'
+    shared ``helpers`` (a package on the tests' ``pythonpath``).
     """
     keys: dict[str, str] = {}
     unknown: list[str] = []
     for path in files:
-        local = {p.stem for p in path.parent.glob("*.py")}
+        local = {p.stem for p in path.parent.glob("*.py")} | {"helpers"}
         for name, line in import_names(path).items():
             if name in local:
                 continue
@@ -204,7 +205,9 @@ def test_every_runtime_dependency_is_used(package: str) -> None:
 
 
 def test_test_imports_are_declared() -> None:
-    keys, unknown = required(sorted((ROOT / "tests").glob("*.py")))
+    files = sorted((ROOT / "tests").rglob("*.py"))
+    assert len(files) > 80, files  # every test folder is read, not only the top one
+    keys, unknown = required(files)
     assert not unknown
     declared = set(PACKAGES).union(*(manifest(p, TEST_DEPENDS + RUN_DEPENDS) for p in PACKAGES))
     missing = {key: where for key, where in keys.items() if key not in declared}

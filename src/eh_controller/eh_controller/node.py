@@ -193,6 +193,7 @@ class ControllerNode(LifecycleNode):
         self._pub_cmd: Any = None
         self._pub_diag: Any = None
         self._configure_error = ""
+        self._limit_entries_reported = 0
         self._views: ControllerViews | None = None
         self._sent: Command | None = None
         self._log_path = ""
@@ -351,6 +352,7 @@ class ControllerNode(LifecycleNode):
         # cycle_input: the stamp window of the period being handed over (None: read the clock per message).
         self._period_window: conv.StampWindow | None = None
         self._rejections = RejectionCounter()
+        self._limit_entries_reported = 0  # the envelope's entries at the last /diagnostics report
         self.core = Cycle(
             law,
             u_max,
@@ -726,7 +728,9 @@ class ControllerNode(LifecycleNode):
             recent_rejections=recent,
             rejected=rejected,
             node=self.get_fully_qualified_name(),
+            limit_entries_reported=self._limit_entries_reported,
         )
+        self._limit_entries_reported = self.core.envelope.limit_entries
         status = diag.make_status(
             diag.status_name(self.get_name(), diag.CONTROLLER_TASK), level, message, values
         )

@@ -21,10 +21,12 @@ def report(
     recent_rejections: int,
     rejected: dict[str, int],
     node: str = "",
+    limit_entries_reported: int = -1,
 ) -> tuple[int, str, dict[str, object]]:
     """(level, message, values) of one /diagnostics report: the e-stop, the watchdog's state, the
     envelope, the rejections of the window (``recent_rejections``), and the loop statistics of the
-    window (read, and so restarted, here)."""
+    window (read, and so restarted, here). ``limit_entries_reported``: the envelope's entry count at the
+    previous report (-1: not tracked); a LIMIT entered and left since then is reported as a LIMIT."""
     watchdog = core.watchdog
     estop = core.estop
     level: int
@@ -41,6 +43,10 @@ def report(
         level, message = diag.WARN, f"safe command: {watchdog.reason}"
     elif core.envelope.state is EnvelopeState.LIMIT:
         level, message = diag.WARN, f"LIMIT: {core.envelope.reason}"
+    elif 0 <= limit_entries_reported < core.envelope.limit_entries:
+        # Entered and left since the last report (a LIMIT shorter than the report period, or, in
+        # lockstep, than the sim time between two reports): the report still says so.
+        level, message = diag.WARN, f"LIMIT: {core.envelope.last_reason} (left within this report's window)"
     elif recent_rejections:
         level, message = diag.WARN, f"{recent_rejections} rejected messages"
     else:

@@ -188,6 +188,9 @@ class Envelope:
         self._u_max = u_max
         self.state = EnvelopeState.TRACKING
         self.reason = ""
+        self.last_reason = ""
+        """Why LIMIT was entered the last time (kept after it is left: a report that comes after a short
+        LIMIT still names it)."""
         self.limit_entries = 0
         self.limit_time_s = 0.0
         self.min_position = math.inf
@@ -299,6 +302,7 @@ class Envelope:
             reason = self._trip(x1, speed)
             if reason:
                 self.state, self.reason = EnvelopeState.LIMIT, reason
+                self.last_reason = reason
                 self.limit_entries += 1
                 self._entered = measurement.stamp
                 event = f"LIMIT: {reason}: braking"
