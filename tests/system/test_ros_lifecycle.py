@@ -49,13 +49,19 @@ class Lifecycle:
         assert self._change.wait_for_service(timeout_sec=60.0), "no change_state service"
         assert self._get.wait_for_service(timeout_sec=10.0), "no get_state service"
 
-    def _call(self, client: Any, request: Any) -> Any:
-        future = client.call_async(request)
-        assert wait_until(future.done, 30.0), "service call timed out"
-        return future.result()
+    def _call(self, client: Any, request: Any, attempts: int = 1, timeout: float = 30.0) -> Any:
+        for _ in range(attempts):
+            future = client.call_async(request)
+            if wait_until(future.done, timeout):
+                return future.result()
+            client.remove_pending_request(future)
+        raise AssertionError(f"service call timed out ({attempts} x {timeout:g} s)")
 
     def state(self) -> int:
-        return int(self._call(self._get, GetState.Request()).current_state.id)
+        # GetState is idempotent: asked again when the answer does not come. The first answer of a
+        # fresh server can be lost while its response writer still matches the client (a fresh-clone CI
+        # run of 2026-12-21 waited 30 s for the first GetState after wait_for_service had returned).
+        return int(self._call(self._get, GetState.Request(), attempts=3, timeout=10.0).current_state.id)
 
     def change(self, transition: int) -> bool:
         request = ChangeState.Request()
