@@ -52,6 +52,7 @@ class RosProbe:
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
         self._lock = threading.Lock()
+        self._clients: dict[str, Any] = {}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -79,45 +80,50 @@ class RosProbe:
         with self._lock:
             return self.node.create_publisher(msg_type, topic, qos)
 
+    def call(
+        self, srv_type: Any, service: str, request: Any, timeout: float = 10.0, attempts: int = 1
+    ) -> Any:
+        """Call ``service`` and return its response; ``attempts`` > 1 only for an idempotent request.
+
+        One client per service, made once: a client made for each call has its first request raced
+        against the discovery of its response reader. A response can still be lost that way (fresh-clone
+        and CI runs of 2026-12-21: a GetState and a set_parameters answered never, after
+        wait_for_service had returned): an idempotent request is sent again after ``timeout``.
+        """
+        with self._lock:
+            client = self._clients.get(service)
+            if client is None:
+                client = self._clients[service] = self.node.create_client(srv_type, service)
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise TimeoutError(f"{service} not available")
+        for _ in range(attempts):
+            future = client.call_async(request)
+            if wait_until(future.done, timeout, poll=0.01):
+                return future.result()
+            client.remove_pending_request(future)
+        raise TimeoutError(f"{service} did not answer ({attempts} x {timeout:g} s)")
+
     def set_parameters(self, node_name: str, values: dict[str, Any], timeout: float = 10.0) -> list[Any]:
-        """Set parameters on a remote node through its set_parameters service; the results."""
+        """Set parameters on a remote node through its set_parameters service; the results (a
+        parameter set twice to one value is set once: sent again when the answer does not come)."""
         from rcl_interfaces.srv import SetParameters  # type: ignore[import-untyped]
         from rclpy.parameter import Parameter
 
-        node_name = _qualified(node_name)
-        with self._lock:
-            client = self.node.create_client(SetParameters, f"{node_name}/set_parameters")
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise TimeoutError(f"{node_name}/set_parameters not available")
         request = SetParameters.Request()
         request.parameters = [
             Parameter(name, value=value).to_parameter_msg() for name, value in values.items()
         ]
-        future = client.call_async(request)
-        end = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < end:
-            time.sleep(0.01)
-        if not future.done():
-            raise TimeoutError(f"{node_name}/set_parameters did not answer")
-        return list(future.result().results)
+        service = f"{_qualified(node_name)}/set_parameters"
+        return list(self.call(SetParameters, service, request, timeout, attempts=3).results)
 
     def get_parameters(self, node_name: str, names: list[str], timeout: float = 10.0) -> list[Any]:
         """Current values of remote parameters (python values)."""
         from rcl_interfaces.srv import GetParameters
         from rclpy.parameter import parameter_value_to_python
 
-        node_name = _qualified(node_name)
-        with self._lock:
-            client = self.node.create_client(GetParameters, f"{node_name}/get_parameters")
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise TimeoutError(f"{node_name}/get_parameters not available")
-        future = client.call_async(GetParameters.Request(names=names))
-        end = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < end:
-            time.sleep(0.01)
-        if not future.done():
-            raise TimeoutError(f"{node_name}/get_parameters did not answer")
-        return [parameter_value_to_python(value) for value in future.result().values]
+        service = f"{_qualified(node_name)}/get_parameters"
+        response = self.call(GetParameters, service, GetParameters.Request(names=names), timeout, attempts=3)
+        return [parameter_value_to_python(value) for value in response.values]
 
     def close(self) -> None:
         """Stop spinning, destroy the node, shut the context down."""

@@ -39,7 +39,9 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 PANEL = Path(__file__).resolve().parents[1] / "helpers" / "estop_panel.py"
 NODE = topics.DEFAULT_NAMESPACE + "/controller_node"
-CONTROLLER_PARAMS = {"stale_timeout_s": 0.05, "reset_after_s": 0.1, "fifo_priority": 0}
+# The preset's SCHED_FIFO kept: at normal priority on a busy host the controller's EventsExecutor fell
+# behind its 1 kHz callbacks, its services and reports with them (tests/system/test_ros_realtime.py).
+CONTROLLER_PARAMS = {"stale_timeout_s": 0.05, "reset_after_s": 0.1}
 SETTLE = 0.05
 """A command received this long after the report of a transition was published after it [s] (1 kHz)."""
 
@@ -85,13 +87,9 @@ def _reset(group: ProcessGroup, name: str) -> dict[str, Any]:
 
 
 def _change(probe: RosProbe, transition: int) -> bool:
-    client = probe.node.create_client(ChangeState, f"{NODE}/change_state")
-    assert client.wait_for_service(timeout_sec=30.0)
     request = ChangeState.Request()
     request.transition.id = transition
-    future = client.call_async(request)
-    assert wait_until(future.done, 30.0), "change_state timed out"
-    return bool(future.result().success)
+    return bool(probe.call(ChangeState, f"{NODE}/change_state", request, timeout=30.0).success)
 
 
 def test_estop_latches_until_a_deliberate_reset(

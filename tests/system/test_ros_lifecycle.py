@@ -43,30 +43,23 @@ class Lifecycle:
 
     def __init__(self, probe: RosProbe, node: str) -> None:
         self._probe = probe
-        with probe._lock:
-            self._change = probe.node.create_client(ChangeState, f"{node}/change_state")
-            self._get = probe.node.create_client(GetState, f"{node}/get_state")
-        assert self._change.wait_for_service(timeout_sec=60.0), "no change_state service"
-        assert self._get.wait_for_service(timeout_sec=10.0), "no get_state service"
+        self._node = node
+        # The first call waits for the services (the node's start-up).
+        self.state(timeout=60.0)
 
-    def _call(self, client: Any, request: Any, attempts: int = 1, timeout: float = 30.0) -> Any:
-        for _ in range(attempts):
-            future = client.call_async(request)
-            if wait_until(future.done, timeout):
-                return future.result()
-            client.remove_pending_request(future)
-        raise AssertionError(f"service call timed out ({attempts} x {timeout:g} s)")
-
-    def state(self) -> int:
-        # GetState is idempotent: asked again when the answer does not come. The first answer of a
-        # fresh server can be lost while its response writer still matches the client (a fresh-clone CI
-        # run of 2026-12-21 waited 30 s for the first GetState after wait_for_service had returned).
-        return int(self._call(self._get, GetState.Request(), attempts=3, timeout=10.0).current_state.id)
+    def state(self, timeout: float = 10.0) -> int:
+        # GetState is idempotent: asked again when the answer does not come (RosProbe.call).
+        response = self._probe.call(
+            GetState, f"{self._node}/get_state", GetState.Request(), timeout, attempts=3
+        )
+        return int(response.current_state.id)
 
     def change(self, transition: int) -> bool:
         request = ChangeState.Request()
         request.transition.id = transition
-        return bool(self._call(self._change, request).success)
+        return bool(
+            self._probe.call(ChangeState, f"{self._node}/change_state", request, timeout=30.0).success
+        )
 
 
 def _efforts(received: Any, since: float) -> list[float]:

@@ -63,6 +63,7 @@ reference_node:
 - cpus
 - diagnostics_period_s
 - executor
+- fifo_priority
 - flush_timeout_s
 - kind
 - lookahead_steps

@@ -30,6 +30,9 @@
     diagnostics_period_s: 0.1
     executor: events
     cpus: ""                         # e.g. "0": off the controller's CPU
+    fifo_priority: 40                # SCHED_FIFO of its executor thread if permitted, below the loop's (its
+                                     # own process only): at normal priority a busy host starved it past
+                                     # the controller's watchdog
 /**/controller_node:
   ros__parameters:
     mode: realtime

@@ -57,6 +57,7 @@ from std_msgs.msg import Float64MultiArray
 from eh_msgs_py.cdr import encode_fluid_pressure, encode_joint_state
 from eh_msgs_py.qos import CONTROL_QOS, SENSOR_REALTIME_QOS
 from eh_msgs_py.ros2_control import COMMAND_FIELDS, COMMAND_TYPES
+from eh_msgs_py.runtime.clocks import steady_offset_ns
 from eh_msgs_py.runtime.environment import dds_profile_env
 from eh_msgs_py.runtime.heap import freeze_heap
 from eh_msgs_py.runtime.scheduling import HELPER_PRIORITY_BELOW, fifo_priorities
@@ -221,7 +222,7 @@ class RigStandin(Node):
             note = fifo_priorities(a.fifo_priority, max(a.fifo_priority - HELPER_PRIORITY_BELOW, 1))
             print(f"{PROG}: cycle thread: {note}", file=sys.stderr, flush=True)
         start = time.monotonic_ns()
-        offset_ns = time.time_ns() - start
+        offset_ns = steady_offset_ns()
         stamp = self._msg.header.stamp
         boundary = start
         end = start + round(a.duration * 1e9)
@@ -247,7 +248,7 @@ class RigStandin(Node):
                 # The boundary's ROS time (system clock), as the simulator stamps its schedule: the
                 # sample's time, not the moment this thread got to it.
                 if abs(time.time_ns() - time.monotonic_ns() - offset_ns) > 100_000_000:
-                    offset_ns = time.time_ns() - time.monotonic_ns()  # the system clock stepped
+                    offset_ns = steady_offset_ns()  # the system clock stepped
                 stamp_ns = boundary + offset_ns
                 stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
                 self._sample_stamps[stamp_ns] = self.published

@@ -92,7 +92,7 @@ from eh_msgs_py.qos import (
     command_subscription_qos,
 )
 from eh_msgs_py.robot_description import ROBOT_DESCRIPTION_TOPIC, parse_robot_description
-from eh_msgs_py.runtime.clocks import steady_clock
+from eh_msgs_py.runtime.clocks import steady_clock, steady_offset_ns
 from eh_msgs_py.runtime.gate import SubscriberGate
 from eh_msgs_py.runtime.heap import freeze_heap
 from eh_msgs_py.runtime.scheduling import apply_process_tuning, set_cpu_affinity
@@ -292,7 +292,7 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
             # Plant time stays 0-based (the load M(t) starts at 0); the schedule is steady-clock,
             # the stamps ROS time (stamp_ns).
             self._rig.start_ns = time.monotonic_ns()
-            self._offset_ns = self.get_clock().now().nanoseconds - self._rig.start_ns
+            self._offset_ns = steady_offset_ns(self._ros_now_ns)
             # next_period (a read-update-write driver): main() runs run_driver_cycle, no timer.
             if not cycle and not self._next_period:
                 entities.append(self.create_timer(self._period_ns * 1e-9, self._realtime_tick, clock=clock))
@@ -351,7 +351,7 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         """Real time: take the steady-to-ROS offset again when the clocks moved apart (a clock step)."""
         drift = self.get_clock().now().nanoseconds - time.monotonic_ns() - self._offset_ns
         if abs(drift) > _RESYNC_NS:
-            self._offset_ns += drift
+            self._offset_ns = steady_offset_ns(self._ros_now_ns)
             self._resyncs += 1
 
     def _schedule_ns(self, stamp: float) -> int:
@@ -455,7 +455,10 @@ class PlantSimNode(LifecycleNode, HostedNodeMixin):
         late periods."""
         rig = self.rig
         rig.start_ns = time.monotonic_ns() - rig.steps * self._period_ns
-        self._offset_ns = self.get_clock().now().nanoseconds - time.monotonic_ns()
+        self._offset_ns = steady_offset_ns(self._ros_now_ns)
+
+    def _ros_now_ns(self) -> int:
+        return int(self.get_clock().now().nanoseconds)
 
     @property
     def driver_cycle(self) -> bool:

@@ -69,7 +69,7 @@ from eh_msgs_py.params import ParameterError, load_yaml, replace
 from eh_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, DIAGNOSTICS_QOS, sensor_subscription_qos
 from eh_msgs_py.runtime.clocks import ros_now, steady_clock
 from eh_msgs_py.runtime.gate import SubscriberGate
-from eh_msgs_py.runtime.scheduling import set_cpu_affinity
+from eh_msgs_py.runtime.scheduling import apply_process_tuning, set_cpu_affinity
 from eh_msgs_py.runtime.spinning import make_executor, spin_until
 from eh_msgs_py.runtime.startup import bring_up, start_node
 from eh_msgs_py.validation import (
@@ -149,8 +149,13 @@ class ReferenceNode(LifecycleNode, HostedNodeMixin):
         elif not cycle:
             self.create_timer(1.0 / p["rate_hz"], self._on_timer, clock=clock)
         affinity = set_cpu_affinity(p["cpus"])
+        # In its own process (real time) its timer thread under SCHED_FIFO below the loop's: at normal
+        # priority a busy host starved it past the controller's watchdog (the processes layout: 10 faults
+        # in 5 s on a CI host of 2026-12-21). Hosted in the container, the container sets the priorities.
+        tuning = [] if cycle else apply_process_tuning("default", int(p["fifo_priority"]))
         self.get_logger().info(
             f"mode={self.mode} kind={config.kind} blend={config.blend_time:g} s {affinity}"
+            + "".join(f", {note}" for note in tuning)
         )
 
     @staticmethod
@@ -210,6 +215,17 @@ class ReferenceNode(LifecycleNode, HostedNodeMixin):
                 descriptor("realtime: re-engage after a piston data gap longer than this [s]", low=0.001),
             ),
             "diagnostics_period_s": (0.1, descriptor("period of /diagnostics [s]", low=0.01, high=10.0)),
+            "fifo_priority": (
+                0,
+                descriptor(
+                    "SCHED_FIFO priority of the executor thread if permitted (0: off; hosted in the "
+                    "container: the container's)",
+                    low=0,
+                    high=99,
+                    integer=True,
+                    read_only=True,
+                ),
+            ),
             "min_subscribers": (
                 1,
                 descriptor(

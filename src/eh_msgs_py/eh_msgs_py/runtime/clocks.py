@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
@@ -29,4 +30,23 @@ def ros_now(node: Node) -> float:
     return node.get_clock().now().nanoseconds * 1e-9
 
 
-__all__ = ["ros_now", "steady_clock", "steady_now"]
+def steady_offset_ns(now_ns: Callable[[], int] = time.time_ns, tries: int = 5) -> int:
+    """``now_ns()`` minus the steady clock [ns], read between two steady readings, the tightest of
+    ``tries`` pairs: a stamp is a steady deadline plus this offset.
+
+    One reading each, one after the other, is off by however long the thread was preempted between
+    them: a CI host of 2026-12-21 gave a run's every stamp 40-70 us early (its recorded commands looked
+    published a sub-step after they were applied). ``now_ns``: the ROS clock's
+    (``lambda: node.get_clock().now().nanoseconds``) or the system clock's.
+    """
+    best_width, best = -1, 0
+    for _ in range(max(tries, 1)):
+        before = time.monotonic_ns()
+        now = now_ns()
+        after = time.monotonic_ns()
+        if best_width < 0 or after - before < best_width:
+            best_width, best = after - before, now - (before + after) // 2
+    return best
+
+
+__all__ = ["ros_now", "steady_clock", "steady_now", "steady_offset_ns"]
