@@ -151,12 +151,16 @@ def _still_running(children: list[int], run_dir: Path) -> str:
     return "\n".join(lines)
 
 
-def _start_bringup(tmp_path: Path, env: dict[str, str], name: str) -> tuple[subprocess.Popen[str], Path]:
-    """A recorded real-time eh-bringup run, long enough to be stopped; returns once the loop tracks."""
+def _start_bringup(
+    tmp_path: Path, env: dict[str, str], name: str, layout: str | None = None
+) -> tuple[subprocess.Popen[str], Path]:
+    """A recorded real-time eh-bringup run, long enough to be stopped; returns once the loop tracks with
+    the node processes of ``--layout layout`` (without ``layout``: no ``--layout``, the default's)."""
     bag = tmp_path / f"{name}-bag"
+    layout_args = () if layout is None else ("--layout", layout)
     proc = subprocess.Popen(
         [
-            *(str(BIN / "eh-bringup"), "run", "--mode", "realtime", "--duration", "120"),
+            *(str(BIN / "eh-bringup"), "run", "--mode", "realtime", "--duration", "120", *layout_args),
             *("--run-dir", str(tmp_path / name), "--bag", str(bag)),
         ],
         env=env,
@@ -172,10 +176,12 @@ def _start_bringup(tmp_path: Path, env: dict[str, str], name: str) -> tuple[subp
             if "controller OK" in line or time.monotonic() > end:
                 break
         assert proc.poll() is None, "eh-bringup ended before the loop tracked"
-        # The default real-time simulation: one container hosting every node, the recorder included.
-        expected = [p.executable for p in process_set(mode="realtime")]
-        assert expected == ["container"]
-        assert len(_children(proc.pid)) == len(expected), "expected the container alone"
+        expected = [p.executable for p in process_set(mode="realtime", layout=layout or "composed")]
+        if layout is None:
+            # The default real-time simulation: one container hosting every node, the recorder included.
+            assert expected == ["container"], expected
+        children = _children(proc.pid)
+        assert len(children) == len(expected), (expected, children)
     except BaseException:
         # A failed start must not leave a 120 s loop running into the next tests.
         nodes = _children(proc.pid)
@@ -437,29 +443,9 @@ def test_bringup_of_separate_processes_stops_every_node_on_a_stop_signal(
     the real-time QoS of these layouts (docs/architecture.md): the controller's sensor subscriptions and
     the simulator's command subscription best effort (a reliable reader holds newer commands behind a lost
     datagram), on the loop that tracks."""
-    bag = tmp_path / "bag"
-    proc = subprocess.Popen(
-        [
-            *(str(BIN / "eh-bringup"), "run", "--mode", "realtime", "--duration", "120", "--layout", layout),
-            *("--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
-        ],
-        env=ros_env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
-    assert proc.stdout is not None
-    children: list[int] = []
+    proc, bag = _start_bringup(tmp_path, ros_env, layout, layout=layout)
+    children = _children(proc.pid)
     try:
-        end = time.monotonic() + 90.0
-        for line in proc.stdout:
-            if "controller OK" in line or time.monotonic() > end:
-                break
-        assert proc.poll() is None, "eh-bringup ended before the loop tracked"
-        expected = [p.executable for p in process_set(mode="realtime", layout=layout)]
-        children = _children(proc.pid)
-        assert len(children) == len(expected), (expected, children)
         best_effort = {
             "controller_node": (topics.JOINT_STATES, topics.LOAD_PRESSURE, topics.SPOOL),
             "plant_sim_node": (topics.SERVOVALVE_COMMAND,),
@@ -474,7 +460,7 @@ def test_bringup_of_separate_processes_stops_every_node_on_a_stop_signal(
         try:
             output, _ = proc.communicate(timeout=60)
         except subprocess.TimeoutExpired as err:
-            stuck = _still_running([proc.pid, *children], tmp_path / "run")
+            stuck = _still_running([proc.pid, *children], tmp_path / layout)
             raise AssertionError(f"eh-bringup still running 60 s after {sig.name}\n{stuck}") from err
     finally:
         if proc.poll() is None:
