@@ -24,10 +24,10 @@ import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from helpers import RosProbe, wait_until
+from helpers import RosProbe, safety, wait_until
+from helpers.safety import NODE
 from lifecycle_msgs.msg import State, Transition  # type: ignore[import-untyped]
 from rclpy.qos import ReliabilityPolicy
-from test_ros_estop import _first_report, _panel, _reset, _statuses  # type: ignore[import-not-found]
 from test_ros_lifecycle import Lifecycle  # type: ignore[import-not-found]
 
 from eh_bringup.bringup import CONTROLLER, RunOptions, build_params, process_set
@@ -40,7 +40,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
 URDF = ROOT / "src" / "eh_bringup" / "urdf" / "eh_rig.urdf"
 BIN = Path(sys.executable).parent
-NODE = topics.DEFAULT_NAMESPACE + "/controller_node"
 CONTROLLER_PARAMS = {"stale_timeout_s": 0.05, "reset_after_s": 0.1}
 """As tests/system/test_ros_estop.py: a loaded test machine gives no stale faults that would hide the
 latch. The controller keeps the preset's SCHED_FIFO priority, as eh-bringup runs it (the stand-in's
@@ -106,39 +105,29 @@ def test_estop_latch_and_lifecycle_reach_a_ros2_control_rig(
     status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
     _start_loop(ros_processes, tmp_path, _rig_map(tmp_path))
 
-    def tracking() -> bool:
-        reports = _statuses(status)
-        return bool(reports) and reports[-1].message == "tracking"
-
-    assert wait_until(tracking, 90.0), "the law never engaged"
+    assert wait_until(lambda: safety.is_tracking(status), 90.0), "the law never engaged"
     lifecycle = Lifecycle(ros_probe, NODE)
     windows: list[tuple[float, float]] = []
     """(deactivated, the activation requested) steady times: no commands expected in them."""
 
     # The e-stop, engaged by another process.
     start = time.monotonic()
-    panel = _panel(ros_processes, "panel_on", "publish", "true")
-    engaged = _first_report(status, start, "engaged")
-    refused = _reset(ros_processes, "reset_refused")
+    panel = safety.panel(ros_processes, "panel_on", "publish", "true")
+    engaged = safety.first_report(status, start, "engaged")
+    refused = safety.reset(ros_processes, "reset_refused")
     assert refused.get("success") is False, refused
     panel.kill()
     released = time.monotonic()
-    _panel(ros_processes, "panel_off", "publish", "false")
-    _first_report(status, released, "latched")
+    safety.panel(ros_processes, "panel_off", "publish", "false")
+    safety.first_report(status, released, "latched")
     # A deactivate / activate does not reset it.
     assert lifecycle.change(Transition.TRANSITION_DEACTIVATE)
     deactivated = time.monotonic()
     time.sleep(0.5)
     windows.append((deactivated, time.monotonic()))  # to the activation's request: it acts before the reply
     assert lifecycle.change(Transition.TRANSITION_ACTIVATE)
-    reactivated = time.monotonic()
-    time.sleep(1.0)
-    _first_report(status, reactivated + 0.5, "latched")
-    reset_at = time.monotonic()
-    accepted = _reset(ros_processes, "reset_ok")
-    assert accepted["success"] is True, accepted
-    cleared = _first_report(status, reset_at, "clear")
-    assert wait_until(tracking, 30.0), "not tracking after the reset"
+    safety.still_latched_after_activation(status)
+    reset_at, cleared = safety.reset_until_tracking(ros_processes, status)
     time.sleep(1.0)
 
     # The lifecycle while tracking: the deactivate's safe command reaches the rig, then nothing.
@@ -150,7 +139,7 @@ def test_estop_latch_and_lifecycle_reach_a_ros2_control_rig(
     activated = time.monotonic()
     windows.append((deactivated, activated))
     assert lifecycle.change(Transition.TRANSITION_ACTIVATE)
-    assert wait_until(tracking, 30.0), "not tracking after the second activation"
+    assert wait_until(lambda: safety.is_tracking(status), 30.0), "not tracking after the second activation"
     time.sleep(1.0)
 
     ros_processes.stop_all()
@@ -161,9 +150,7 @@ def test_estop_latch_and_lifecycle_reach_a_ros2_control_rig(
 
     # Latched: every command the rig took from the engaged report (a settling margin: the latch was set
     # before it went out) to the reset is 0.0, and there were many (not a rig that got nothing).
-    latched = u[(t >= engaged + SETTLE) & (t <= reset_at)]
-    assert latched.size > 1000, latched.size
-    assert (latched == 0.0).all(), latched[latched != 0.0][:5]
+    safety.assert_latched(t, u, engaged + SETTLE, reset_at, more_than=1000)
     assert (u[(t >= cleared) & (t < before_deactivate)] != 0.0).any(), "no law command after the reset"
     # Inactive: nothing taken by the rig after the deactivate's last word (QUIET), which is 0.0.
     for down, up in windows:
@@ -248,13 +235,4 @@ def test_limit_is_entered_and_left_on_a_ros2_control_rig(
     metrics = _run(tmp_path, ros_env, _rig_map(tmp_path), 6.0, "--urdf", str(urdf))
     standin = _stop(ros_processes, report)
     assert standin["commands"] > 2000, standin
-    envelope = metrics["envelope"]
-    assert envelope, {k: metrics[k] for k in ("totals", "watchdog_events", "missing_topics", "problems")}
-    assert envelope["limits_source"] == "robot_description topic"
-    assert envelope["velocity_limit_m_s"] == 0.5
-    assert envelope["limit_entries"] >= 1
-    assert 0.0 < envelope["limit_time_s"] < 3.0
-    events = [e["message"] for e in metrics["watchdog_events"]]
-    entered = [i for i, m in enumerate(events) if m.startswith("LIMIT: speed")]
-    assert entered, events
-    assert any(m == "tracking" for m in events[entered[0] + 1 :]), f"LIMIT never left: {events}"
+    safety.assert_limit_entered_and_left(metrics)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from helpers import RosProbe, wait_until
+from helpers import RosProbe, safety, wait_until
 from std_msgs.msg import String
 
 from eh_bag.bagread import load_run
@@ -107,16 +107,7 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     report = json.loads((tmp_path / "run" / "report" / "report.json").read_text(encoding="utf-8"))
-    envelope = report["envelope"]
-    assert envelope, {k: report[k] for k in ("totals", "watchdog_events", "missing_topics", "problems")}
-    assert envelope["limits_source"] == "robot_description topic"
-    assert envelope["velocity_limit_m_s"] == 0.5
-    assert envelope["limit_entries"] >= 1
-    assert 0.0 < envelope["limit_time_s"] < 3.0
-    events = [e["message"] for e in report["watchdog_events"]]
-    entered = [i for i, m in enumerate(events) if m.startswith("LIMIT: speed")]
-    assert entered, events
-    assert any(m == "tracking" for m in events[entered[0] + 1 :]), f"LIMIT never left: {events}"
+    envelope = safety.assert_limit_entered_and_left(report)
     assert envelope["limit_upper_m"] == 0.08
     # The simulator's end stops are the URDF's too.
     plant = [

@@ -16,7 +16,6 @@ fault (no false one before it).
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -25,7 +24,8 @@ from typing import Any
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from helpers import RosProbe, wait_until
+from helpers import RosProbe, safety, wait_until
+from helpers.safety import NODE
 from lifecycle_msgs.msg import Transition  # type: ignore[import-untyped]
 from lifecycle_msgs.srv import ChangeState  # type: ignore[import-untyped]
 
@@ -37,51 +37,9 @@ from eh_msgs_py.qos import DIAGNOSTICS_QOS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-PANEL = Path(__file__).resolve().parents[1] / "helpers" / "estop_panel.py"
-NODE = topics.DEFAULT_NAMESPACE + "/controller_node"
 CONTROLLER_PARAMS = {"stale_timeout_s": 0.05, "reset_after_s": 0.1, "fifo_priority": 0}
 SETTLE = 0.05
 """A command received this long after the report of a transition was published after it [s] (1 kHz)."""
-
-
-def _statuses(received: Any, since: float = 0.0) -> list[diag.StatusReport]:
-    return [
-        s
-        for msg in received.since(since)
-        for s in diag.parse_diagnostics(msg)
-        if s.name == diag.CONTROLLER_STATUS
-    ]
-
-
-def _first_report(received: Any, since: float, estop: str, timeout: float = 30.0) -> float:
-    """Receive time [s] of the first controller report after ``since`` with ``estop`` in that state."""
-    found: list[float] = []
-
-    def seen() -> bool:
-        messages, times = received.snapshot()
-        for msg, t in zip(messages, times, strict=True):
-            if t < since:
-                continue
-            for s in diag.parse_diagnostics(msg):
-                if s.name == diag.CONTROLLER_STATUS and s.values.get(diag.KEY_ESTOP) == estop:
-                    found.append(t)
-                    return True
-        return False
-
-    assert wait_until(seen, timeout), f"no controller report with estop={estop} in {timeout} s"
-    return found[0]
-
-
-def _panel(group: ProcessGroup, name: str, *args: str) -> Any:
-    return group.start(name, [sys.executable, str(PANEL), *args])
-
-
-def _reset(group: ProcessGroup, name: str) -> dict[str, Any]:
-    proc = _panel(group, name, "reset", "--node", NODE)
-    proc.popen.wait(timeout=60)
-    lines = [line for line in proc.log_text().splitlines() if line.startswith("{")]
-    assert lines, proc.log_text()
-    return dict(json.loads(lines[-1]))
 
 
 def _change(probe: RosProbe, transition: int) -> bool:
@@ -111,19 +69,15 @@ def test_estop_latches_until_a_deliberate_reset(
     for node in (CONTROLLER, REFERENCE, SIMULATOR):
         ros_processes.start(node.name, ros_argv(node.executable, [path]))
 
-    def tracking() -> bool:
-        reports = _statuses(status)
-        return bool(reports) and reports[-1].message == "tracking"
-
-    assert wait_until(tracking, 90.0), "the law never engaged"
-    assert _statuses(status)[-1].values[diag.KEY_ESTOP] == "clear"
+    assert wait_until(lambda: safety.is_tracking(status), 90.0), "the law never engaged"
+    assert safety.statuses(status)[-1].values[diag.KEY_ESTOP] == "clear"
 
     # Engaged by another process.
     start = time.monotonic()
-    panel = _panel(ros_processes, "panel_on", "publish", "true")
-    engaged = _first_report(status, start, "engaged")
+    panel = safety.panel(ros_processes, "panel_on", "publish", "true")
+    engaged = safety.first_report(status, start, "engaged")
     # The refusal while the panel still says true, from yet another process.
-    refused = _reset(ros_processes, "reset_refused")
+    refused = safety.reset(ros_processes, "reset_refused")
     assert refused.get("success") is False, refused
     assert "still engaged" in refused["message"], refused
 
@@ -131,27 +85,21 @@ def test_estop_latches_until_a_deliberate_reset(
     panel.kill()
     killed = time.monotonic()
     time.sleep(1.0)
-    _first_report(status, killed + 0.5, "engaged")
+    safety.first_report(status, killed + 0.5, "engaged")
     # The panel says false: still latched, waiting for the reset.
     released_at = time.monotonic()
-    _panel(ros_processes, "panel_off", "publish", "false")
-    _first_report(status, released_at, "latched")
+    safety.panel(ros_processes, "panel_off", "publish", "false")
+    safety.first_report(status, released_at, "latched")
     time.sleep(0.5)
 
     # A lifecycle deactivate / activate does not reset it.
     assert _change(ros_probe, Transition.TRANSITION_DEACTIVATE)
     assert _change(ros_probe, Transition.TRANSITION_ACTIVATE)
-    reactivated = time.monotonic()
-    time.sleep(1.0)
-    _first_report(status, reactivated + 0.5, "latched")
+    safety.still_latched_after_activation(status)
 
     # The deliberate reset: accepted, the law commands again.
-    reset_at = time.monotonic()
-    accepted = _reset(ros_processes, "reset_ok")
-    assert accepted["success"] is True, accepted
-    cleared = _first_report(status, reset_at, "clear")
-    assert wait_until(tracking, 30.0), "not tracking after the reset"
-    last = _statuses(status, cleared)[-1]
+    reset_at, cleared = safety.reset_until_tracking(ros_processes, status)
+    last = safety.statuses(status, cleared)[-1]
     assert last.number(diag.KEY_ESTOP_ENGAGED_TOTAL) == 1
     assert last.number(diag.KEY_ESTOP_RESETS_TOTAL) == 1
     time.sleep(1.0)
@@ -160,9 +108,7 @@ def test_estop_latches_until_a_deliberate_reset(
     log = np.genfromtxt(log_path, delimiter=",", names=True)
     # Every tick from the engaged report (and a settling margin: the latch was set before it went
     # out) to the reset command 0, the deactivated seconds excepted (no ticks logged then).
-    latched = log["u"][(log["t"] >= engaged + SETTLE) & (log["t"] <= reset_at)]
-    assert latched.size > 1000, latched.size
-    assert (latched == 0.0).all(), latched[latched != 0.0][:5]
+    safety.assert_latched(log["t"], log["u"], engaged + SETTLE, reset_at, more_than=1000)
     after = log[log["t"] >= cleared]
     assert (after["u"] != 0.0).any()
     assert after["ok"].any()
@@ -223,7 +169,7 @@ def test_a_position_jump_beyond_the_velocity_limit_is_a_sensor_fault(tmp_path: P
 
 def _report_stamp(received: Any, since: float, estop: str) -> float:
     """Header stamp [s] (ROS time: sim time in lockstep) of the first report after ``since`` in ``estop``."""
-    _first_report(received, since, estop)
+    safety.first_report(received, since, estop)
     messages, times = received.snapshot()
     for msg, t in zip(messages, times, strict=True):
         reports = [s for s in diag.parse_diagnostics(msg) if s.name == diag.CONTROLLER_STATUS]
@@ -254,20 +200,20 @@ def test_estop_in_the_containers_lockstep_cycle(
     argv = [script, "run", "--mode", "lockstep", "--duration", "1000", "--no-record", "--quiet"]
     ros_processes.start("eh-bringup", [*argv, "--run-dir", str(run_dir)])
     status = ros_probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
-    assert wait_until(lambda: any(s.message == "tracking" for s in _statuses(status)), 120.0)
+    assert wait_until(lambda: any(s.message == "tracking" for s in safety.statuses(status)), 120.0)
     start = time.monotonic()
-    _panel(ros_processes, "panel_on", "publish", "true")
+    safety.panel(ros_processes, "panel_on", "publish", "true")
     engaged = _report_stamp(status, start, "engaged")
     time.sleep(2.0)
-    refused = _reset(ros_processes, "reset_refused")
+    refused = safety.reset(ros_processes, "reset_refused")
     assert refused.get("success") is False, refused
     released = time.monotonic()
     ros_processes.processes["panel_on"].kill()
-    _panel(ros_processes, "panel_off", "publish", "false")
-    _first_report(status, released, "latched")
+    safety.panel(ros_processes, "panel_off", "publish", "false")
+    safety.first_report(status, released, "latched")
     time.sleep(1.0)
     reset_at = time.monotonic()
-    assert _reset(ros_processes, "reset_ok").get("success") is True
+    assert safety.reset(ros_processes, "reset_ok").get("success") is True
     cleared = _report_stamp(status, reset_at, "clear")
     time.sleep(2.0)
     assert ros_processes.processes["eh-bringup"].stop(timeout=60.0) in (0, 130), "eh-bringup did not stop"
@@ -277,8 +223,6 @@ def test_estop_in_the_containers_lockstep_cycle(
     # times that in sim time when lockstep runs faster than real time): every tick latched, all 0; after
     # the reset the law commands again.
     last_latched = _last_report_stamp(status, released, reset_at, "latched")
-    latched = log["u"][(log["t"] >= engaged) & (log["t"] <= last_latched)]
-    assert latched.size > 100, latched.size
-    assert (latched == 0.0).all(), latched[latched != 0.0][:5]
+    safety.assert_latched(log["t"], log["u"], engaged, last_latched, more_than=100)
     after = log[log["t"] > cleared + 0.1]
     assert (after["u"] != 0.0).any()
