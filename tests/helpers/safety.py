@@ -2,13 +2,15 @@
 (tests/system/test_ros_estop.py), the loop on a ros2_control rig (tests/system/test_ros2_control_safety.py)
 and eh-bringup with a URDF (tests/system/test_ros_envelope.py). The controller's reports on /diagnostics,
 the operator's panel (``estop_panel.py`` beside this module, another process), the latched commands, a
-LIMIT entered and left in a run's report."""
+LIMIT entered and left in the report of an eh-bringup run."""
 
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +23,7 @@ from helpers import Received, wait_until
 
 PANEL = Path(__file__).resolve().parent / "estop_panel.py"
 NODE = topics.DEFAULT_NAMESPACE + "/controller_node"
+BIN = Path(sys.executable).parent
 
 
 def statuses(received: Received, since: float = 0.0) -> list[diag.StatusReport]:
@@ -113,3 +116,21 @@ def assert_limit_entered_and_left(report: dict[str, Any]) -> dict[str, Any]:
     assert entered, events
     assert any(m == "tracking" for m in events[entered[0] + 1 :]), f"LIMIT never left: {events}"
     return envelope
+
+
+def completed_run(
+    args: Sequence[str], env: dict[str, str], run_dir: Path
+) -> tuple[subprocess.CompletedProcess[str], dict[str, Any]]:
+    """``eh-bringup run ARGS`` (the installed script; ARGS with ``--run-dir run_dir``) ended with exit
+    status 0 within 240 s: its output and its bag report's JSON (``run_dir/report/report.json``)."""
+    done = subprocess.run(
+        [str(BIN / "eh-bringup"), "run", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=240,
+        check=False,
+    )
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    report: dict[str, Any] = json.loads((run_dir / "report" / "report.json").read_text(encoding="utf-8"))
+    return done, report

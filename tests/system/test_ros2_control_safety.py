@@ -13,7 +13,6 @@ few seconds: run them under ``flock /tmp/eh-rt.lock``.
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import threading
 import time
@@ -181,21 +180,12 @@ def _reliability(probe: RosProbe, topic: str, node_name: str, timeout: float = 6
 def _run(tmp_path: Path, env: dict[str, str], rig: Path, duration: float, *extra: str) -> dict[str, Any]:
     """``eh-bringup run --mode realtime --no-sim --ros2-control rig`` (the installed script), recorded;
     its bag report's JSON."""
-    done = subprocess.run(
-        [
-            *(str(BIN / "eh-bringup"), "run", "--mode", "realtime", "--no-sim", "--ros2-control", str(rig)),
-            *("--duration", str(duration), "--quiet", "--run-dir", str(tmp_path / "run")),
-            *("--bag", str(tmp_path / "bag"), *extra),
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=240,
-        check=False,
-    )
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    report: dict[str, Any] = json.loads((tmp_path / "run" / "report" / "report.json").read_text("utf-8"))
-    return report
+    args = [
+        *("--mode", "realtime", "--no-sim", "--ros2-control", str(rig)),
+        *("--duration", str(duration), "--quiet", "--run-dir", str(tmp_path / "run")),
+        *("--bag", str(tmp_path / "bag"), *extra),
+    ]
+    return safety.completed_run(args, env, tmp_path / "run")[1]
 
 
 def test_a_best_effort_joint_states_relay_is_tracked(

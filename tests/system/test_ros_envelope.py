@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import time
@@ -84,29 +83,11 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     text = urdf.read_text(encoding="utf-8").replace('upper="0.075"', 'upper="0.08"')
     urdf.write_text(text, encoding="utf-8")
     bag = tmp_path / "bag"
-    done = subprocess.run(
-        [
-            *(
-                str(BIN / "eh-bringup"),
-                "run",
-                "--mode",
-                mode,
-                "--layout",
-                layout,
-                "--duration",
-                "6",
-                "--quiet",
-            ),
-            *("--urdf", str(urdf), "--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
-        ],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=240,
-        check=False,
-    )
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    report = json.loads((tmp_path / "run" / "report" / "report.json").read_text(encoding="utf-8"))
+    args = [
+        *("--mode", mode, "--layout", layout, "--duration", "6", "--quiet"),
+        *("--urdf", str(urdf), "--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
+    ]
+    done, report = safety.completed_run(args, ros_env, tmp_path / "run")
     envelope = safety.assert_limit_entered_and_left(report)
     assert envelope["limit_upper_m"] == 0.08
     # The simulator's end stops are the URDF's too.
