@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import time
@@ -19,7 +18,7 @@ from pathlib import Path
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from helpers import RosProbe, wait_until
+from helpers import RosProbe, safety, wait_until
 from std_msgs.msg import String
 
 from eh_bag.bagread import load_run
@@ -84,39 +83,12 @@ def test_limit_is_entered_and_left_with_the_limits_from_the_robot_description_to
     text = urdf.read_text(encoding="utf-8").replace('upper="0.075"', 'upper="0.08"')
     urdf.write_text(text, encoding="utf-8")
     bag = tmp_path / "bag"
-    done = subprocess.run(
-        [
-            *(
-                str(BIN / "eh-bringup"),
-                "run",
-                "--mode",
-                mode,
-                "--layout",
-                layout,
-                "--duration",
-                "6",
-                "--quiet",
-            ),
-            *("--urdf", str(urdf), "--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
-        ],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=240,
-        check=False,
-    )
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    report = json.loads((tmp_path / "run" / "report" / "report.json").read_text(encoding="utf-8"))
-    envelope = report["envelope"]
-    assert envelope, {k: report[k] for k in ("totals", "watchdog_events", "missing_topics", "problems")}
-    assert envelope["limits_source"] == "robot_description topic"
-    assert envelope["velocity_limit_m_s"] == 0.5
-    assert envelope["limit_entries"] >= 1
-    assert 0.0 < envelope["limit_time_s"] < 3.0
-    events = [e["message"] for e in report["watchdog_events"]]
-    entered = [i for i, m in enumerate(events) if m.startswith("LIMIT: speed")]
-    assert entered, events
-    assert any(m == "tracking" for m in events[entered[0] + 1 :]), f"LIMIT never left: {events}"
+    args = [
+        *("--mode", mode, "--layout", layout, "--duration", "6", "--quiet"),
+        *("--urdf", str(urdf), "--run-dir", str(tmp_path / "run"), "--bag", str(bag)),
+    ]
+    done, report = safety.completed_run(args, ros_env, tmp_path / "run")
+    envelope = safety.assert_limit_entered_and_left(report)
     assert envelope["limit_upper_m"] == 0.08
     # The simulator's end stops are the URDF's too.
     plant = [
