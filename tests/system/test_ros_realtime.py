@@ -83,8 +83,9 @@ LAYOUTS = [
 ]
 WINDOW_S = 0.5
 """Length of the windows whose median RMS error is judged [s]."""
-MAX_FAULTS = {"composed": 3, "driver": 3, "processes": 15}
-"""Watchdog faults a 5 s run may show from the host's stalls (none is injected)."""
+MAX_FAULTS = {"composed": 0, "driver": 3, "processes": 15}
+"""Watchdog faults a 5 s run may show from the host's stalls (none is injected). None in the composed
+cycle: its inputs are read in the thread that steps on them, so no stall of the host ages them."""
 SAFE_SHARE = {"composed": 0.01, "driver": 0.02, "processes": 0.1}
 """Share of the engaged ticks a 5 s run may spend on the safe command from the host's stalls; a watchdog
 faulting each period it checks, or a latch that never re-engages, spends most of them there."""
@@ -105,6 +106,39 @@ def windowed_rms(log: Path, t_start: float = METRICS_START, window: float = WIND
             out.append(float(np.sqrt(np.mean(error[inside] ** 2))))
         begin += window
     return out
+
+
+STALL_S = 20e-3
+"""A gap in the controller's per-tick log beyond this marks a stall of the host [s]. Not 5 ms: this VM
+shows gaps of 3-14 ms in most half-second windows of a composed run on a quiet host (67 over 3 ms in
+6 s, 2026-12-21), which the 3x bound absorbs; a CI run's 20-90 ms ones did not."""
+
+
+def stall_free_rms(
+    log: Path, t_start: float = METRICS_START, window: float = WINDOW_S, stall: float = STALL_S
+) -> tuple[float, int, int]:
+    """RMS tracking error [m] over the windows (as :func:`windowed_rms`) in which the controller's log
+    shows no gap beyond ``stall``, and (those windows, all windows): the whole run's accuracy without
+    the host's stalls (issue 27's "the RMS over the seconds in which no stall ... was seen")."""
+    data = np.genfromtxt(log, delimiter=",", names=True)
+    engaged = np.flatnonzero(data["ok"] > 0)
+    t = data["t"] - data["t"][engaged[0]]
+    error = data["x1"] - data["r"]
+    valid = np.isfinite(error)
+    squares: list[float] = []
+    free = total = 0
+    begin = t_start
+    while begin + window <= t[-1]:
+        span = (t >= begin) & (t < begin + window)
+        inside = valid & span
+        if np.count_nonzero(inside) > 0.5 * window / 1e-3:
+            total += 1
+            ticks = t[(t >= begin - stall) & (t < begin + window + stall)]
+            if ticks.size > 1 and float(np.max(np.diff(ticks))) <= stall:
+                free += 1
+                squares.extend((error[inside] ** 2).tolist())
+        begin += window
+    return (float(np.sqrt(np.mean(squares))) if squares else math.nan), free, total
 
 
 _RUNS: dict[str, tuple[RunResult, Path]] = {}
@@ -205,12 +239,22 @@ def test_realtime_run_tracks_and_reports_loop_statistics(
     print(
         f"real-time tracking ({layout}): {metrics}, RMS per {WINDOW_S:g} s window [mm]: "
         + ", ".join(f"{1e3 * r:.3f}" for r in rms)
-        + f", command delays 0/1/2/3+: {delays}"
+        + f", command delays 0/1/2/3+: {delays}, faults {faults:g}, safe ticks {safe}"
     )
     assert len(rms) >= 5, rms
     assert float(np.median(rms)) < bound, f"median windowed RMS {1e3 * np.median(rms):.3f} mm"
-    # The whole window too, with the room one 5 ms stall of the host takes (tests/bringup/test_bench_gaps.py).
-    assert metrics["rms_error_m"] < 3 * bound
+    # The whole run too, without the windows in which the host stalled the loop (a CI run of 2026-12-21:
+    # ticks 20-90 ms late; one such stall held the command long enough to fail the run's whole RMS).
+    free_rms, free, total = stall_free_rms(result.controller_log)
+    print(
+        f"RMS over the {free} of {total} windows without a stall over {1e3 * STALL_S:g} ms: "
+        f"{1e3 * free_rms:.3f} mm"
+    )
+    # (Not the processes layout: its loop's log shows gaps beyond 5 ms in most windows on a busy host, 5
+    # of 7 with one busy process beside, 2026-12-21; there the median of the windows decides alone.)
+    if layout != "processes":
+        assert free >= 3, f"the host stalled the loop in {total - free} of {total} windows"
+        assert free_rms < bound, f"RMS {1e3 * free_rms:.3f} mm over the windows without a stall"
 
 
 def test_composed_commands_act_after_they_were_published(
@@ -478,4 +522,10 @@ def test_realtime_without_a_velocity_sensor_estimates_x2_and_tracks(tmp_path: Pa
     )
     assert len(rms) >= 5, rms
     assert float(np.median(rms)) < NO_VELOCITY_BOUND, f"median windowed RMS {1e3 * np.median(rms):.3f} mm"
-    assert metrics["rms_error_m"] < 3 * NO_VELOCITY_BOUND
+    free_rms, free, total = stall_free_rms(result.controller_log)
+    print(
+        f"RMS over the {free} of {total} windows without a stall over {1e3 * STALL_S:g} ms: "
+        f"{1e3 * free_rms:.3f} mm"
+    )
+    assert free >= 3, f"the host stalled the loop in {total - free} of {total} windows"
+    assert free_rms < NO_VELOCITY_BOUND, f"RMS {1e3 * free_rms:.3f} mm over the windows without a stall"
