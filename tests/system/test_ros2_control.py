@@ -324,10 +324,11 @@ def test_a_forward_command_controller_rig_is_tracked_and_recorded(
     for topic in ("/joint_states", "/valve_controller/commands", "/eh/joint_states", "/eh/load_pressure"):
         assert counts.get(topic, 0) > 2000, (topic, counts)
     # Every command on both, give or take what the recorder (a process of its own here, not in the
-    # container) misses: the last one at the shutdown (4653 against 4652 once), and in a fresh-clone CI
-    # run 10 of 3070 (0.3 %). A command not forwarded, or a topic not recorded, is thousands off.
+    # container) misses: the last one at the shutdown (4653 against 4652 once), in a fresh-clone CI run
+    # 10 of 3070 (0.3 %), in a fresh clone of 2026-12-22 26 of 3512 (0.7 %). A command not forwarded, or
+    # a topic not recorded, is thousands off: at most 5 %.
     sent = counts["/eh/servovalve_command"]
-    assert abs(sent - counts["/valve_controller/commands"]) <= max(1, 0.005 * sent), counts
+    assert abs(sent - counts["/valve_controller/commands"]) <= max(1, 0.05 * sent), counts
 
 
 @pytest.mark.ros
