@@ -118,17 +118,37 @@ class ManagedProcess:
             # One SIGINT only: a second one could interrupt a clean shutdown in progress.
             self.interrupt()
             try:
-                self.popen.wait(timeout=timeout)
+                self._reap(timeout)
             except subprocess.TimeoutExpired:
                 self._signal_group(signal.SIGKILL)
                 # SIGKILL cannot be ignored: reaping takes only as long as the kernel needs.
-                self.popen.wait(timeout=STOP_TIMEOUT_S)
+                self._reap(STOP_TIMEOUT_S)
         # Children the node started (none today) would share the group: make sure none outlive it.
         self._signal_group(signal.SIGKILL)
         if self._log is not None:
             self._log.close()
             self._log = None
         return int(self.popen.returncode)
+
+    def _reap(self, timeout: float) -> None:
+        """Wait up to ``timeout`` [s] for the process to end (TimeoutExpired after), as Popen.wait, but
+        with ``os.waitpid`` itself: a stop signal raised inside ``Popen.poll`` (the run's Interrupted,
+        eh_bringup.bringup.signals) between its lock's acquire and its ``try`` leaves that lock held, and
+        every later ``Popen.wait`` then times out on a process long gone (a fresh-clone run of
+        2026-12-22: eh-bringup ended with a traceback and exit status 1 instead of 130)."""
+        end = time.monotonic() + timeout
+        while self.popen.returncode is None:
+            try:
+                pid, status = os.waitpid(self.popen.pid, os.WNOHANG)
+            except ChildProcessError:  # reaped meanwhile by Popen, which set returncode
+                self.popen.poll()
+                return
+            if pid:
+                self.popen.returncode = os.waitstatus_to_exitcode(status)
+                return
+            if time.monotonic() >= end:
+                raise subprocess.TimeoutExpired(self.popen.args, timeout)
+            time.sleep(0.005)
 
     def kill(self) -> None:
         """SIGKILL the group at once (fault injection); reaps the process."""
