@@ -91,21 +91,27 @@ SAFE_SHARE = {"composed": 0.01, "driver": 0.02, "processes": 0.1}
 faulting each period it checks, or a latch that never re-engages, spends most of them there."""
 
 
-def windowed_rms(log: Path, t_start: float = METRICS_START, window: float = WINDOW_S) -> list[float]:
-    """RMS tracking error [m] of the controller log over consecutive windows from ``t_start`` on."""
+def _windows(
+    log: Path, t_start: float, window: float
+) -> Iterator[tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
+    """The controller log's consecutive windows from ``t_start`` on [s since the engagement] that hold
+    samples for more than half their periods: (begin, every tick time of the log, the window's errors)."""
     data = np.genfromtxt(log, delimiter=",", names=True)
     engaged = np.flatnonzero(data["ok"] > 0)
     t = data["t"] - data["t"][engaged[0]]
     error = data["x1"] - data["r"]
     valid = np.isfinite(error)
-    out = []
     begin = t_start
     while begin + window <= t[-1]:
         inside = valid & (t >= begin) & (t < begin + window)
         if np.count_nonzero(inside) > 0.5 * window / 1e-3:
-            out.append(float(np.sqrt(np.mean(error[inside] ** 2))))
+            yield begin, t, error[inside]
         begin += window
-    return out
+
+
+def windowed_rms(log: Path, t_start: float = METRICS_START, window: float = WINDOW_S) -> list[float]:
+    """RMS tracking error [m] of the controller log over consecutive windows from ``t_start`` on."""
+    return [float(np.sqrt(np.mean(errors**2))) for _, _, errors in _windows(log, t_start, window)]
 
 
 STALL_S = 20e-3
@@ -120,24 +126,14 @@ def stall_free_rms(
     """RMS tracking error [m] over the windows (as :func:`windowed_rms`) in which the controller's log
     shows no gap beyond ``stall``, and (those windows, all windows): the whole run's accuracy without
     the host's stalls (issue 27's "the RMS over the seconds in which no stall ... was seen")."""
-    data = np.genfromtxt(log, delimiter=",", names=True)
-    engaged = np.flatnonzero(data["ok"] > 0)
-    t = data["t"] - data["t"][engaged[0]]
-    error = data["x1"] - data["r"]
-    valid = np.isfinite(error)
     squares: list[float] = []
     free = total = 0
-    begin = t_start
-    while begin + window <= t[-1]:
-        span = (t >= begin) & (t < begin + window)
-        inside = valid & span
-        if np.count_nonzero(inside) > 0.5 * window / 1e-3:
-            total += 1
-            ticks = t[(t >= begin - stall) & (t < begin + window + stall)]
-            if ticks.size > 1 and float(np.max(np.diff(ticks))) <= stall:
-                free += 1
-                squares.extend((error[inside] ** 2).tolist())
-        begin += window
+    for begin, t, errors in _windows(log, t_start, window):
+        total += 1
+        ticks = t[(t >= begin - stall) & (t < begin + window + stall)]
+        if ticks.size > 1 and float(np.max(np.diff(ticks))) <= stall:
+            free += 1
+            squares.extend((errors**2).tolist())
     return (float(np.sqrt(np.mean(squares))) if squares else math.nan), free, total
 
 
